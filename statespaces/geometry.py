@@ -1,0 +1,210 @@
+"""Where the vehicle is: body poses, body rectangles, covering discs, FCL objects.
+
+The geometry chain (DESIGN.md): dolly axle = trailer axle + L3 (cos th3, sin th3);
+hitch = dolly axle + L2 (cos th2, sin th2); truck rear axle = hitch + M1 (cos th1, sin th1),
+with th2 = th3 + beta3 and th1 = th2 + beta2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from statespaces.tractor_trailer import DEFAULT_PARAMS, BodyRectangle, VehicleParams, _ops, _split, NX
+
+BODY_NAMES = ("trailer", "dolly", "truck")
+
+
+def body_poses(x: Any, p: VehicleParams = DEFAULT_PARAMS) -> list[tuple[Any, Any, Any]]:
+    """Axle poses (x, y, heading) of semitrailer, dolly and truck; numpy batches or CasADi."""
+    m = _ops(x)
+    x3, y3, th3, b3, b2 = _split(x, NX)[:5]
+    th2 = th3 + b3
+    th1 = th2 + b2
+    xd, yd = x3 + p.L3 * m.cos(th3), y3 + p.L3 * m.sin(th3)
+    xh, yh = xd + p.L2 * m.cos(th2), yd + p.L2 * m.sin(th2)
+    xt, yt = xh + p.M1 * m.cos(th1), yh + p.M1 * m.sin(th1)
+    return [(x3, y3, th3), (xd, yd, th2), (xt, yt, th1)]
+
+
+def body_rectangles(p: VehicleParams = DEFAULT_PARAMS) -> list[BodyRectangle]:
+    return [p.trailer, p.dolly, p.truck]
+
+
+def rectangle_corners(x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Corners of the three bodies, shape (..., 3, 4, 2), counter-clockwise."""
+    out = []
+    for (bx, by, th), rect in zip(body_poses(x, p), body_rectangles(p)):
+        local = np.array([[rect.rear, -rect.width / 2], [rect.front, -rect.width / 2],
+                          [rect.front, rect.width / 2], [rect.rear, rect.width / 2]])
+        c, s = np.cos(th)[..., None], np.sin(th)[..., None]
+        wx = np.asarray(bx)[..., None] + c * local[:, 0] - s * local[:, 1]
+        wy = np.asarray(by)[..., None] + s * local[:, 0] + c * local[:, 1]
+        out.append(np.stack([wx, wy], axis=-1))
+    return np.stack(out, axis=-3)
+
+
+@dataclass(frozen=True)
+class DiscCover:
+    """Discs covering every body: disc k sits on body ``body[k]`` at ``offset[k]`` along its axis.
+
+    Each rectangle of length L and width W is cut into n = ceil(L / W) equal pieces
+    along its axis; a disc through the corners of each piece covers it, so its radius
+    is the half-diagonal sqrt((L / 2n)^2 + (W / 2)^2).
+    """
+
+    body: np.ndarray  # (D,) int index into BODY_NAMES
+    offset: np.ndarray  # (D,) metres along the body's x axis from its axle
+    radius: np.ndarray  # (D,)
+
+    @property
+    def count(self) -> int:
+        return len(self.radius)
+
+    @property
+    def max_radius(self) -> float:
+        return float(self.radius.max())
+
+    def centers(self, x: Any, p: VehicleParams = DEFAULT_PARAMS):
+        """Disc centres: numpy (..., D, 2); CasADi: list of (cx, cy) expressions."""
+        poses = body_poses(x, p)
+        m = _ops(x)
+        if m is np:
+            bx = np.stack([np.asarray(q[0], float) for q in poses], axis=-1)[..., self.body]
+            by = np.stack([np.asarray(q[1], float) for q in poses], axis=-1)[..., self.body]
+            th = np.stack([np.asarray(q[2], float) for q in poses], axis=-1)[..., self.body]
+            return np.stack([bx + self.offset * np.cos(th), by + self.offset * np.sin(th)], axis=-1)
+        return [(poses[b][0] + o * m.cos(poses[b][2]), poses[b][1] + o * m.sin(poses[b][2]))
+                for b, o in zip(self.body.tolist(), self.offset.tolist())]
+
+
+@lru_cache(maxsize=16)
+def disc_cover(p: VehicleParams = DEFAULT_PARAMS) -> DiscCover:
+    bodies, offsets, radii = [], [], []
+    for b, rect in enumerate(body_rectangles(p)):
+        n = max(1, math.ceil(rect.length / rect.width - 1e-9))
+        piece = rect.length / n
+        r = math.hypot(piece / 2, rect.width / 2)
+        for k in range(n):
+            bodies.append(b)
+            offsets.append(rect.rear + piece * (k + 0.5))
+            radii.append(r)
+    return DiscCover(np.array(bodies), np.array(offsets), np.array(radii))
+
+
+# -- FCL ---------------------------------------------------------------------
+#: Height of the extruded 2-D shapes. Tall, so that FCL's penetration depth of
+#: thin boxes (their z-extent) never dominates (NOTES.md).
+FCL_HEIGHT = 1000.0
+
+
+def _quat_z(theta: float) -> np.ndarray:
+    return np.array([math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)])
+
+
+def fcl_box(center_x: float, center_y: float, size_x: float, size_y: float, yaw: float):
+    import fcl
+
+    obj = fcl.CollisionObject(fcl.Box(size_x, size_y, FCL_HEIGHT))
+    set_fcl_pose(obj, center_x, center_y, yaw)
+    return obj
+
+
+def set_fcl_pose(obj, cx: float, cy: float, yaw: float) -> None:
+    obj.setTranslation(np.array([cx, cy, 0.0]))
+    obj.setQuatRotation(_quat_z(yaw))
+
+
+def fcl_circle(center_x: float, center_y: float, radius: float):
+    import fcl
+
+    obj = fcl.CollisionObject(fcl.Cylinder(radius, FCL_HEIGHT))
+    obj.setTranslation(np.array([center_x, center_y, 0.0]))
+    return obj
+
+
+def fcl_polygon(vertices: np.ndarray):
+    """A convex prism over a polygon. Non-convex polygons are split into triangles (fan from
+    an ear decomposition) so each piece is convex; returns a list of objects."""
+    import fcl
+
+    verts = np.asarray(vertices, dtype=float)
+    pieces = [verts] if _is_convex(verts) else _triangulate(verts)
+    objs = []
+    for poly in pieces:
+        n = len(poly)
+        lo = np.column_stack([poly, np.full(n, -FCL_HEIGHT / 2)])
+        hi = np.column_stack([poly, np.full(n, FCL_HEIGHT / 2)])
+        pts = np.vstack([lo, hi])
+        faces = [n, *range(n - 1, -1, -1)] + [n, *range(n, 2 * n)]
+        for i in range(n):
+            j = (i + 1) % n
+            faces += [4, i, j, n + j, n + i]
+        objs.append(fcl.CollisionObject(fcl.Convex(pts, 2 + n, np.array(faces, dtype=np.int32))))
+    return objs
+
+
+def polygon_area(verts: np.ndarray) -> float:
+    x, y = np.asarray(verts, float).T
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def ccw(verts: np.ndarray) -> np.ndarray:
+    verts = np.asarray(verts, dtype=float)
+    return verts if polygon_area(verts) >= 0 else verts[::-1]
+
+
+def _is_convex(verts: np.ndarray) -> bool:
+    v = ccw(verts)
+    d1 = np.roll(v, -1, axis=0) - v
+    d2 = np.roll(d1, -1, axis=0)
+    return bool(np.all(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] >= -1e-12))
+
+
+def _triangulate(verts: np.ndarray) -> list[np.ndarray]:
+    """Ear clipping of a simple polygon into triangles."""
+    v = [tuple(p) for p in ccw(verts)]
+    tris = []
+    while len(v) > 3:
+        for i in range(len(v)):
+            a, b, c = np.array(v[i - 1]), np.array(v[i]), np.array(v[(i + 1) % len(v)])
+            cross = (b - a)[0] * (c - b)[1] - (b - a)[1] * (c - b)[0]
+            if cross <= 1e-12:
+                continue
+            tri = np.array([a, b, c])
+            others = [np.array(q) for q in v if q not in (tuple(a), tuple(b), tuple(c))]
+            if not any(_point_in_triangle(q, tri) for q in others):
+                tris.append(tri)
+                del v[i]
+                break
+        else:
+            raise ValueError("polygon is not simple")
+    tris.append(np.array(v))
+    return tris
+
+
+def _point_in_triangle(q: np.ndarray, tri: np.ndarray) -> bool:
+    s = []
+    for i in range(3):
+        a, b = tri[i], tri[(i + 1) % 3]
+        s.append((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]))
+    return all(x >= 0 for x in s)
+
+
+class VehicleFCL:
+    """The three exact bodies of one vehicle as FCL boxes, re-posed per state."""
+
+    def __init__(self, p: VehicleParams = DEFAULT_PARAMS):
+        self.p = p
+        self.rects = body_rectangles(p)
+        self.objects = [fcl_box(0, 0, r.length, r.width, 0) for r in self.rects]
+
+    def set_state(self, x: np.ndarray) -> list:
+        for obj, (bx, by, th), r in zip(self.objects, body_poses(np.asarray(x, float), self.p), self.rects):
+            mid = 0.5 * (r.rear + r.front)
+            set_fcl_pose(obj, float(bx) + mid * math.cos(th), float(by) + mid * math.sin(th), float(th))
+        return self.objects
