@@ -1,0 +1,1 @@
+"""The state lattice and its time-synchronous motion primitives."""
