@@ -12,7 +12,7 @@ from ompl_mamp.errors import UserError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ompl-mamp", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="ompl-mamp", description="Multi-agent motion planning for tractor-trailers.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     import ompl_mamp.commands as commands
 
