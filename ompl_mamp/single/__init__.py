@@ -1,0 +1,1 @@
+"""Single-agent planners behind one interface (base.SingleAgentPlanner)."""

@@ -1,0 +1,102 @@
+"""The one interface between multi-agent planners (CBS, PBS) and single-agent planners
+(lattice A*, SIPP-IP): plan one agent from start to goal under constraints and around
+dynamic obstacles, before a deadline.
+
+Time is discrete in steps of the lattice sample time t_s: step k is time k * t_s.
+A lattice state is (ix, iy, ih, iv): grid cell, heading index, velocity-level index.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence, Union
+
+from ompl_mamp.solution import AgentTrajectory
+
+LatticeState = tuple[int, int, int, int]
+
+#: Plan statuses a single-agent planner may return.
+PLAN_STATUSES = ("solved", "infeasible", "timeout")
+
+
+@dataclass(frozen=True)
+class StateConstraint:
+    """The agent must not be in ``state`` at any step in [step, step_end] (step_end=None: just ``step``)."""
+
+    agent: str
+    state: LatticeState
+    step: int
+    step_end: int | None = None
+
+    @property
+    def last_step(self) -> int:
+        return self.step if self.step_end is None else self.step_end
+
+
+@dataclass(frozen=True)
+class PrimitiveConstraint:
+    """The agent must not apply primitive ``primitive`` from ``state`` starting at any step in
+    [step, step_end] (step_end=None: just ``step``)."""
+
+    agent: str
+    state: LatticeState
+    primitive: int
+    step: int
+    step_end: int | None = None
+
+    @property
+    def last_step(self) -> int:
+        return self.step if self.step_end is None else self.step_end
+
+
+Constraint = Union[StateConstraint, PrimitiveConstraint]
+
+
+@dataclass(frozen=True)
+class Move:
+    """One primitive of a plan: applied from lattice ``state`` at ``step``."""
+
+    step: int
+    state: LatticeState
+    primitive: int
+
+
+@dataclass(frozen=True)
+class DynamicObstacle:
+    """Another agent's plan, to be avoided: occupies its vehicle's footprint along ``moves`` and
+    stays parked at its last state forever after (it remains an obstacle)."""
+
+    name: str
+    moves: tuple[Move, ...]
+    final_state: LatticeState
+    end_step: int
+
+
+@dataclass
+class PlanRequest:
+    agent: str
+    start: LatticeState
+    goal: LatticeState
+    constraints: Sequence[Constraint] = ()
+    obstacles: Sequence[DynamicObstacle] = ()
+    deadline: float | None = None  # time.monotonic() value; None = no deadline
+
+
+@dataclass
+class PlanResult:
+    status: str  # one of PLAN_STATUSES
+    moves: list[Move] = field(default_factory=list)
+    trajectory: AgentTrajectory | None = None  # samples every t_s, DESIGN.md shape
+    cost: float = float("inf")
+    expansions: int = 0
+    time_s: float = 0.0
+
+    @property
+    def end_step(self) -> int:
+        return 0 if not self.moves else self.moves[-1].step + 0  # planners overwrite via trajectory
+
+
+class SingleAgentPlanner(Protocol):
+    """Built once per scenario (map, primitive set); ``plan`` is called many times."""
+
+    def plan(self, request: PlanRequest) -> PlanResult: ...
