@@ -88,12 +88,9 @@ class PlanResult:
     moves: list[Move] = field(default_factory=list)
     trajectory: AgentTrajectory | None = None  # samples every t_s, DESIGN.md shape
     cost: float = float("inf")
+    end_step: int = 0  # arrival step at the goal; parked there afterwards
     expansions: int = 0
     time_s: float = 0.0
-
-    @property
-    def end_step(self) -> int:
-        return 0 if not self.moves else self.moves[-1].step + 0  # planners overwrite via trajectory
 
 
 class SingleAgentPlanner(Protocol):
