@@ -130,3 +130,107 @@ def _jsonable(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"cannot store {type(o).__name__} in a solution file")
+
+
+def load_solution(path: str | Path) -> Solution:
+    """Solution.load for user input: every format problem becomes one line of a UserError."""
+    from ompl_mamp.errors import Problem, UserError
+
+    src = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise UserError(Problem(src, "", "file not found")) from None
+    except OSError as err:
+        raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}")) from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise UserError(Problem(src, "", "not UTF-8 text (binary file?)", "pass an ompl-mamp solution JSON file")) from None
+    except json.JSONDecodeError as err:
+        raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
+    problems = [Problem(src, where, what, fix) for where, what, fix in _solution_problems(data)]
+    if problems:
+        raise UserError(problems)
+    try:
+        return Solution.from_dict(data)
+    except (KeyError, TypeError, ValueError) as err:  # anything _solution_problems missed
+        raise UserError(Problem(src, "", f"bad solution file: {err}")) from None
+
+
+def _solution_problems(d: Any) -> list[tuple[str, str, str | None]]:
+    """(where, what, fix) for everything wrong with a solution document."""
+    out: list[tuple[str, str, str | None]] = []
+    if not isinstance(d, dict):
+        return [("", f"expected a JSON object, got {type(d).__name__}", None)]
+    if d.get("format") != FORMAT:
+        out.append(("format", f"not an {FORMAT} file (format is {d.get('format')!r})", None))
+    for key in ("scenario", "vehicle"):
+        if key in d and not isinstance(d[key], dict):
+            out.append((key, "expected an object", None))
+    if not isinstance(d.get("config", {}), dict):
+        out.append(("config", "expected an object", None))
+    if d.get("status") not in SOLUTION_STATUSES:
+        out.append(("status", f"must be one of {list(SOLUTION_STATUSES)}, got {d.get('status')!r}", None))
+    for key in ("initial", "improved"):
+        step = d.get(key)
+        if step is None:
+            continue
+        if not isinstance(step, dict):
+            out.append((key, "expected an object or null", None))
+            continue
+        if step.get("status") not in STEP_STATUSES:
+            out.append((f"{key}.status", f"must be one of {list(STEP_STATUSES)}, got {step.get('status')!r}", None))
+        if not _is_number(step.get("time_s")):
+            out.append((f"{key}.time_s", "expected a number", None))
+        if step.get("cost") is not None and not _is_number(step.get("cost")):
+            out.append((f"{key}.cost", "expected a number or null", None))
+        agents = step.get("agents", {})
+        if not isinstance(agents, dict):
+            out.append((f"{key}.agents", "expected an object mapping agent names to trajectories", None))
+            continue
+        for name, a in agents.items():
+            out.extend(_trajectory_problems(a, f"{key}.agents.{name}"))
+    if d.get("status") in ("improved", "initial") and not isinstance(d.get(d["status"]), dict):
+        out.append((d["status"], f"status is {d['status']!r} but that step is missing", None))
+    return out
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _trajectory_problems(a: Any, where: str) -> list[tuple[str, str, str | None]]:
+    if not isinstance(a, dict):
+        return [(where, "expected an object with keys t, x, u, cost", None)]
+    out: list[tuple[str, str, str | None]] = []
+    for k in ("t", "x", "u", "cost"):
+        if k not in a:
+            out.append((f"{where}.{k}", f"missing key {k!r}", None))
+    if out:
+        return out
+    if not _is_number(a["cost"]):
+        out.append((f"{where}.cost", f"expected a finite number, got {a['cost']!r}", None))
+    t = a["t"]
+    if not isinstance(t, list) or not t:
+        return out + [(f"{where}.t", "expected a non-empty list of times", None)]
+    for i, v in enumerate(t):
+        if not _is_number(v):
+            out.append((f"{where}.t[{i}]", f"expected a finite number, got {v!r}", None))
+            break
+    for key, rows, width in (("x", len(t), 9), ("u", len(t) - 1, 2)):
+        m = a[key]
+        if not isinstance(m, list) or len(m) != rows:
+            n = len(m) if isinstance(m, list) else type(m).__name__
+            out.append((f"{where}.{key}", f"expected {rows} rows (one per {'time' if key == 'x' else 'interval'}), "
+                        f"got {n}", None))
+            continue
+        for i, row in enumerate(m):
+            if not isinstance(row, list) or len(row) != width:
+                out.append((f"{where}.{key}[{i}]", f"expected {width} numbers", None))
+                break
+            bad = [j for j, v in enumerate(row) if not _is_number(v)]
+            if bad:
+                out.append((f"{where}.{key}[{i}][{bad[0]}]", f"expected a finite number, got {row[bad[0]]!r}", None))
+                break
+    return out

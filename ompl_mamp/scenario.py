@@ -1,0 +1,394 @@
+"""Scenario model: the map (size, static obstacles) and the agents' start and goal poses.
+
+Loading checks everything a planner would otherwise trip over and reports *all* problems at
+once as one :class:`UserError` (one line each: file, where in the document, what, a fix):
+syntax, keys, types, finiteness, sizes, and the exact geometry of the vehicles at rest
+(inside the map, clear of obstacles, starts and goals of two agents not overlapping).
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ompl_mamp.errors import Problem, UserError
+from ompl_mamp.obstacles import Circle, Obstacle, Polygon, Rectangle
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """The map is [0, width] x [0, height]; obstacles are static."""
+
+    width: float
+    height: float
+    obstacles: tuple[Obstacle, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"size": [self.width, self.height]}
+        if self.obstacles:
+            d["obstacles"] = [o.to_dict() for o in self.obstacles]
+        return d
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One vehicle: start and goal poses (x3, y3, theta3) of the semitrailer axle, at rest, straight."""
+
+    name: str
+    start: Pose
+    goal: Pose
+
+    @property
+    def start_state(self) -> np.ndarray:
+        return rest_state(*self.start)
+
+    @property
+    def goal_state(self) -> np.ndarray:
+        return rest_state(*self.goal)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "start": list(self.start), "goal": list(self.goal)}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    map: MapSpec
+    agents: list[AgentSpec]
+    source: str = field(default="<scenario>", compare=False)
+
+    # -- files ------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path, params: VehicleParams = DEFAULT_PARAMS) -> "Scenario":
+        """Read a YAML or JSON scenario file; UserError listing every problem."""
+        path = Path(path)
+        data = read_document(path)
+        return cls.from_dict(data, str(path), params, default_name=path.stem)
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "<scenario>", params: VehicleParams = DEFAULT_PARAMS,
+                  default_name: str = "scenario") -> "Scenario":
+        """Build and validate; UserError listing every problem (structure first, then geometry)."""
+        parser = _Parser(source)
+        scenario = parser.scenario(d, default_name)
+        if parser.problems:
+            raise UserError(parser.problems)
+        assert scenario is not None
+        problems = geometry_problems(scenario, params)
+        if problems:
+            raise UserError(problems)
+        return scenario
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "map": self.map.to_dict(), "agents": [a.to_dict() for a in self.agents]}
+
+    # -- queries ----------------------------------------------------------
+    def agent_names(self) -> list[str]:
+        return [a.name for a in self.agents]
+
+    def check_lattice(self, lattice) -> None:
+        """UserError naming the nearest lattice pose for every start/goal that is not one.
+
+        Planning on the lattice needs lattice poses; ``validate`` accepts any pose."""
+        problems = []
+        for i, a in enumerate(self.agents):
+            for key in ("start", "goal"):
+                pose = getattr(a, key)
+                if not lattice.is_lattice_pose(*pose):
+                    near = lattice.nearest_pose(*pose)
+                    problems.append(Problem(
+                        self.source, f"agents[{i}].{key}",
+                        f"agent {a.name!r}: {_fmt_pose(pose)} is not a lattice pose "
+                        f"(grid {lattice.resolution:g} m, {lattice.n_headings} headings)",
+                        f"nearest lattice pose is {_fmt_pose(near)}"))
+        if problems:
+            raise UserError(problems)
+
+
+def _fmt_pose(pose: Sequence[float]) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in pose) + "]"
+
+
+# -- reading ------------------------------------------------------------------
+def read_document(path: Path) -> Any:
+    """Parse a YAML or JSON file into Python data; UserError with line and column on failure."""
+    src = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise UserError(Problem(src, "", "file not found")) from None
+    except IsADirectoryError:
+        raise UserError(Problem(src, "", "is a directory, not a file")) from None
+    except OSError as err:
+        raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}")) from None
+    if b"\x00" in raw:
+        raise UserError(Problem(src, "", "binary data, not a YAML or JSON text file"))
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise UserError(Problem(src, f"byte {err.start}", "not UTF-8 text (binary file?)")) from None
+    if path.suffix.lower() == ".json":
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as err:
+            raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
+        what = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise UserError(Problem(src, where, f"invalid YAML: {what}")) from None
+
+
+# -- structure ----------------------------------------------------------------
+_TOP_KEYS = ("name", "map", "agents")
+_MAP_KEYS = ("size", "obstacles")
+_AGENT_KEYS = ("name", "start", "goal")
+_OBSTACLE_KINDS = {"circle": ("center", "radius"), "rectangle": ("center", "size", "yaw"), "polygon": ()}
+
+
+class _Parser:
+    """Walks the document, collecting a Problem for everything wrong instead of stopping."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.problems: list[Problem] = []
+
+    def bad(self, where: str, what: str, fix: str | None = None) -> None:
+        self.problems.append(Problem(self.source, where, what, fix))
+
+    # generic checks --------------------------------------------------------
+    def mapping(self, d: Any, where: str, allowed: Sequence[str], required: Sequence[str]) -> dict | None:
+        if not isinstance(d, dict):
+            self.bad(where or "top level", f"expected a mapping with keys {list(allowed)}, got {_kind(d)}")
+            return None
+        for k in d:
+            if k not in allowed:
+                close = difflib.get_close_matches(str(k), allowed, n=1)
+                self.bad(_join(where, str(k)), f"unknown key {k!r}",
+                         f"did you mean {close[0]!r}?" if close else f"allowed keys: {', '.join(allowed)}")
+        for k in required:
+            if k not in d:
+                self.bad(_join(where, k) if where else k, f"missing key {k!r}")
+        return d
+
+    def number(self, v: Any, where: str, positive: bool = False) -> float | None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.bad(where, f"expected a number, got {_kind(v)}")
+            return None
+        v = float(v)
+        if not math.isfinite(v):
+            self.bad(where, f"must be a finite number, got {v}")
+            return None
+        if positive and v <= 0:
+            self.bad(where, f"must be positive, got {v:g}", f"use a size > 0")
+            return None
+        return v
+
+    def vector(self, v: Any, where: str, n: int, what: str, positive: bool = False) -> tuple[float, ...] | None:
+        if not isinstance(v, (list, tuple)):
+            self.bad(where, f"expected {what} (a list of {n} numbers), got {_kind(v)}")
+            return None
+        if len(v) != n:
+            self.bad(where, f"expected {what} (a list of {n} numbers), got {len(v)} items")
+            return None
+        out = [self.number(c, f"{where}[{i}]", positive) for i, c in enumerate(v)]
+        return None if any(c is None for c in out) else tuple(out)  # type: ignore[arg-type]
+
+    # the schema --------------------------------------------------------------
+    def scenario(self, d: Any, default_name: str) -> Scenario | None:
+        if d is None:
+            self.bad("", "empty document", "see the scenario schema in README.md")
+            return None
+        top = self.mapping(d, "", _TOP_KEYS, ("map", "agents"))
+        if top is None:
+            return None
+        name = top.get("name", default_name)
+        if not isinstance(name, str) or not name:
+            self.bad("name", f"expected a non-empty string, got {_kind(name)}")
+        mp = self.map(top["map"]) if "map" in top else None
+        agents = self.agents(top["agents"]) if "agents" in top else None
+        if self.problems or mp is None or agents is None:
+            return None
+        return Scenario(name, mp, agents, self.source)
+
+    def map(self, d: Any) -> MapSpec | None:
+        m = self.mapping(d, "map", _MAP_KEYS, ("size",))
+        if m is None:
+            return None
+        size = self.vector(m["size"], "map.size", 2, "[width, height]", positive=True) if "size" in m else None
+        obstacles: list[Obstacle] = []
+        obs = m.get("obstacles", [])
+        if obs is None:
+            obs = []
+        if not isinstance(obs, list):
+            self.bad("map.obstacles", f"expected a list of obstacles, got {_kind(obs)}")
+        else:
+            for i, o in enumerate(obs):
+                ob = self.obstacle(o, f"map.obstacles[{i}]")
+                if ob is not None:
+                    obstacles.append(ob)
+        if size is None:
+            return None
+        return MapSpec(size[0], size[1], tuple(obstacles))
+
+    def obstacle(self, d: Any, where: str) -> Obstacle | None:
+        kinds = list(_OBSTACLE_KINDS)
+        if not isinstance(d, dict) or len(d) != 1:
+            self.bad(where, f"expected a mapping with exactly one of the keys {kinds}, got "
+                     + (f"keys {list(d)}" if isinstance(d, dict) else _kind(d)),
+                     "e.g. {circle: {center: [50, 60], radius: 5}}")
+            return None
+        (kind, body), = d.items()
+        w = f"{where}.{kind}"
+        if kind not in _OBSTACLE_KINDS:
+            close = difflib.get_close_matches(str(kind), kinds, n=1)
+            self.bad(w, f"unknown obstacle kind {kind!r}", f"did you mean {close[0]!r}?" if close
+                     else f"use one of {kinds}")
+            return None
+        if kind == "polygon":
+            return self.polygon(body, w)
+        required = ("center", "radius") if kind == "circle" else ("center", "size")
+        m = self.mapping(body, w, _OBSTACLE_KINDS[kind], required)
+        if m is None or any(k not in m for k in required):
+            return None
+        center = self.vector(m["center"], f"{w}.center", 2, "[x, y]")
+        if kind == "circle":
+            r = self.number(m["radius"], f"{w}.radius", positive=True)
+            return None if center is None or r is None else Circle(center, r)  # type: ignore[arg-type]
+        size = self.vector(m["size"], f"{w}.size", 2, "[length, width]", positive=True)
+        yaw = self.number(m.get("yaw", 0.0), f"{w}.yaw")
+        if center is None or size is None or yaw is None:
+            return None
+        return Rectangle(center, size, yaw)  # type: ignore[arg-type]
+
+    def polygon(self, body: Any, where: str) -> Polygon | None:
+        if not isinstance(body, list) or len(body) < 3:
+            self.bad(where, "expected a list of at least 3 vertices [x, y], got "
+                     + (f"{len(body)} items" if isinstance(body, list) else _kind(body)))
+            return None
+        verts = [self.vector(v, f"{where}[{i}]", 2, "a vertex [x, y]") for i, v in enumerate(body)]
+        if any(v is None for v in verts):
+            return None
+        from statespaces import geometry
+
+        arr = np.asarray(verts, dtype=float)
+        if abs(geometry.polygon_area(arr)) < 1e-9:
+            self.bad(where, "polygon has no area (collinear or repeated vertices)")
+            return None
+        if not _is_simple(arr):
+            self.bad(where, "polygon edges cross each other", "list the vertices in order around the outline")
+            return None
+        return Polygon(tuple(tuple(v) for v in verts))  # type: ignore[arg-type]
+
+    def agents(self, d: Any) -> list[AgentSpec] | None:
+        if not isinstance(d, list) or not d:
+            self.bad("agents", "expected a non-empty list of agents, got "
+                     + ("an empty list" if isinstance(d, list) else _kind(d)))
+            return None
+        out: list[AgentSpec] = []
+        seen: dict[str, int] = {}
+        for i, a in enumerate(d):
+            w = f"agents[{i}]"
+            m = self.mapping(a, w, _AGENT_KEYS, ("start", "goal"))
+            if m is None:
+                continue
+            name = m.get("name", f"agent{i}")
+            if isinstance(name, (int, float)) and not isinstance(name, bool):
+                name = str(name)
+            if not isinstance(name, str) or not name:
+                self.bad(f"{w}.name", f"expected a non-empty string, got {_kind(name)}")
+                continue
+            if name in seen:
+                self.bad(f"{w}.name", f"duplicate agent name {name!r} (also agents[{seen[name]}])",
+                         "give every agent its own name")
+            seen.setdefault(name, i)
+            poses = [self.vector(m[k], f"{w}.{k}", 3, "[x, y, theta]") if k in m else None for k in ("start", "goal")]
+            if poses[0] is not None and poses[1] is not None:
+                out.append(AgentSpec(name, poses[0], poses[1]))  # type: ignore[arg-type]
+        return out
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _kind(v: Any) -> str:
+    if v is None:
+        return "nothing (null)"
+    if isinstance(v, bool):
+        return f"a boolean ({v})"
+    if isinstance(v, str):
+        return f"a string ({v[:30]!r})"
+    if isinstance(v, (int, float)):
+        return f"a number ({v})"
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return f"a list of {len(v)} items"
+    return type(v).__name__
+
+
+def _is_simple(v: np.ndarray) -> bool:
+    """No two non-adjacent edges of the closed polygon intersect."""
+    n = len(v)
+    edges = [(v[i], v[(i + 1) % n]) for i in range(n)]
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue
+            (p1, p2), (q1, q2) = edges[i], edges[j]
+            d1, d2 = cross(q1, q2, p1), cross(q1, q2, p2)
+            d3, d4 = cross(p1, p2, q1), cross(p1, p2, q2)
+            if d1 * d2 <= 0 and d3 * d4 <= 0:
+                return False
+    return True
+
+
+# -- geometry -------------------------------------------------------------------
+def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS) -> list[Problem]:
+    """Exact bodies at rest (straight) at every start and goal: inside the map, clear of
+    obstacles, and not overlapping another agent's start (resp. goal)."""
+    from ompl_mamp import validate as exact
+
+    world = exact.World(scenario.map, params)
+    src = scenario.source
+    problems: list[Problem] = []
+    for key in ("start", "goal"):
+        states = [rest_state(*getattr(a, key)) for a in scenario.agents]
+        for i, (a, x) in enumerate(zip(scenario.agents, states)):
+            where = f"agents[{i}].{key}"
+            out = world.outside(x[None])[0]
+            if out > exact.GEOMETRY_TOL:
+                problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} {_fmt_pose(getattr(a, key))}"
+                                        f" sticks {out:.3g} m out of the map [0, {scenario.map.width:g}] x "
+                                        f"[0, {scenario.map.height:g}]",
+                                        "move it inwards (the truck front is ~20 m ahead of the trailer axle)"))
+            for k, depth in world.obstacle_hits(x):
+                problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} hits "
+                                        f"map.obstacles[{k}] (depth {depth:.3g} m)", "move the pose or the obstacle"))
+        for i in range(len(states)):
+            for j in range(i + 1, len(states)):
+                depth = world.vehicle_overlap(states[i], states[j])
+                if depth is not None:
+                    a, b = scenario.agents[i], scenario.agents[j]
+                    problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
+                                            f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
+                                            "move one of them apart"))
+    return problems

@@ -1,0 +1,421 @@
+"""Exact, independent check of a plan (one step of a solution) against its scenario.
+
+Nothing here trusts the planner: every ZOH interval is re-integrated with a fine RK4, the
+cost integral is recomputed, bounds are checked at the samples and inside the intervals,
+and the exact vehicle bodies (FCL boxes) are checked against the obstacles, the map's
+border and every other agent on a fine common time grid. States between samples come from
+re-integrating the held control from the last sample (never from interpolation); an agent
+stays parked at its last state after its last sample until every agent is done.
+
+Speed: numpy batches for integration, the border and the covering-disc prefilter; FCL only
+for the few body pairs whose discs overlap.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from statespaces import geometry
+from statespaces.tractor_trailer import (DEFAULT_PARAMS, IX, NU, NX, STATE_NAMES, VehicleParams, dynamics,
+                                         rest_state, running_cost, wrap_angle)
+
+#: Start/goal: largest distance (m) of the trailer axle from the scenario pose.
+POSE_TOL = 1e-3
+#: Start/goal: largest error of theta3 (rad) and of the other components (0 at rest, straight).
+REST_TOL = 1e-3
+#: Re-integration: largest gap (m) between the integrated end of an interval and the next sample...
+RESIDUAL_POS_TOL = 1e-3
+#: ...and largest gap of any other component (rad, m/s, ...).
+RESIDUAL_TOL = 1e-3
+#: Bounds: allowed excess at the samples and (looser: the OCPs bound only their nodes) inside intervals.
+STATE_BOUND_TOL = 1e-4
+INTERVAL_BOUND_TOL = 1e-3
+CONTROL_BOUND_TOL = 1e-6
+#: Reported costs against the re-computed integral of l (relative, with an absolute floor of 1).
+COST_REL_TOL = 1e-3
+#: Collision time grid (s) and largest RK4 step (s) of the re-integration.
+CHECK_DT = 0.05
+RK4_MAX_STEP = 0.01
+#: Overlaps (m) up to this depth count as touching, not as a collision.
+GEOMETRY_TOL = 1e-6
+TIME_TOL = 1e-9
+
+_ANGLE = IX["theta3"]
+_POS = [IX["x3"], IX["y3"]]
+_OTHER = [i for i in range(NX) if i not in (*_POS, _ANGLE)]
+
+
+@dataclass(frozen=True)
+class Violation:
+    kind: str  # start, goal, time, dynamics, state_bound, control_bound, cost, total_cost, map_border, obstacle, collision, ...
+    agent: str | None
+    time: float
+    amount: float
+    detail: str
+
+    def __str__(self) -> str:
+        who = f"agent {self.agent}" if self.agent else "plan"
+        return f"{self.kind}: {who} at t={self.time:.3f} s: {self.detail} (amount {self.amount:.3g})"
+
+
+@dataclass
+class ValidationReport:
+    violations: list[Violation] = field(default_factory=list)
+    max_residual: float = 0.0  # worst re-integration gap over all intervals and components
+    costs: dict[str, float] = field(default_factory=dict)  # re-computed per-agent costs
+    grid_points: int = 0
+    time_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def kinds(self) -> set[str]:
+        return {v.kind for v in self.violations}
+
+    def summary(self) -> str:
+        head = "valid" if self.ok else f"INVALID: {len(self.violations)} violation(s)"
+        return (f"{head}; {len(self.costs)} agents, re-computed cost {sum(self.costs.values()):.4f}, "
+                f"max re-integration residual {self.max_residual:.3g}, {self.grid_points} common times checked, "
+                f"{self.time_s:.2f} s")
+
+
+# -- integration --------------------------------------------------------------------
+def integrate(x: np.ndarray, u: np.ndarray, tau: np.ndarray, p: VehicleParams, steps: int,
+              keep: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """RK4 of each row x[i] under the held control u[i] for time tau[i] in ``steps`` equal steps.
+
+    Returns (end states, cost integrals, intermediate states (N, steps, 9) if keep)."""
+    x = np.array(x, dtype=float)
+    h = np.asarray(tau, dtype=float) / steps
+    hc = h[:, None]
+    cost = np.zeros(len(x))
+    mids = np.empty((len(x), steps, NX)) if keep else None
+    for s in range(steps):
+        k1, c1 = dynamics(x, u, p), running_cost(x, u, p)
+        x2 = x + 0.5 * hc * k1
+        k2, c2 = dynamics(x2, u, p), running_cost(x2, u, p)
+        x3 = x + 0.5 * hc * k2
+        k3, c3 = dynamics(x3, u, p), running_cost(x3, u, p)
+        x4 = x + hc * k3
+        k4, c4 = dynamics(x4, u, p), running_cost(x4, u, p)
+        x = x + hc / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        cost = cost + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+        if mids is not None:
+            mids[:, s] = x
+    return x, cost, mids
+
+
+@dataclass
+class FineTrajectory:
+    """One agent re-integrated from every sample with RK4 steps of at most RK4_MAX_STEP.
+
+    Point j is the re-integrated state at time t[j] under the held control u[j]; the first
+    point of every interval is the sample itself (re-integration restarts there)."""
+
+    t: np.ndarray  # (M,)
+    x: np.ndarray  # (M, 9)
+    u: np.ndarray  # (M, 2)
+    ends: np.ndarray  # (n-1, 9) re-integrated end of every interval
+    costs: np.ndarray  # (n-1,) integral of l over every interval
+    t_last: float
+    x_last: np.ndarray
+
+    @classmethod
+    def build(cls, t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> "FineTrajectory":
+        dt = np.diff(t)
+        n = np.maximum(1, np.ceil(dt / RK4_MAX_STEP - 1e-9)).astype(int)
+        off = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(int)
+        m = int(n.sum())
+        ft, fx, fu = np.empty(m), np.empty((m, NX)), np.repeat(u, n, axis=0)
+        ends, costs = np.empty((len(dt), NX)), np.empty(len(dt))
+        for steps in np.unique(n):
+            sel = np.flatnonzero(n == steps)
+            ends[sel], costs[sel], mids = integrate(x[sel], u[sel], dt[sel], p, int(steps), keep=True)
+            pos = off[sel][:, None] + np.arange(steps)[None]
+            ft[pos] = t[sel][:, None] + np.arange(steps)[None] * (dt[sel] / steps)[:, None]
+            fx[pos] = np.concatenate([x[sel][:, None], mids[:, :-1]], axis=1)
+        return cls(ft, fx, fu, ends, costs, float(t[-1]), x[-1].copy())
+
+    def states_at(self, times: np.ndarray, p: VehicleParams) -> np.ndarray:
+        """States at ``times``: one short RK4 step from the last fine point; parked after the end."""
+        times = np.asarray(times, float)
+        out = np.repeat(self.x_last[None], len(times), axis=0)
+        inside = times < self.t_last
+        if len(self.t) and inside.any():
+            j = np.clip(np.searchsorted(self.t, times[inside], side="right") - 1, 0, len(self.t) - 1)
+            out[inside] = integrate(self.x[j], self.u[j], times[inside] - self.t[j], p, 1)[0]
+        return out
+
+
+def state_error(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(position distance, worst other-component error with theta3 wrapped) per row."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    pos = np.hypot(d[..., 0], d[..., 1])
+    ang = np.abs(wrap_angle(d[..., _ANGLE]))
+    other = np.max(np.abs(d[..., _OTHER]), axis=-1)
+    return pos, np.maximum(ang, other)
+
+
+# -- exact geometry -----------------------------------------------------------------
+def _bounding_circle(ob) -> tuple[np.ndarray, float]:
+    pts = np.asarray(ob.outline(), float)
+    if hasattr(ob, "radius"):
+        return np.asarray(ob.center, float), float(ob.radius)
+    c = pts.mean(axis=0)
+    return c, float(np.max(np.hypot(*(pts - c).T)))
+
+
+def _depth(a, b) -> float | None:
+    """Penetration depth of two FCL objects, None when they do not collide (or only touch)."""
+    import fcl
+
+    req = fcl.CollisionRequest(num_max_contacts=4, enable_contact=True)
+    res = fcl.CollisionResult()
+    if not fcl.collide(a, b, req, res):
+        return None
+    depth = max((c.penetration_depth for c in res.contacts), default=0.0)
+    return depth if depth > GEOMETRY_TOL else None
+
+
+class World:
+    """A map's exact geometry: border, obstacles (FCL), and two FCL vehicles for pair queries."""
+
+    def __init__(self, map_spec, p: VehicleParams = DEFAULT_PARAMS):
+        self.map = map_spec
+        self.p = p
+        self.discs = geometry.disc_cover(p)
+        self.obstacles = list(map_spec.obstacles)
+        self.obstacle_objects = [ob.fcl_objects() for ob in self.obstacles]
+        circles = [_bounding_circle(ob) for ob in self.obstacles]
+        self.ob_center = np.array([c for c, _ in circles]).reshape(-1, 2)
+        self.ob_radius = np.array([r for _, r in circles])
+        self._va = geometry.VehicleFCL(p)
+        self._vb = geometry.VehicleFCL(p)
+
+    def outside(self, states: np.ndarray) -> np.ndarray:
+        """How far (m) each state's bodies stick out of [0, W] x [0, H]; <= 0 inside (exact: convex)."""
+        c = geometry.rectangle_corners(np.asarray(states, float), self.p).reshape(len(states), -1, 2)
+        ex = np.maximum(-c[..., 0], c[..., 0] - self.map.width)
+        ey = np.maximum(-c[..., 1], c[..., 1] - self.map.height)
+        return np.max(np.maximum(ex, ey), axis=-1)
+
+    def obstacle_candidates(self, states: np.ndarray) -> list[tuple[int, int]]:
+        """(state index, obstacle index) pairs whose covering discs reach the obstacle's bounding circle."""
+        if not self.obstacles:
+            return []
+        cen = self.discs.centers(np.asarray(states, float), self.p)  # (N, D, 2)
+        d = np.linalg.norm(cen[:, :, None, :] - self.ob_center[None, None], axis=-1)  # (N, D, K)
+        near = (d <= self.discs.radius[None, :, None] + self.ob_radius[None, None] + 1e-9).any(axis=1)
+        return [(int(n), int(k)) for n, k in zip(*np.nonzero(near))]
+
+    def obstacle_depth(self, x: np.ndarray, k: int) -> float | None:
+        best = None
+        for body in self._va.set_state(x):
+            for piece in self.obstacle_objects[k]:
+                dep = _depth(body, piece)
+                if dep is not None and (best is None or dep > best):
+                    best = dep
+        return best
+
+    def obstacle_hits(self, x: np.ndarray) -> list[tuple[int, float]]:
+        """(obstacle index, depth) for every obstacle the vehicle in state x overlaps."""
+        out = []
+        for _, k in self.obstacle_candidates(np.asarray(x, float)[None]):
+            dep = self.obstacle_depth(x, k)
+            if dep is not None:
+                out.append((k, dep))
+        return out
+
+    def pair_candidates(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Indices of rows where some disc of vehicle a overlaps some disc of vehicle b."""
+        xa, xb = np.asarray(xa, float), np.asarray(xb, float)
+        # whole-vehicle prefilter: circles about the trailer axles that contain every body
+        gap = np.hypot(xa[:, 0] - xb[:, 0], xa[:, 1] - xb[:, 1])
+        coarse = np.flatnonzero(gap <= 2 * self.vehicle_radius)
+        if len(coarse) == 0:
+            return coarse
+        ca = self.discs.centers(xa[coarse], self.p)
+        cb = self.discs.centers(xb[coarse], self.p)
+        d = np.linalg.norm(ca[:, :, None] - cb[:, None], axis=-1)
+        rr = self.discs.radius[:, None] + self.discs.radius[None, :]
+        return coarse[(d <= rr + 1e-9).any(axis=(1, 2))]
+
+    @property
+    def vehicle_radius(self) -> float:
+        """Radius about the trailer axle of a circle holding every body in every joint configuration."""
+        p = self.p
+        ext = max(math.hypot(max(abs(r.rear), abs(r.front)), r.width / 2) for r in (p.trailer, p.dolly, p.truck))
+        return p.L3 + p.L2 + p.M1 + ext
+
+    def vehicle_overlap(self, xa: np.ndarray, xb: np.ndarray) -> float | None:
+        """Deepest overlap (m) between the bodies of two vehicles, None when clear."""
+        best = None
+        for a in self._va.set_state(xa):
+            for b in self._vb.set_state(xb):
+                dep = _depth(a, b)
+                if dep is not None and (best is None or dep > best):
+                    best = dep
+        return best
+
+
+# -- the check ----------------------------------------------------------------------
+def _runs(times: np.ndarray, idx: np.ndarray, amounts: np.ndarray, kind: str, agent: str, what: str
+          ) -> list[Violation]:
+    """Merge consecutive grid indices into one violation each: first time, worst amount."""
+    out = []
+    if len(idx) == 0:
+        return out
+    order = np.argsort(idx)
+    idx, amounts = idx[order], amounts[order]
+    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
+    for seg_i, seg_a in zip(np.split(idx, breaks), np.split(amounts, breaks)):
+        w = int(np.argmax(seg_a))
+        t0, t1, tw = times[seg_i[0]], times[seg_i[-1]], times[seg_i[w]]
+        span = f"at t={t0:.3f} s" if len(seg_i) == 1 else f"from t={t0:.3f} to {t1:.3f} s, worst at {tw:.3f} s"
+        out.append(Violation(kind, agent, float(t0), float(seg_a[w]), f"{what} {span}"))
+    return out
+
+
+def _bounds(kind: str, agent: str, values: np.ndarray, times: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            names: Sequence[str], tol: float, where: str) -> list[Violation]:
+    out = []
+    excess = np.maximum(values - hi, lo - values)  # (N, C)
+    for c in range(values.shape[1]):
+        bad = np.flatnonzero(excess[:, c] > tol)
+        if len(bad):
+            w = bad[np.argmax(excess[bad, c])]
+            out.append(Violation(kind, agent, float(times[w]), float(excess[w, c]),
+                                 f"{names[c]} = {values[w, c]:.6g} exceeds its bound {hi[c]:g} {where} "
+                                 f"({len(bad)} point(s))"))
+    return out
+
+
+def _agent_checks(name: str, spec, traj, p: VehicleParams, rep: ValidationReport) -> FineTrajectory | None:
+    """Everything about one agent alone except geometry; None when its data is unusable."""
+    v = rep.violations
+    t, x, u = traj.t, traj.x, traj.u
+    if x.ndim != 2 or x.shape[1] != NX or u.shape != (max(len(t) - 1, 0), NU) or len(t) == 0:
+        v.append(Violation("format", name, 0.0, 0.0, f"shapes t {t.shape}, x {x.shape}, u {u.shape}: "
+                           f"need (n,), (n, {NX}), (n-1, {NU})"))
+        return None
+    if not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(u).all() and math.isfinite(traj.cost)):
+        v.append(Violation("format", name, 0.0, 0.0, "non-finite numbers in t, x, u or cost"))
+        return None
+    if abs(t[0]) > TIME_TOL:
+        v.append(Violation("time", name, float(t[0]), abs(float(t[0])), "the trajectory must start at t = 0"))
+    dt = np.diff(t)
+    if (dt <= 0).any():
+        k = int(np.argmin(dt))
+        v.append(Violation("time", name, float(t[k]), float(-dt[k]),
+                           f"t not strictly increasing ({int((dt <= 0).sum())} interval(s), e.g. t[{k}] = {t[k]:.6g}, "
+                           f"t[{k + 1}] = {t[k + 1]:.6g})"))
+        return None
+    for key, row, when in (("start", 0, float(t[0])), ("goal", -1, float(t[-1]))):
+        want = rest_state(*getattr(spec, key))
+        pos, other = state_error(x[row], want)
+        if pos > POSE_TOL or other > REST_TOL:
+            comp = int(np.argmax(np.abs(np.where(np.arange(NX) == _ANGLE, wrap_angle(x[row] - want), x[row] - want))
+                                 * (np.arange(NX) >= 2)))
+            v.append(Violation(key, name, when, float(max(pos, other)),
+                               f"state {np.round(x[row], 4).tolist()} is not the {key} at rest "
+                               f"{list(getattr(spec, key))} (axle off by {pos:.3g} m, worst other: "
+                               f"{STATE_NAMES[comp]} off by {abs(x[row] - want)[comp] if comp != _ANGLE else abs(wrap_angle(x[row] - want)[comp]):.3g})"))
+    lo, hi = p.state_bounds()
+    v.extend(_bounds("state_bound", name, x, t, lo, hi, STATE_NAMES, STATE_BOUND_TOL, "at a sample"))
+    ulo, uhi = p.control_bounds()
+    if len(u):
+        from statespaces.tractor_trailer import CONTROL_NAMES
+
+        v.extend(_bounds("control_bound", name, u, t[:-1], ulo, uhi, CONTROL_NAMES, CONTROL_BOUND_TOL, "on an interval"))
+    fine = FineTrajectory.build(t, x, u, p)
+    cost = float(fine.costs.sum())
+    if len(u):
+        pos, other = state_error(fine.ends, x[1:])
+        res = np.maximum(pos, other)
+        rep.max_residual = max(rep.max_residual, float(res.max()))
+        bad = np.flatnonzero((pos > RESIDUAL_POS_TOL) | (other > RESIDUAL_TOL))
+        for k in bad[:5]:
+            v.append(Violation("dynamics", name, float(t[k]), float(res[k]),
+                               f"re-integrating u[{k}] over [{t[k]:.3f}, {t[k + 1]:.3f}] s misses x[{k + 1}] by "
+                               f"{pos[k]:.3g} m (other components {other[k]:.3g})"))
+        if len(bad) > 5:
+            v.append(Violation("dynamics", name, float(t[bad[5]]), float(res[bad[5:]].max()),
+                               f"... and {len(bad) - 5} more intervals"))
+        v.extend(_bounds("state_bound", name, fine.x, fine.t, lo, hi, STATE_NAMES, INTERVAL_BOUND_TOL,
+                         "inside an interval"))
+    rep.costs[name] = cost
+    if abs(traj.cost - cost) > COST_REL_TOL * max(1.0, abs(cost)):
+        v.append(Violation("cost", name, float(t[-1]), abs(traj.cost - cost),
+                           f"reported cost {traj.cost:.6g} but the integral of l is {cost:.6g}"))
+    return fine
+
+
+def validate(scenario, step, params: VehicleParams = DEFAULT_PARAMS, check_dt: float = CHECK_DT) -> ValidationReport:
+    """Check one step (StepResult) of a plan for ``scenario``; see the module docstring."""
+    t_start = _time.perf_counter()
+    rep = ValidationReport()
+    v = rep.violations
+    if step.status != "solved":
+        v.append(Violation("status", None, 0.0, 0.0, f"step status is {step.status!r}, not 'solved'"
+                           + (f": {step.message}" if step.message else "")))
+        rep.time_s = _time.perf_counter() - t_start
+        return rep
+    specs = {a.name: a for a in scenario.agents}
+    for name in step.agents:
+        if name not in specs:
+            v.append(Violation("unknown_agent", name, 0.0, 0.0, "agent is not in the scenario"))
+    usable: dict[str, Any] = {}
+    for name, spec in specs.items():
+        traj = step.agents.get(name)
+        if traj is None:
+            v.append(Violation("missing_agent", name, 0.0, 0.0, "the plan has no trajectory for this agent"))
+            continue
+        fine = _agent_checks(name, spec, traj, params, rep)
+        if fine is not None:
+            usable[name] = fine
+    if step.cost is not None and len(usable) == len(specs):
+        total = sum(rep.costs.values())
+        if not math.isfinite(step.cost) or abs(step.cost - total) > COST_REL_TOL * max(1.0, abs(total)):
+            v.append(Violation("total_cost", None, 0.0, abs(step.cost - total),
+                               f"reported total cost {step.cost:.6g} but the agents' integrals of l sum to {total:.6g}"))
+    if usable:
+        _geometry_checks(scenario, usable, [step.agents[n].t for n in usable], params, check_dt, rep)
+    rep.time_s = _time.perf_counter() - t_start
+    return rep
+
+
+def _geometry_checks(scenario, trajs: dict[str, FineTrajectory], samples: list[np.ndarray], p: VehicleParams,
+                     check_dt: float, rep: ValidationReport) -> None:
+    world = World(scenario.map, p)
+    t_end = max(tr.t_last for tr in trajs.values())
+    grid = np.unique(np.concatenate([np.arange(0.0, t_end, check_dt), [t_end], *samples]))
+    rep.grid_points = len(grid)
+    states = {n: tr.states_at(grid, p) for n, tr in trajs.items()}
+    v = rep.violations
+    for name, xs in states.items():
+        out = world.outside(xs)
+        bad = np.flatnonzero(out > GEOMETRY_TOL)
+        v.extend(_runs(grid, bad, out[bad], "map_border", name, "a body leaves the map"))
+        hits: dict[int, list[tuple[int, float]]] = {}
+        for n, k in world.obstacle_candidates(xs):
+            dep = world.obstacle_depth(xs[n], k)
+            if dep is not None:
+                hits.setdefault(k, []).append((n, dep))
+        for k, lst in sorted(hits.items()):
+            idx = np.array([n for n, _ in lst])
+            v.extend(_runs(grid, idx, np.array([d for _, d in lst]), "obstacle", name, f"hits map.obstacles[{k}]"))
+    names = list(states)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            a, b = names[i], names[j]
+            cand = world.pair_candidates(states[a], states[b])
+            lst = [(n, dep) for n in cand if (dep := world.vehicle_overlap(states[a][n], states[b][n])) is not None]
+            if lst:
+                v.extend(_runs(grid, np.array([n for n, _ in lst]), np.array([d for _, d in lst]), "collision",
+                               f"{a}/{b}", f"bodies of {a} and {b} overlap"))
