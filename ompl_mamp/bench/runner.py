@@ -1,0 +1,174 @@
+"""One benchmark run, in-process: plan one instance with one planner configuration and turn
+the outcome into ``runs`` rows (ompl_mamp.bench.db.RUN_COLUMNS). worker.py calls this in a
+fresh process; nothing here knows about processes or databases."""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from typing import Any
+
+from ompl_mamp.bench.db import CRASH, EXACT, INFEASIBLE, TIMEOUT
+
+Row = dict[str, Any]
+_STEP_STATUS = {"solved": EXACT, "timeout": TIMEOUT, "infeasible": INFEASIBLE, "error": CRASH, "crash": CRASH}
+
+
+def kill_after(task: dict[str, Any]) -> float:
+    """Seconds after which the run's process is killed: its planning budget plus the grace."""
+    if task["multi"] is None:
+        budget = task["agents"] * task["time_limit"]
+    else:
+        budget = task["time_limit"] + (task["improve_time_limit"] if task["improve"] else 0.0)
+    return budget + task["grace"]
+
+
+def base_row(task: dict[str, Any]) -> Row:
+    return {"instance": task["instance"], "agents": task["agents"], "obstacles": bool(task["obstacles"]),
+            "approximate_solution": False}
+
+
+def crash_rows(task: dict[str, Any], message: str, exitcode: int | None = None) -> list[Row]:
+    """The run died (exception, signal, killed at its deadline): one row with status Crash."""
+    row = base_row(task)
+    row.update(status=CRASH, solved=False, step1_success=False, step1_status="crash",
+               step2_success=False if task.get("improve") else None,
+               step2_status="crash" if task.get("improve") else None, message=message[-2000:], exitcode=exitcode)
+    if task["multi"] is None:
+        row["agents"] = 1
+    return [row]
+
+
+def run_task(task: dict[str, Any]) -> list[Row]:
+    """Run ``task`` (see sweep.make_task): single-agent mode yields one row per agent."""
+    from ompl_mamp.scenario import Scenario
+
+    scenario = Scenario.load(task["path"])
+    if task["multi"] is None:
+        return _run_single(task, scenario)
+    return [_run_multi(task, scenario)]
+
+
+# -- multi-agent ----------------------------------------------------------------------
+def _run_multi(task: dict[str, Any], scenario) -> Row:
+    from ompl_mamp.api import plan
+
+    sol = plan(scenario, multi=task["multi"], single=task["single"], improve=task["improve"],
+               time_limit=task["time_limit"], improve_time_limit=task["improve_time_limit"])
+    row = base_row(task)
+    messages = []
+    s1 = sol.initial
+    ok1 = s1 is not None and s1.status == "solved"
+    row.update(step1_status=s1.status if s1 else "error", step1_success=ok1, t1=s1.time_s if s1 else None,
+               J1=s1.cost if ok1 else None, expansions=_expansions(s1))
+    if s1 is not None and s1.message:
+        messages.append(f"step 1: {s1.message}")
+    if ok1:
+        row["valid1"], msg = _validate(scenario, s1)
+        if msg:
+            messages.append(f"step 1 invalid: {msg}")
+    s2 = sol.improved
+    if task["improve"]:
+        ok2 = s2 is not None and s2.status == "solved"
+        row.update(step2_status=s2.status if s2 else "skipped", step2_success=ok2,
+                   t2=s2.time_s if s2 else None, J2=s2.cost if ok2 else None)
+        if s2 is not None and s2.message:
+            messages.append(f"step 2: {s2.message}")
+        if ok2:
+            row["valid2"], msg = _validate(scenario, s2)
+            if msg:
+                messages.append(f"step 2 invalid: {msg}")
+    ok2 = bool(row.get("step2_success"))
+    row.update(status=_STEP_STATUS.get(row["step1_status"], CRASH), solved=ok1,
+               time=(row.get("t1") or 0.0) + (row.get("t2") or 0.0),
+               best_cost=row["J2"] if ok2 else row.get("J1"),
+               valid=row["valid2"] if ok2 else row.get("valid1"),
+               message="; ".join(messages) or None)
+    return row
+
+
+def _expansions(step) -> int | None:
+    if step is None:
+        return None
+    for key in ("expansions", "low_level_expansions", "total_expansions"):
+        if key in step.stats:
+            return int(step.stats[key])
+    return None
+
+
+def _validate(scenario, step) -> tuple[bool, str | None]:
+    from ompl_mamp.validate import validate
+
+    rep = validate(scenario, step)
+    return rep.ok, None if rep.ok else f"{len(rep.violations)} violation(s), first: {rep.violations[0]}"
+
+
+# -- single-agent (paper Table I) --------------------------------------------------------
+def plan_alone(map_spec, start, goal, single: str, time_limit: float, planner=None, name: str = "a0"):
+    """Plan one agent alone on ``map_spec`` with the single-agent planner ``single``.
+    Returns (PlanResult, planner); pass the planner back in to reuse it on the same map."""
+    from ompl_mamp.scenario import AgentSpec, Scenario
+    from ompl_mamp.single import make_planner
+    from ompl_mamp.single.base import PlanRequest
+
+    scenario = Scenario("alone", map_spec, [AgentSpec(name, tuple(start), tuple(goal))])
+    if planner is None:
+        planner = make_planner(single, scenario)
+    lattice = _lattice_of(planner)
+    request = PlanRequest(agent=name, start=_lattice_state(lattice, start), goal=_lattice_state(lattice, goal),
+                          deadline=time.monotonic() + time_limit)
+    t0 = time.perf_counter()
+    result = planner.plan(request)
+    if not result.time_s:
+        result.time_s = time.perf_counter() - t0
+    return result, planner
+
+
+def _lattice_of(planner):
+    for attr in ("lattice",):
+        if hasattr(planner, attr):
+            return getattr(planner, attr)
+    prims = getattr(planner, "primitives", None)
+    if prims is not None and hasattr(prims, "lattice"):
+        return prims.lattice
+    from primitives.lattice import Lattice
+
+    return Lattice()
+
+
+def _lattice_state(lattice, pose) -> tuple[int, int, int, int]:
+    ix, iy, ih = lattice.pose_index(*pose)
+    return (ix, iy, ih, lattice.zero_velocity_index)
+
+
+def _run_single(task: dict[str, Any], scenario) -> list[Row]:
+    from ompl_mamp.scenario import Scenario
+    from ompl_mamp.solution import StepResult
+
+    rows = []
+    planner = None
+    for spec in scenario.agents:
+        row = base_row(task)
+        row.update(agent=spec.name, agents=1)
+        try:
+            res, planner = plan_alone(scenario.map, spec.start, spec.goal, task["single"], task["time_limit"],
+                                      planner, spec.name)
+        except Exception as err:  # one agent's crash must not lose the others' rows
+            row.update(status=CRASH, solved=False, step1_success=False, step1_status="crash",
+                       message=f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=5)}"[-2000:])
+            rows.append(row)
+            continue
+        ok = res.status == "solved"
+        row.update(status=_STEP_STATUS.get(res.status, CRASH), solved=ok, step1_success=ok, step1_status=res.status,
+                   t1=res.time_s, time=res.time_s, J1=res.cost if ok and math.isfinite(res.cost) else None,
+                   best_cost=res.cost if ok and math.isfinite(res.cost) else None, expansions=res.expansions)
+        if ok:
+            alone = Scenario(f"{scenario.name}/{spec.name}", scenario.map, [spec])
+            step = StepResult("solved", res.time_s, res.cost, {spec.name: res.trajectory})
+            row["valid1"], msg = _validate(alone, step)
+            row["valid"] = row["valid1"]
+            if msg:
+                row["message"] = f"invalid: {msg}"
+        rows.append(row)
+    return rows
