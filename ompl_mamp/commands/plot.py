@@ -1,0 +1,59 @@
+"""`ompl-mamp plot SCENARIO [SOLUTION] --out FILE [--animate GIF] [--truck]`."""
+
+from __future__ import annotations
+
+import argparse
+
+from ompl_mamp.errors import Problem, UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("plot", help="draw a scenario and, optionally, a solution",
+                              description="Map, obstacles, vehicles at start (black) and goal (colour); with a "
+                                          "solution the trailer-axle paths: dashed step 1, solid step 2.")
+    p.add_argument("scenario", help="scenario file (YAML or JSON)")
+    p.add_argument("solution", nargs="?", help="solution file (JSON)")
+    p.add_argument("--out", required=True, help="picture file (.png, .pdf, .svg)")
+    p.add_argument("--animate", metavar="GIF", help="also write a GIF of the vehicles moving (needs SOLUTION)")
+    p.add_argument("--truck", action="store_true", help="also draw the truck's rear-axle paths (dotted)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_mamp import viz
+    from ompl_mamp.scenario import Scenario
+    from ompl_mamp.solution import load_solution
+    from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+
+    problems: list[Problem] = []
+    scenario = solution = None
+    try:
+        scenario = Scenario.load(args.scenario)
+    except UserError as err:
+        problems.extend(err.problems)
+    if args.solution:
+        try:
+            solution = load_solution(args.solution)
+        except UserError as err:
+            problems.extend(err.problems)
+    elif args.animate:
+        problems.append(Problem("", "", "--animate needs a SOLUTION", "pass the solution file after the scenario"))
+    if problems:
+        raise UserError(problems)
+    params = DEFAULT_PARAMS
+    if solution is not None and solution.vehicle:
+        try:
+            params = VehicleParams.from_dict(solution.vehicle)
+        except (TypeError, ValueError) as err:
+            raise UserError(Problem(args.solution, "vehicle", f"bad vehicle parameters: {err}")) from None
+    try:
+        out = viz.plot(scenario, solution, args.out, params, truck=args.truck)
+        print(f"wrote {out}")
+        if args.animate:
+            step = solution.best() or solution.initial
+            if step is None or not step.agents:
+                raise UserError(Problem(args.solution, "status", "the solution has no trajectories to animate"))
+            print(f"wrote {viz.animate(scenario, step, args.animate, params)}")
+    except (OSError, ValueError) as err:
+        raise UserError(Problem(str(args.out), "", f"cannot write the picture: {err}")) from None
+    return 0

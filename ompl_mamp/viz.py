@@ -1,0 +1,172 @@
+"""Pictures of scenarios and plans (matplotlib, headless Agg).
+
+The look follows the paper's example figure: obstacles grey, every vehicle's three bodies
+at its start (black outline) and its goal (agent colour), the semitrailer-axle paths dashed
+for step 1 (initial) and solid for step 2 (improved). ``animate`` writes a GIF of all
+vehicles moving, with states between samples re-integrated exactly as validate does.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from statespaces.geometry import body_poses, rectangle_corners
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
+
+#: Step styles: line style and alpha of the trailer-axle (and truck) paths.
+STEP_STYLES = {"initial": dict(ls="--", lw=1.2, alpha=0.9), "improved": dict(ls="-", lw=1.6, alpha=1.0)}
+
+
+def _pyplot():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() != "agg":
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def agent_colors(n: int) -> list:
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def draw_vehicle(ax, x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS, color: Any = "k", fill: bool = False,
+                 lw: float = 1.0, zorder: int = 3) -> list:
+    """The three bodies of one vehicle in state x as polygons; returns the patches."""
+    from matplotlib.patches import Polygon as MplPolygon
+
+    patches = []
+    for corners in rectangle_corners(np.asarray(x, float), p):
+        patch = MplPolygon(corners, closed=True, fill=fill, facecolor=color if fill else "none",
+                           edgecolor=color, alpha=0.45 if fill else 1.0, lw=lw, zorder=zorder)
+        ax.add_patch(patch)
+        patches.append(patch)
+    return patches
+
+
+def draw_scenario(ax, scenario, p: VehicleParams = DEFAULT_PARAMS, labels: bool = True) -> None:
+    """Map border, obstacles, starts (black) and goals (agent colour) with the agents' names."""
+    from matplotlib.patches import Polygon as MplPolygon, Rectangle as MplRect
+
+    W, H = scenario.map.width, scenario.map.height
+    ax.add_patch(MplRect((0, 0), W, H, fill=False, edgecolor="k", lw=1.5, zorder=1))
+    for ob in scenario.map.obstacles:
+        ax.add_patch(MplPolygon(ob.outline(), closed=True, facecolor="0.55", edgecolor="0.3", zorder=2))
+    for a, color in zip(scenario.agents, agent_colors(len(scenario.agents))):
+        xs, xg = rest_state(*a.start), rest_state(*a.goal)
+        draw_vehicle(ax, xs, p, "k", lw=1.0)
+        draw_vehicle(ax, xg, p, color, fill=True, lw=1.0)
+        if labels:
+            for x, txt in ((xs, a.name), (xg, a.name)):
+                ax.annotate(txt, (x[0], x[1]), fontsize=7, ha="center", va="center", zorder=6,
+                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+    ax.set_xlim(-0.02 * W, 1.02 * W)
+    ax.set_ylim(-0.02 * H, 1.02 * H)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def draw_step(ax, scenario, step, style: str, p: VehicleParams = DEFAULT_PARAMS, truck: bool = False) -> None:
+    """Trailer-axle path of every agent (and the truck's rear axle when ``truck``)."""
+    kw = STEP_STYLES[style]
+    for a, color in zip(scenario.agents, agent_colors(len(scenario.agents))):
+        traj = step.agents.get(a.name)
+        if traj is None:
+            continue
+        xs = _dense(traj, p)
+        ax.plot(xs[:, 0], xs[:, 1], color=color, zorder=4, **kw)
+        if truck:
+            tx, ty, _ = body_poses(xs, p)[2]
+            ax.plot(tx, ty, color=color, zorder=4, ls=":", lw=0.8, alpha=0.8)
+
+
+def _dense(traj, p: VehicleParams, dt: float = 0.25) -> np.ndarray:
+    """States every dt seconds along the re-integrated trajectory (smooth curves)."""
+    from ompl_mamp.validate import FineTrajectory
+
+    fine = FineTrajectory.build(traj.t, traj.x, traj.u, p)
+    times = np.unique(np.concatenate([np.arange(traj.t[0], traj.t[-1], dt), traj.t]))
+    return fine.states_at(times, p)
+
+
+def figure(scenario, solution=None, p: VehicleParams = DEFAULT_PARAMS, truck: bool = False, title: str | None = None):
+    """A matplotlib Figure of the scenario and, if given, both steps of the solution."""
+    plt = _pyplot()
+    W, H = scenario.map.width, scenario.map.height
+    side = 7.0
+    fig, ax = plt.subplots(figsize=(side * min(1.6, max(0.6, W / H)) + 0.8, side))
+    draw_scenario(ax, scenario, p)
+    parts = []
+    if solution is not None:
+        for name in ("initial", "improved"):
+            step = getattr(solution, name, None)
+            if step is not None and step.status == "solved" and step.agents:
+                draw_step(ax, scenario, step, name, p, truck)
+                parts.append(f"{'step 1' if name == 'initial' else 'step 2'} ({STEP_STYLES[name]['ls']}) "
+                             f"cost {step.cost:.1f}")
+    ax.set_title(title or (scenario.name + (": " + ", ".join(parts) if parts else "")), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams = DEFAULT_PARAMS,
+         truck: bool = False, dpi: int = 120) -> Path:
+    """Write the scenario (and solution) picture to ``out`` (format from the suffix)."""
+    plt = _pyplot()
+    fig = figure(scenario, solution, p, truck)
+    out = Path(out)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
+def plot_solution(solution, out: str | Path, truck: bool = False) -> Path:
+    """Solution.plot: the solution carries its scenario and vehicle."""
+    from ompl_mamp.scenario import Scenario
+
+    p = VehicleParams.from_dict(solution.vehicle) if solution.vehicle else DEFAULT_PARAMS
+    return plot(Scenario.from_dict(solution.scenario, "<solution>", p), solution, out, p, truck)
+
+
+def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, fps: int = 10,
+            max_frames: int = 150, dpi: int = 80) -> Path:
+    """GIF of every vehicle moving through ``step``; parked agents stay at their goals."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from ompl_mamp.validate import FineTrajectory
+
+    plt = _pyplot()
+    fines = {n: FineTrajectory.build(tr.t, tr.x, tr.u, p) for n, tr in step.agents.items()}
+    t_end = max((f.t_last for f in fines.values()), default=0.0)
+    times = np.linspace(0.0, t_end, max(2, min(max_frames, int(np.ceil(t_end * 2)) + 1)))
+    states = {n: f.states_at(times, p) for n, f in fines.items()}
+    fig = figure(scenario, None, p, title=f"{scenario.name}")
+    ax = fig.axes[0]
+    colors = dict(zip([a.name for a in scenario.agents], agent_colors(len(scenario.agents))))
+    for n, tr in step.agents.items():
+        ax.plot(tr.x[:, 0], tr.x[:, 1], color=colors.get(n, "k"), lw=0.8, alpha=0.5, zorder=3)
+    moving: list = []
+    label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9)
+
+    def frame(i: int):
+        for patch in moving:
+            patch.remove()
+        moving.clear()
+        for n, xs in states.items():
+            moving.extend(draw_vehicle(ax, xs[i], p, colors.get(n, "k"), fill=True, lw=1.2, zorder=5))
+        label.set_text(f"t = {times[i]:.1f} s")
+        return [*moving, label]
+
+    anim = FuncAnimation(fig, frame, frames=len(times), blit=False)
+    out = Path(out)
+    anim.save(out, writer=PillowWriter(fps=fps), dpi=dpi)
+    plt.close(fig)
+    return out
