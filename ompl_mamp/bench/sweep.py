@@ -9,6 +9,7 @@ import os
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
@@ -77,13 +78,18 @@ def experiment_for(iset: InstanceSet, time_limit: float, improve_time_limit: flo
 def make_task(path: Path, planner: PlannerConfig, time_limit: float, improve_time_limit: float, grace: float,
               runner: str | None = None) -> dict[str, Any]:
     """Everything a worker needs, JSON-serialisable (it crosses process and machine borders)."""
-    from ompl_mamp.scenario import Scenario
-
-    sc = Scenario.load(path)
+    sc = _load(str(path.resolve()))
     return {"instance": sc.name, "path": str(path.resolve()), "planner": planner.name, "multi": planner.multi,
             "single": planner.single, "improve": planner.improve, "agents": len(sc.agents),
             "obstacles": bool(sc.map.obstacles), "time_limit": float(time_limit),
             "improve_time_limit": float(improve_time_limit), "grace": float(grace), "runner": runner}
+
+
+@lru_cache(maxsize=256)
+def _load(path: str):
+    from ompl_mamp.scenario import Scenario
+
+    return Scenario.load(path)
 
 
 @dataclass
