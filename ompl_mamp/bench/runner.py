@@ -126,12 +126,9 @@ def plan_alone(map_spec, start, goal, single: str, time_limit: float, planner=No
 
 
 def _lattice_of(planner):
-    for attr in ("lattice",):
-        if hasattr(planner, attr):
-            return getattr(planner, attr)
-    prims = getattr(planner, "primitives", None)
-    if prims is not None and hasattr(prims, "lattice"):
-        return prims.lattice
+    pset = getattr(planner, "pset", None)
+    if pset is not None and hasattr(pset, "lattice"):
+        return pset.lattice
     from primitives.lattice import Lattice
 
     return Lattice()
