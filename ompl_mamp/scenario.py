@@ -285,11 +285,11 @@ class _Parser:
         from statespaces import geometry
 
         arr = np.asarray(verts, dtype=float)
-        if abs(geometry.polygon_area(arr)) < 1e-9:
-            self.bad(where, "polygon has no area (collinear or repeated vertices)")
-            return None
         if not _is_simple(arr):
             self.bad(where, "polygon edges cross each other", "list the vertices in order around the outline")
+            return None
+        if abs(geometry.polygon_area(arr)) < 1e-9:
+            self.bad(where, "polygon has no area (collinear or repeated vertices)")
             return None
         return Polygon(tuple(tuple(v) for v in verts))  # type: ignore[arg-type]
 
