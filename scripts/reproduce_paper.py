@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         for kind in args.maps:
             d = out / "instances" / f"n{n}-{kind}"
             dirs.append(str(d))
-            if (d / "manifest.json").exists() and _count(d) == args.count:
+            if _same_set(d, n, kind == "obstacles", args):
                 continue  # already generated (instance i only depends on the seed)
             rc = cli(["generate", "--agents", str(n), "--count", str(args.count), "--seed", str(args.seed),
                       "--out", str(d), "--size", str(args.size), "--check-time-limit", str(args.check_time_limit)]
@@ -67,10 +67,16 @@ def main(argv: list[str] | None = None) -> int:
     return cli(["report", str(out / "results.db"), "--out", str(out / "report")])
 
 
-def _count(d: Path) -> int:
-    import json
+def _same_set(d: Path, agents: int, obstacles: bool, args) -> bool:
+    """The directory already holds exactly the set asked for."""
+    from ompl_mamp.bench.generate import read_manifest
 
-    return int(json.loads((d / "manifest.json").read_text()).get("count", -1))
+    m = read_manifest(d)
+    if m is None:
+        return False
+    c = m.get("config", {})
+    return (m.get("count") == args.count and c.get("agents") == agents and c.get("obstacles") == obstacles
+            and c.get("seed") == args.seed and c.get("width") == args.size and c.get("height") == args.size)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,93 @@
+"""The results database speaks OMPL's benchmark schema: same tables and columns as
+ompl_benchmark_statistics creates, OMPL's own view code and CLI run on it, and runs are
+committed durably one task at a time."""
+
+from __future__ import annotations
+
+import sqlite3
+import subprocess
+import sys
+
+import pytest
+
+from ompl_mamp.bench.db import RUN_COLUMN_NAMES, STATUS_NAMES, Experiment, ResultsDB
+from ompl_mamp.bench.planners import PAPER_PLANNERS, PlannerConfig, parse_planners
+from ompl_mamp.errors import UserError
+
+
+def _columns(conn: sqlite3.Connection, table: str) -> list[tuple]:
+    return [tuple(r[1:]) for r in conn.execute(f"PRAGMA table_info({table})")]  # name, type, notnull, default, pk
+
+
+def test_schema_is_ompls(tmp_path):
+    from ompl.tools import readBenchmarkLog
+
+    ref = tmp_path / "ompl.db"
+    readBenchmarkLog(str(ref), [], False)  # OMPL's importer creating its empty tables
+    ours = tmp_path / "ours.db"
+    ResultsDB(ours).close()
+    a, b = sqlite3.connect(ref), sqlite3.connect(ours)
+    for table in ("plannerConfigs", "enums", "progress"):
+        assert _columns(a, table) == _columns(b, table)
+    for table in ("experiments", "runs"):  # OMPL's columns first, in order, then our properties
+        ref_cols = _columns(a, table)
+        assert _columns(b, table)[: len(ref_cols)] == ref_cols
+    run_cols = [c[0] for c in _columns(b, "runs")]
+    for name in ("time", "memory", "status", "solved", "step1_success", "step2_success", "t1", "t2", "J1", "J2",
+                 "expansions", "valid", "message", "agents"):
+        assert name in run_cols
+    # OMPL's status enum, as its benchmark logs declare it
+    assert [r[2] for r in b.execute("SELECT * FROM enums WHERE name='status' ORDER BY value")] == list(STATUS_NAMES)
+    assert STATUS_NAMES[6] == "Exact solution" and STATUS_NAMES[7] == "Crash" and STATUS_NAMES[4] == "Timeout"
+
+
+def test_ompl_tools_read_our_database(tmp_path):
+    path = tmp_path / "r.db"
+    with ResultsDB(path) as db:
+        e = db.experiment_id(Experiment("set", {"k": 1}, 10.0, 2))
+        p = db.planner_id("cbs-lattice", PlannerConfig("cbs", "lattice").settings)
+        db.add_runs(e, p, [{"instance": "i0", "time": 1.5, "solved": True, "status": 6},
+                           {"instance": "i1", "time": 3.0, "solved": False, "status": 4}])
+        db.compute_views()
+    # OMPL's own command line tool (views + MySQL dump) accepts it
+    subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(path), "-v", "-m"],
+                   check=True, cwd=tmp_path, capture_output=True)
+    conn = sqlite3.connect(path)
+    (pid, avg_solved, avg_time), = conn.execute("SELECT plannerid, avg_solved, avg_total_time FROM bestPlannerConfigs")
+    assert (pid, avg_solved, avg_time) == (p, 0.5, 2.25)
+    dump = (tmp_path / "r.mysql").read_text()
+    assert "INSERT INTO runs" in dump and "step1_success" in dump
+
+
+def test_runs_are_durable_and_ids_stable(tmp_path):
+    path = tmp_path / "r.db"
+    db = ResultsDB(path)
+    exp = Experiment("set", {"a": 1}, 5.0, 1)
+    e = db.experiment_id(exp)
+    assert db.experiment_id(exp) == e  # same name + setup: the same experiment (resume)
+    assert db.experiment_id(Experiment("set", {"a": 2}, 5.0, 1)) != e
+    p = db.planner_id("x", "s")
+    assert db.planner_id("x", "s") == p
+    db.add_runs(e, p, [{"instance": "i0", "J1": float("inf"), "t1": float("nan"), "valid": True}])
+    # visible to another connection without closing ours: committed
+    other = sqlite3.connect(path)
+    assert other.execute("SELECT instance, J1, t1, valid FROM runs").fetchall() == [("i0", None, None, 1)]
+    assert db.done(e) == {("i0", p)}
+    with pytest.raises(KeyError):
+        db.add_runs(e, p, [{"instance": "i1", "no_such_column": 1}])
+    assert other.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 1
+    db.close()
+    assert set(RUN_COLUMN_NAMES) <= {r[1] for r in other.execute("PRAGMA table_info(runs)")}
+
+
+def test_planner_names():
+    assert [c.name for c in parse_planners("cbs-lattice,pbs-sipp-ip,+improve")] == \
+        ["cbs-lattice+improve", "pbs-sipp-ip+improve"]
+    assert [c.name for c in parse_planners("single-lattice, cbs-lattice, +improve")] == \
+        ["single-lattice", "cbs-lattice+improve"]
+    for name in PAPER_PLANNERS:
+        assert PlannerConfig.parse(name).name == name
+    assert parse_planners("cbs-lattice,CBS-lattice") == [PlannerConfig("cbs", "lattice")]
+    for bad in ("rrt-lattice", "cbs-rrt", "single-lattice+improve", "+improve", ""):
+        with pytest.raises(UserError):
+            parse_planners(bad)
