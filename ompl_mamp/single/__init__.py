@@ -1,1 +1,42 @@
-"""Single-agent planners behind one interface (base.SingleAgentPlanner)."""
+"""Single-agent planners behind one interface (base.SingleAgentPlanner): the time-augmented
+lattice A* and extended SIPP-IP. Build one with ``make_planner``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+
+PLANNER_KINDS = ("lattice", "sipp-ip")
+
+
+def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
+                 clearance_h: float = 0.25):
+    """A planner for one map. ``scenario_or_map``: a Scenario or a MapSpec (anything with
+    ``width``, ``height``, ``obstacles``). ``pset`` defaults to the shipped primitive set,
+    ``hlut`` to its heuristic table (``primitives.hlut``; straight-line bound when absent)."""
+    from ompl_mamp.single.heuristic import from_hlut
+    from ompl_mamp.single.tables import build_map_tables
+
+    if kind not in PLANNER_KINDS:
+        raise ValueError(f"unknown single-agent planner {kind!r}; choose one of {PLANNER_KINDS}")
+    map_spec = getattr(scenario_or_map, "map", scenario_or_map)
+    if pset is None:
+        from primitives.store import load_default
+
+        pset = load_default()
+    tables = build_map_tables(map_spec, pset, params, clearance_h)
+    heur = from_hlut(pset, hlut, params)
+    if kind == "lattice":
+        from ompl_mamp.single.lattice_astar import LatticeAStar
+
+        return LatticeAStar(tables, heur)
+    from ompl_mamp.single.sipp_ip import SippIP
+
+    return SippIP(tables, heur, map_spec)
+
+
+def moves_to_trajectory(moves, pset, end_step=None, start=None):
+    from ompl_mamp.single.trajectory import moves_to_trajectory as f
+
+    return f(moves, pset, end_step, start)

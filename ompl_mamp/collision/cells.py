@@ -1,0 +1,116 @@
+"""Grid cells with safe intervals, for SIPP-IP.
+
+Cell (i, j) is the square of side ``res`` centred on lattice point (i res, j res) (the
+primitive store's convention). A cell is blocked for good when any part of it may meet a static
+obstacle or lie outside the map (conservative: exact signed distance of its centre below the
+half-diagonal). Other agents make cells unsafe during time spans (seconds): while their swept
+cells are touched by their moving (inflated) discs, and forever after they park, at their
+terminal cells. Unsafe spans are merged per cell and stored CSR-style.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ompl_mamp.collision.clearance import signed_distance
+
+#: "Forever" as an unsafe-interval end (seconds).
+FOREVER = 1e18
+
+
+@dataclass
+class CellGrid:
+    """Cells i in [-pad, nx - 1 + pad], j likewise; linear index (i + pad) * ncy + (j + pad)."""
+
+    nx: int
+    ny: int
+    pad: int
+    res: float
+    blocked: np.ndarray  # (ncx * ncy,) bool
+
+    @property
+    def ncx(self) -> int:
+        return self.nx + 2 * self.pad
+
+    @property
+    def ncy(self) -> int:
+        return self.ny + 2 * self.pad
+
+    def lin(self, i, j):
+        return (np.asarray(i) + self.pad) * self.ncy + (np.asarray(j) + self.pad)
+
+    @classmethod
+    def build(cls, map_spec, nx: int, ny: int, res: float, pad: int) -> "CellGrid":
+        i = np.arange(-pad, nx + pad)
+        j = np.arange(-pad, ny + pad)
+        px, py = np.meshgrid(i * res, j * res, indexing="ij")
+        W, H = map_spec.width, map_spec.height
+        d = np.minimum(np.minimum(px, W - px), np.minimum(py, H - py))
+        for ob in map_spec.obstacles:
+            d = np.minimum(d, signed_distance(ob, px, py))
+        blocked = d < res / math.sqrt(2) + 1e-9
+        return cls(nx, ny, pad, res, blocked.ravel())
+
+
+def merge_spans(lin: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_cells: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Merge overlapping spans per cell: CSR (offsets (n_cells+1,), lo, hi), sorted by time."""
+    if len(lin) == 0:
+        return np.zeros(n_cells + 1, np.int64), np.zeros(0), np.zeros(0)
+    order = np.lexsort((lo, lin))
+    lin, lo, hi = lin[order], lo[order], hi[order]
+    # running max of hi within each cell; a new span starts where lo exceeds it
+    new_cell = np.ones(len(lin), dtype=bool)
+    new_cell[1:] = lin[1:] != lin[:-1]
+    out_l, out_lo, out_hi = [], [], []
+    cur_l, cur_lo, cur_hi = lin[0], lo[0], hi[0]
+    for a in range(1, len(lin)):  # python loop over rows; ~1e4-1e5 rows per request
+        if not new_cell[a] and lo[a] <= cur_hi:
+            if hi[a] > cur_hi:
+                cur_hi = hi[a]
+            continue
+        out_l.append(cur_l); out_lo.append(cur_lo); out_hi.append(cur_hi)
+        cur_l, cur_lo, cur_hi = lin[a], lo[a], hi[a]
+    out_l.append(cur_l); out_lo.append(cur_lo); out_hi.append(cur_hi)
+    L = np.array(out_l, dtype=np.int64)
+    off = np.searchsorted(L, np.arange(n_cells + 1)).astype(np.int64)
+    return off, np.array(out_lo, dtype=float), np.array(out_hi, dtype=float)
+
+
+def build_unsafe(obstacles: Sequence, pset, grid: CellGrid, wait_id: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unsafe spans of every cell from other agents' plans (DynamicObstacle), CSR."""
+    pk = pset.packed
+    ts = float(pset.t_s)
+    rows_l, rows_lo, rows_hi = [], [], []
+
+    def parked(state, t0, t1):
+        w = int(wait_id[state[2]])
+        a, b = pk.terminal_offsets[w], pk.terminal_offsets[w + 1]
+        cells = pk.terminal_cells[a:b]
+        rows_l.append(grid.lin(state[0] + cells[:, 0], state[1] + cells[:, 1]))
+        rows_lo.append(np.full(len(cells), t0))
+        rows_hi.append(np.full(len(cells), t1))
+
+    for o in obstacles:
+        moves = sorted(o.moves, key=lambda m: m.step)
+        if moves and moves[0].step > 0:
+            parked(moves[0].state, 0.0, moves[0].step * ts)
+        for m in moves:
+            p = m.primitive
+            a, b = pk.cell_offsets[p], pk.cell_offsets[p + 1]
+            cells = pk.cells[a:b]
+            rows_l.append(grid.lin(m.state[0] + cells[:, 0], m.state[1] + cells[:, 1]))
+            rows_lo.append(m.step * ts + pk.cell_times[a:b, 0])
+            rows_hi.append(m.step * ts + pk.cell_times[a:b, 1])
+        parked(tuple(o.final_state), o.end_step * ts, FOREVER)
+    n = grid.ncx * grid.ncy
+    if not rows_l:
+        return merge_spans(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), n)
+    lin = np.concatenate(rows_l)
+    ok = (lin >= 0) & (lin < n)
+    return merge_spans(lin[ok], np.concatenate(rows_lo)[ok], np.concatenate(rows_hi)[ok], n)

@@ -1,0 +1,93 @@
+"""Static obstacles as a conservative clearance grid: one array lookup per covering disc.
+
+The map [0, W] x [0, H] is cut into square cells of side ``h`` (``h`` divides the lattice
+resolution, so a disc centre's cell index shifts by an integer when the vehicle shifts by
+one lattice cell). Each cell stores the exact signed distance from its centre to the nearest
+obstacle or map border, minus the half-diagonal h/sqrt(2): a lower bound of the distance of
+*every* point of the cell. A disc of radius r centred anywhere in the cell is therefore fully
+free when ``grid[i, j] >= r``. Outside the grid counts as an obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ompl_mamp.obstacles import Circle, Obstacle, Polygon, Rectangle
+
+
+def signed_distance(obstacle: Obstacle, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Exact signed distance of points to an obstacle (negative inside)."""
+    if isinstance(obstacle, Circle):
+        cx, cy = obstacle.center
+        return np.hypot(px - cx, py - cy) - obstacle.radius
+    if isinstance(obstacle, Rectangle):
+        cx, cy = obstacle.center
+        c, s = math.cos(obstacle.yaw), math.sin(obstacle.yaw)
+        lx = c * (px - cx) + s * (py - cy)
+        ly = -s * (px - cx) + c * (py - cy)
+        qx = np.abs(lx) - obstacle.size[0] / 2
+        qy = np.abs(ly) - obstacle.size[1] / 2
+        outside = np.hypot(np.maximum(qx, 0), np.maximum(qy, 0))
+        return outside + np.minimum(np.maximum(qx, qy), 0)
+    if isinstance(obstacle, Polygon):
+        v = np.asarray(obstacle.vertices, dtype=float)
+        dist = np.full(np.shape(px), np.inf)
+        inside = np.zeros(np.shape(px), dtype=bool)
+        for i in range(len(v)):
+            (ax, ay), (bx, by) = v[i], v[(i + 1) % len(v)]
+            ex, ey = bx - ax, by - ay
+            t = np.clip(((px - ax) * ex + (py - ay) * ey) / max(ex * ex + ey * ey, 1e-300), 0, 1)
+            dist = np.minimum(dist, np.hypot(px - ax - t * ex, py - ay - t * ey))
+            crosses = (ay > py) != (by > py)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xint = ax + (py - ay) * ex / np.where(ey == 0, 1, ey)
+            inside ^= crosses & (px < xint)
+        return np.where(inside, -dist, dist)
+    raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
+
+
+@dataclass
+class ClearanceGrid:
+    """grid[i, j]: lower bound of the free distance of every point of cell [i h, (i+1) h) x [j h, (j+1) h)."""
+
+    grid: np.ndarray  # (nx, ny) float32
+    h: float
+    width: float
+    height: float
+
+    @classmethod
+    def build(cls, width: float, height: float, obstacles: tuple[Obstacle, ...] | list = (),
+              h: float = 0.25) -> "ClearanceGrid":
+        nx, ny = int(math.ceil(width / h - 1e-9)), int(math.ceil(height / h - 1e-9))
+        xs = (np.arange(nx) + 0.5) * h
+        ys = (np.arange(ny) + 0.5) * h
+        px, py = np.meshgrid(xs, ys, indexing="ij")
+        d = np.minimum(np.minimum(px, width - px), np.minimum(py, height - py))
+        for ob in obstacles:
+            d = np.minimum(d, signed_distance(ob, px, py))
+        return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
+
+    @classmethod
+    def for_map(cls, map_spec, resolution: float = 1.0, target_h: float = 0.25) -> "ClearanceGrid":
+        """A grid whose cell side divides the lattice resolution (integer cell shifts)."""
+        h = resolution / max(1, round(resolution / target_h))
+        return cls.build(map_spec.width, map_spec.height, tuple(map_spec.obstacles), h)
+
+    def cell_of(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xy = np.asarray(xy, dtype=float)
+        return np.floor(xy[..., 0] / self.h).astype(np.int64), np.floor(xy[..., 1] / self.h).astype(np.int64)
+
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """Lower bound of the free distance at points (..., 2); -inf outside the map."""
+        i, j = self.cell_of(xy)
+        ok = (i >= 0) & (j >= 0) & (i < self.grid.shape[0]) & (j < self.grid.shape[1])
+        out = np.full(i.shape, -np.inf)
+        out[ok] = self.grid[i[ok], j[ok]]
+        return out
+
+    def discs_free(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """True where the disc (centre (..., D, 2), radius (D,)) is surely free; all over D."""
+        return np.all(self.clearance(centers) >= radii, axis=-1)

@@ -1,0 +1,101 @@
+"""`ompl-mamp solve SCENARIO`: plan every agent; step 1 only (status 'initial').
+
+One agent: the chosen single-agent planner (lattice A* or SIPP-IP) directly. Several agents:
+delegated to ``ompl_mamp.multi.solve_multi`` (CBS/PBS) when it is available.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ompl_mamp.errors import Problem, UserError
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("solve", help="plan a scenario and write the solution",
+                              description="Plan a scenario (step 1: lattice-based search) and write the solution.")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML or JSON)")
+    p.add_argument("--multi", choices=("cbs", "pbs"), default="cbs", help="multi-agent planner (several agents)")
+    p.add_argument("--single", choices=("lattice", "sipp-ip"), default="lattice", help="single-agent planner")
+    p.add_argument("--no-improve", action="store_true", help="skip step 2 (the optimal-control improvement)")
+    p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="step-1 time limit in seconds")
+    p.add_argument("--improve-time-limit", type=float, default=None, metavar="S", help="step-2 time limit")
+    p.add_argument("--out", default="solution.json", metavar="FILE", help="solution file to write")
+    p.add_argument("--plot", default=None, metavar="FILE", help="also draw the plan (PNG, PDF, SVG)")
+    p.add_argument("--animate", default=None, metavar="FILE", help="also write a GIF of the plan")
+    p.set_defaults(func=run)
+
+
+def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, params: VehicleParams = DEFAULT_PARAMS,
+                pset=None, hlut=None):
+    """Step 1 for a one-agent scenario: a Solution with status 'initial' (or 'failed')."""
+    from ompl_mamp.single import make_planner
+    from ompl_mamp.single.base import PlanRequest
+    from ompl_mamp.solution import Solution, StepResult
+
+    if pset is None:
+        from primitives.store import load_default
+
+        pset = load_default()
+    lat = pset.lattice
+    scenario.check_lattice(lat)
+    if len(scenario.agents) != 1:
+        raise ValueError("plan_single plans exactly one agent")
+    t0 = time.monotonic()
+    planner = make_planner(single, scenario, pset, hlut, params)
+    a = scenario.agents[0]
+    z = lat.zero_velocity_index
+    start = (*lat.pose_index(*a.start), z)
+    goal = (*lat.pose_index(*a.goal), z)
+    res = planner.plan(PlanRequest(a.name, start, goal, deadline=t0 + time_limit))
+    elapsed = time.monotonic() - t0
+    stats = {"expansions": res.expansions, "search_s": res.time_s}
+    if res.status == "solved":
+        step = StepResult("solved", elapsed, res.cost, {a.name: res.trajectory}, stats=stats)
+        status = "initial"
+    else:
+        msg = "no plan exists on the lattice" if res.status == "infeasible" else f"no plan within {time_limit:g} s"
+        step = StepResult(res.status, elapsed, None, {}, message=msg, stats=stats)
+        status = "failed"
+    config = {"multi": None, "single": single, "improve": False, "time_limit": time_limit}
+    return Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config, status=status,
+                    initial=step, improved=None)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_mamp.scenario import Scenario
+
+    if not (args.time_limit > 0):
+        raise UserError(Problem("", "--time-limit", f"must be positive, got {args.time_limit}"))
+    scenario = Scenario.load(args.scenario)
+    if len(scenario.agents) == 1:
+        sol = plan_single(scenario, args.single, args.time_limit)
+    else:
+        try:
+            from ompl_mamp.multi import solve_multi
+        except ImportError:
+            raise UserError(Problem(args.scenario, "agents", f"{len(scenario.agents)} agents need the multi-agent "
+                                    "planner, which is not available in this installation",
+                                    "plan one agent at a time")) from None
+        sol = solve_multi(scenario, args)
+    try:
+        sol.save(args.out)
+    except OSError as err:
+        raise UserError(Problem(args.out, "", f"cannot write the solution: {err.strerror or err}")) from None
+    step = sol.initial
+    print(f"{args.scenario}: {step.status} in {step.time_s:.3f} s" +
+          (f", cost {step.cost:.2f}" if step.cost is not None else "") + f"; wrote {args.out}")
+    if args.plot:
+        from ompl_mamp import viz
+
+        viz.plot(scenario, sol if step.status == "solved" else None, args.plot)
+        print(f"wrote {args.plot}")
+    if args.animate and step.status == "solved":
+        from ompl_mamp import viz
+
+        viz.animate(scenario, step, args.animate)
+        print(f"wrote {args.animate}")
+    return 0 if step.status == "solved" else 1

@@ -1,0 +1,198 @@
+"""numba kernels shared by the planners: binary heap, open-addressing hash map, static and
+dynamic collision checks of one primitive, constraint look-ups and the heuristic.
+
+Everything works on flat arrays so the A* loop runs compiled (NOTES.md: ~20x over heapq).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+EMPTY = np.int64(-1)
+
+
+# -- heap ordered by (f ascending, g descending) ---------------------------------------
+@njit(cache=True, inline="always")
+def _before(f1, g1, f2, g2):
+    return f1 < f2 or (f1 == f2 and g1 > g2)
+
+
+@njit(cache=True)
+def heap_push(hf, hg, hid, size, f, g, nid):
+    i = size
+    while i > 0:
+        p = (i - 1) >> 1
+        if not _before(f, g, hf[p], hg[p]):
+            break
+        hf[i] = hf[p]; hg[i] = hg[p]; hid[i] = hid[p]
+        i = p
+    hf[i] = f; hg[i] = g; hid[i] = nid
+    return size + 1
+
+
+@njit(cache=True)
+def heap_pop(hf, hg, hid, size):
+    """Removes the top; returns (node id, f, new size)."""
+    top, topf = hid[0], hf[0]
+    size -= 1
+    if size > 0:
+        f, g, nid = hf[size], hg[size], hid[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and _before(hf[c + 1], hg[c + 1], hf[c], hg[c]):
+                c += 1
+            if not _before(hf[c], hg[c], f, g):
+                break
+            hf[i] = hf[c]; hg[i] = hg[c]; hid[i] = hid[c]
+            i = c
+        hf[i] = f; hg[i] = g; hid[i] = nid
+    return top, topf, size
+
+
+# -- hash map int64 -> int64 (linear probing, capacity a power of two) -------------------
+@njit(cache=True, inline="always")
+def _slot(key, mask):
+    h = (key * np.int64(-7046029254386353131)) ^ (key >> 29)
+    return (h ^ (h >> 31)) & mask
+
+
+@njit(cache=True)
+def hash_get(keys, vals, key):
+    mask = len(keys) - 1
+    i = _slot(key, mask)
+    while True:
+        k = keys[i]
+        if k == key:
+            return vals[i]
+        if k == EMPTY:
+            return EMPTY
+        i = (i + 1) & mask
+
+
+@njit(cache=True)
+def hash_put(keys, vals, key, val):
+    """Insert or overwrite; returns 1 when the key is new."""
+    mask = len(keys) - 1
+    i = _slot(key, mask)
+    while True:
+        k = keys[i]
+        if k == key:
+            vals[i] = val
+            return 0
+        if k == EMPTY:
+            keys[i] = key
+            vals[i] = val
+            return 1
+        i = (i + 1) & mask
+
+
+@njit(cache=True)
+def hash_rehash(keys, vals, new_keys, new_vals):
+    for i in range(len(keys)):
+        if keys[i] != EMPTY:
+            hash_put(new_keys, new_vals, keys[i], vals[i])
+
+
+# -- constraints: sorted keys with [lo, hi] windows -------------------------------------
+@njit(cache=True)
+def window_hit(keys, lo, hi, key, t0, t1):
+    """Is there an entry ``key`` whose window [lo, hi] meets [t0, t1]?"""
+    if len(keys) == 0:
+        return False
+    i = np.searchsorted(keys, key)
+    while i < len(keys) and keys[i] == key:
+        if lo[i] <= t1 and hi[i] >= t0:
+            return True
+        i += 1
+    return False
+
+
+# -- static check -----------------------------------------------------------------------
+@njit(cache=True)
+def static_free(p, ix, iy, scale, foot_off, foot_gx, foot_gy, foot_r, clear):
+    gx0, gy0 = ix * scale, iy * scale
+    nxc, nyc = clear.shape
+    for j in range(foot_off[p], foot_off[p + 1]):
+        gx = gx0 + foot_gx[j]
+        gy = gy0 + foot_gy[j]
+        if gx < 0 or gy < 0 or gx >= nxc or gy >= nyc:
+            return False
+        if clear[gx, gy] < foot_r[j]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def static_free_cached(p, ix, iy, ny, n_prims, scale, foot_off, foot_gx, foot_gy, foot_r, clear, cache):
+    if len(cache) > 1:
+        ci = (ix * ny + iy) * n_prims + p
+        c = cache[ci]
+        if c != 0:
+            return c == 1
+        ok = static_free(p, ix, iy, scale, foot_off, foot_gx, foot_gy, foot_r, clear)
+        cache[ci] = 1 if ok else 2
+        return ok
+    return static_free(p, ix, iy, scale, foot_off, foot_gx, foot_gy, foot_r, clear)
+
+
+# -- dynamic check ----------------------------------------------------------------------
+@njit(cache=True)
+def dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_bc, step_br,
+                 ob_c, ob_r, ob_off, ob_bc, ob_br, ob_end, gap):
+    """Primitive p from cell (ix, iy) at step t against other agents' discs, fine samples
+    t k + 1 .. (t + n) k (sample t k was checked as the previous primitive's end)."""
+    n_ag = len(ob_off) - 1
+    if n_ag == 0:
+        return True
+    ox, oy = ix * res, iy * res
+    F = ob_c.shape[0]
+    D = len(disc_radius)
+    for j in range(n_steps[p]):
+        s = t + j
+        if s > ob_end:
+            s = ob_end
+        cx = step_bc[p, j, 0] + ox
+        cy = step_bc[p, j, 1] + oy
+        for a in range(n_ag):
+            dx = cx - ob_bc[s, a, 0]
+            dy = cy - ob_bc[s, a, 1]
+            rr = step_br[p, j] + ob_br[s, a] + gap
+            if dx * dx + dy * dy >= rr * rr:
+                continue
+            for f in range(j * k + 1, (j + 1) * k + 1):
+                g = t * k + f
+                if g > F - 1:
+                    g = F - 1
+                for d in range(D):
+                    px = disc_centers[p, f, d, 0] + ox
+                    py = disc_centers[p, f, d, 1] + oy
+                    for m in range(ob_off[a], ob_off[a + 1]):
+                        ex = px - ob_c[g, m, 0]
+                        ey = py - ob_c[g, m, 1]
+                        q = disc_radius[d] + ob_r[m] + gap
+                        if ex * ex + ey * ey < q * q:
+                            return False
+    return True
+
+
+# -- heuristic --------------------------------------------------------------------------
+@njit(cache=True)
+def heuristic(ix, iy, ih, iv, gx, gy, gh, res, hl, R, h_cls, h_sym, sym_head, sym_mat, fallback):
+    """h(state -> goal at rest): HLUT value in the frame where the state's heading is its class
+    representative; outside the table an admissible straight-line bound."""
+    dx = gx - ix
+    dy = gy - iy
+    s = h_sym[ih]
+    rx = sym_mat[s, 0, 0] * dx + sym_mat[s, 0, 1] * dy
+    ry = sym_mat[s, 1, 0] * dx + sym_mat[s, 1, 1] * dy
+    if R >= 0 and -R <= rx <= R and -R <= ry <= R:
+        v = hl[h_cls[ih], iv, rx + R, ry + R, sym_head[s, gh]]
+        if v >= 0:
+            return v
+    return fallback * res * math.sqrt(dx * dx + dy * dy)

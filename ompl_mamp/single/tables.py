@@ -1,0 +1,242 @@
+"""Per-map precomputation shared by both planners: static footprints of every primitive on
+the clearance grid, per-step bounding circles, the collision margin, and request-level
+arrays (dynamic obstacles, constraints, goal parking) in flat numba-friendly form.
+
+Margin (why): discs are checked at the fine samples only; between two samples every disc
+centre moves at most ``max_fine_displacement`` (primitive-set meta), so a point of the body
+is never more than half of that away from where the nearest sample's disc covers it. Every
+disc is inflated by ``margin = max_fine_displacement / 2 + MARGIN_EXTRA`` for static checks,
+and a disc pair of two agents needs a gap of ``2 * margin``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ompl_mamp.collision.clearance import ClearanceGrid
+from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
+from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+
+#: Extra inflation (m) on top of half the largest fine displacement: body corners lie on their
+#: discs' rims and swing slightly more than the disc centres when the body yaws.
+MARGIN_EXTRA = 0.05
+
+
+@dataclass
+class MapTables:
+    """Everything about the map and the primitive set that does not change between requests."""
+
+    pset: object
+    params: VehicleParams
+    clearance: ClearanceGrid
+    nx: int  # lattice grid points along x (0 .. nx-1)
+    ny: int
+    n_h: int
+    n_v: int
+    scale: int  # clearance cells per lattice cell
+    margin: float
+    # primitives (numba arrays)
+    start_offsets: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    end_h: np.ndarray
+    end_v: np.ndarray
+    n_steps: np.ndarray
+    cost: np.ndarray
+    foot_off: np.ndarray  # (P+1,) CSR into foot_*
+    foot_gx: np.ndarray  # int64 clearance-cell offsets from the start cell's clearance cell
+    foot_gy: np.ndarray
+    foot_r: np.ndarray  # float32 radius + margin
+    disc_centers: np.ndarray  # (P, max_fine, D, 2)
+    disc_radius: np.ndarray  # (D,)
+    step_bc: np.ndarray  # (P, max_steps, 2) bounding circle centre of samples (j k, (j+1) k]
+    step_br: np.ndarray  # (P, max_steps)
+    wait_id: np.ndarray  # (n_h,) id of the wait primitive from (h, v=0), -1 if none
+    static_cache: np.ndarray  # (nx * ny * P,) int8: 0 unknown, 1 free, 2 blocked
+
+    @property
+    def n_prims(self) -> int:
+        return len(self.dx)
+
+    @property
+    def k(self) -> int:
+        return int(self.pset.fine_k)
+
+    @property
+    def zero_v(self) -> int:
+        return self.pset.lattice.zero_velocity_index
+
+    def state_key(self, s: LatticeState) -> int:
+        ix, iy, ih, iv = s
+        return ((ix * self.ny + iy) * self.n_h + ih) * self.n_v + iv
+
+
+def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, clearance_h: float = 0.25,
+                     cache_limit_bytes: int = 400_000_000) -> MapTables:
+    lat = pset.lattice
+    res = float(lat.resolution)
+    grid = ClearanceGrid.for_map(map_spec, res, clearance_h)
+    scale = int(round(res / grid.h))
+    pk = pset.packed
+    disp = pset.max_fine_displacement
+    if not math.isfinite(disp):
+        disp = float(np.linalg.norm(np.diff(pk.disc_centers, axis=1), axis=-1).max())
+    margin = disp / 2 + MARGIN_EXTRA
+    P = len(pk.dx)
+    k = int(pset.fine_k)
+    r = pk.disc_radius
+    offs = [0]
+    gxs, gys, rs = [], [], []
+    max_steps = int(pk.n_steps.max())
+    step_bc = np.zeros((P, max_steps, 2))
+    step_br = np.zeros((P, max_steps))
+    for p in range(P):
+        c = pk.disc_centers[p, 1: pk.n_fine[p]]  # sample 0 = the start state, checked before
+        gx = np.floor(c[..., 0] / grid.h + 1e-9).astype(np.int64).ravel()
+        gy = np.floor(c[..., 1] / grid.h + 1e-9).astype(np.int64).ravel()
+        rr = np.broadcast_to(r + margin, c.shape[:2]).ravel()
+        lin = (gx - gx.min()) * (gy.max() - gy.min() + 1) + (gy - gy.min())
+        order = np.lexsort((-rr, lin))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = lin[order][1:] != lin[order][:-1]
+        keep = order[first]  # one entry per cell, the largest radius
+        gxs.append(gx[keep]); gys.append(gy[keep]); rs.append(rr[keep])
+        offs.append(offs[-1] + len(keep))
+        for j in range(int(pk.n_steps[p])):
+            s = pk.disc_centers[p, j * k + 1: (j + 1) * k + 1].reshape(-1, 2)
+            rad = np.tile(r, k)
+            lo, hi = s.min(axis=0), s.max(axis=0)
+            cc = (lo + hi) / 2
+            step_bc[p, j] = cc
+            step_br[p, j] = float((np.linalg.norm(s - cc, axis=1) + rad).max())
+    nx = int(math.floor(map_spec.width / res + 1e-9)) + 1
+    ny = int(math.floor(map_spec.height / res + 1e-9)) + 1
+    wait_id = np.full(lat.n_headings, -1, dtype=np.int64)
+    z = lat.zero_velocity_index
+    for p in range(P):
+        if pk.start_v[p] == z and pk.end_v[p] == z and pk.dx[p] == 0 and pk.dy[p] == 0 \
+                and pk.end_heading[p] == pk.start_heading[p] and pk.n_steps[p] == 1:
+            wait_id[pk.start_heading[p]] = p
+    size = nx * ny * P
+    cache = np.zeros(size if size <= cache_limit_bytes else 1, dtype=np.int8)
+    return MapTables(
+        pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),
+        scale=scale, margin=margin, start_offsets=pk.start_offsets, dx=pk.dx, dy=pk.dy, end_h=pk.end_heading,
+        end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot_off=np.array(offs, dtype=np.int64),
+        foot_gx=np.concatenate(gxs), foot_gy=np.concatenate(gys), foot_r=np.concatenate(rs).astype(np.float32),
+        disc_centers=pk.disc_centers, disc_radius=np.asarray(r, float), step_bc=step_bc, step_br=step_br,
+        wait_id=wait_id, static_cache=cache)
+
+
+# -- per request -----------------------------------------------------------------
+@dataclass
+class Obstacles:
+    """Other agents' discs at every fine sample up to their last end step (then parked)."""
+
+    centers: np.ndarray  # (F, M, 2), F = end * k + 1 (at least 1)
+    radius: np.ndarray  # (M,)
+    agent_off: np.ndarray  # (A+1,) discs of agent a: agent_off[a]:agent_off[a+1]
+    step_bc: np.ndarray  # (end+1, A, 2) bounding circle over fine samples [s k, (s+1) k] (clipped)
+    step_br: np.ndarray  # (end+1, A)
+    end: int  # last end step; from fine index end*k on everything is parked
+
+    @property
+    def count(self) -> int:
+        return len(self.agent_off) - 1
+
+
+def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> Obstacles:
+    pset, k = tables.pset, tables.k
+    D = len(tables.disc_radius)
+    A = len(obstacles)
+    end = max((int(o.end_step) for o in obstacles), default=0)
+    F = end * k + 1
+    centers = np.zeros((F, A * D, 2))
+    for a, o in enumerate(obstacles):
+        if o.moves:
+            centers[:, a * D:(a + 1) * D] = plan_disc_centers(list(o.moves), pset, int(o.end_step), end,
+                                                              tuple(o.final_state), tables.params)
+        else:
+            centers[:, a * D:(a + 1) * D] = parked_centers(tuple(o.final_state), pset.lattice, tables.params)
+    radius = np.tile(tables.disc_radius, A)
+    bc = np.zeros((end + 1, A, 2))
+    br = np.zeros((end + 1, A))
+    for s in range(end + 1):
+        lo_f, hi_f = s * k, min((s + 1) * k, F - 1)
+        for a in range(A):
+            pts = centers[lo_f: hi_f + 1, a * D:(a + 1) * D].reshape(-1, 2)
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            c = (lo + hi) / 2
+            bc[s, a] = c
+            br[s, a] = float((np.linalg.norm(pts - c, axis=1) + np.tile(tables.disc_radius, len(pts) // D)).max())
+    return Obstacles(centers, radius, np.arange(A + 1, dtype=np.int64) * D, bc, br, end)
+
+
+@dataclass
+class ConstraintTables:
+    """Constraints as sorted keys with step windows (binary-searchable in numba)."""
+
+    sc_key: np.ndarray  # state key
+    sc_lo: np.ndarray
+    sc_hi: np.ndarray
+    pc_key: np.ndarray  # state key * P + primitive
+    pc_lo: np.ndarray
+    pc_hi: np.ndarray
+    last_step: int  # -1 when there are none
+
+
+def build_constraints(constraints: Sequence[Constraint], tables: MapTables, agent: str | None = None
+                      ) -> ConstraintTables:
+    sc, pc = [], []
+    P = tables.n_prims
+    last = -1
+    for c in constraints:
+        if agent is not None and c.agent != agent:
+            continue
+        last = max(last, c.last_step)
+        key = tables.state_key(tuple(c.state))
+        if isinstance(c, StateConstraint):
+            sc.append((key, c.step, c.last_step))
+        elif isinstance(c, PrimitiveConstraint):
+            pc.append((key * P + int(c.primitive), c.step, c.last_step))
+        else:
+            raise TypeError(f"unknown constraint {c!r}")
+    sc.sort(); pc.sort()
+
+    def cols(rows):
+        a = np.array(rows, dtype=np.int64).reshape(-1, 3)
+        return a[:, 0].copy(), a[:, 1].copy(), a[:, 2].copy()
+
+    return ConstraintTables(*cols(sc), *cols(pc), last)
+
+
+def goal_ok_step(goal: LatticeState, obstacles: Obstacles, cons: ConstraintTables, tables: MapTables) -> int:
+    """The first step from which the vehicle may stay parked at ``goal`` forever: no later state
+    constraint on it, no later constraint on its wait primitive, no later overlap with another
+    agent's discs. -1 when never (a parked agent overlaps the goal for good)."""
+    k = tables.k
+    ok = 0
+    key = tables.state_key(goal)
+    m = cons.sc_key == key
+    if m.any():
+        ok = max(ok, int(cons.sc_hi[m].max()) + 1)
+    w = tables.wait_id[goal[2]]
+    if w >= 0:
+        m = cons.pc_key == key * tables.n_prims + w
+        if m.any():
+            ok = max(ok, int(cons.pc_hi[m].max()) + 1)
+    if obstacles.count:
+        mine = parked_centers(goal, tables.pset.lattice, tables.params)  # (D, 2)
+        d = np.linalg.norm(obstacles.centers[:, None, :, :] - mine[None, :, None, :], axis=-1)  # (F, D, M)
+        gap = tables.disc_radius[:, None] + obstacles.radius[None, :] + 2 * tables.margin
+        bad = np.flatnonzero(np.any(d < gap, axis=(1, 2)))
+        if len(bad):
+            if bad[-1] >= len(obstacles.centers) - 1:
+                return -1
+            ok = max(ok, int(bad[-1]) // k + 1)
+    return ok
