@@ -1,0 +1,179 @@
+"""Conflict-based search (Sharon et al. 2015) over any single-agent planner (Algorithm 2).
+
+Best-first on the sum of costs. Each node adds one constraint to one agent (stored as a
+per-agent linked list through its ancestors, never copied) and shares every other agent's
+plan with its parent. Switchable improvements (:class:`CBSOptions`), each measured on/off in
+scripts/bench_multi.py:
+
+- ``prioritize``: classify conflicts by replanning both agents (cardinal: both costs rise,
+  semi-cardinal: one does) and split on a cardinal one first (ICBS, Boyarski et al. 2015);
+  the replanned children are reused, so the split costs no extra low-level calls.
+- ``bypass``: adopt a child's plan into the node when it costs the same and has fewer
+  conflicting pairs, instead of splitting.
+- ``window``: time-window constraints (see constraints.py; may lose optimality/completeness).
+- ``tiebreak_conflicts``: among equal costs, expand the node with fewer conflicting pairs first.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from dataclasses import dataclass
+from typing import Iterator
+
+from ompl_mamp.multi.conflicts import Conflict, earliest
+from ompl_mamp.multi.constraints import constraint_for
+from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, Timeout
+from ompl_mamp.single.base import Constraint
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class CBSOptions:
+    prioritize: bool = False
+    max_classify: int = 6  # conflicts classified per node (earliest first)
+    bypass: bool = False
+    window: int = 0
+    tiebreak_conflicts: bool = False
+    node_limit: int = 1_000_000
+
+    @classmethod
+    def paper(cls) -> "CBSOptions":
+        """As in the paper: single-time constraints, first conflict, no improvements."""
+        return cls()
+
+    @classmethod
+    def improved(cls) -> "CBSOptions":
+        return cls(prioritize=True, bypass=True, window=0, tiebreak_conflicts=True)
+
+
+class _Link:
+    """A persistent singly linked list of one agent's constraints (newest first)."""
+
+    __slots__ = ("constraint", "next")
+
+    def __init__(self, constraint: Constraint, nxt: "_Link | None"):
+        self.constraint = constraint
+        self.next = nxt
+
+
+def _iter(link: _Link | None) -> Iterator[Constraint]:
+    while link is not None:
+        yield link.constraint
+        link = link.next
+
+
+@dataclass(eq=False)
+class _Node:
+    plans: dict[str, PlanRecord]
+    cons: dict[str, _Link | None]
+    cost: float
+    conflicts: dict[tuple[str, str], Conflict]
+    depth: int
+
+    def key(self, tiebreak: bool, serial: int) -> tuple:
+        return (round(self.cost, 9), len(self.conflicts) if tiebreak else 0, serial)
+
+
+def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | None = None) -> MultiResult:
+    """Solve with CBS; status 'solved' only with a complete, conflict-free plan."""
+    opt = options or CBSOptions()
+    ctx = SearchContext(problem, time_limit, opt.node_limit)
+    st = ctx.stats
+    st.update({"bypasses": 0, "cardinal": 0, "semi_cardinal": 0, "non_cardinal": 0, "max_depth": 0})
+    order = ctx.order
+    best: _Node | None = None
+    counter = itertools.count()
+    try:
+        plans = {}
+        for n in order:
+            rec = ctx.plan(n)
+            if rec is None:
+                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+            plans[n] = rec
+        root = _Node(plans, {n: None for n in order}, _sum(plans, order), ctx.conflicts(plans), 0)
+        st["root_cost"] = root.cost
+        st["root_conflicts"] = len(root.conflicts)
+        open_: list = [(root.key(opt.tiebreak_conflicts, next(counter)), root)]
+        st["nodes_generated"] = 1
+        best = root
+        while open_:
+            _, node = heapq.heappop(open_)
+            if not node.conflicts:
+                st["solution_depth"] = node.depth
+                return ctx.finish("solved", node.plans)
+            ctx.check_time()
+            st["nodes_expanded"] += 1
+            for child in _expand(ctx, node, opt):
+                st["nodes_generated"] += 1
+                st["max_depth"] = max(st["max_depth"], child.depth)
+                if len(child.conflicts) < len(best.conflicts):
+                    best = child
+                heapq.heappush(open_, (child.key(opt.tiebreak_conflicts, next(counter)), child))
+        return ctx.finish("infeasible", None, "CBS open list exhausted: no conflict-free plan exists")
+    except Timeout as e:
+        st["best_conflicts"] = len(best.conflicts) if best else None
+        st["best_cost"] = best.cost if best else None
+        return ctx.finish("timeout", None, f"CBS stopped at the {e}", best.plans if best else None)
+
+
+def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
+    return float(sum(plans[n].cost for n in order))
+
+
+def _child(ctx: SearchContext, node: _Node, agent: str, c: Constraint, rec: PlanRecord) -> _Node:
+    plans = dict(node.plans)
+    plans[agent] = rec
+    cons = dict(node.cons)
+    cons[agent] = _Link(c, node.cons[agent])
+    return _Node(plans, cons, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, [agent]),
+                 node.depth + 1)
+
+
+def _replan(ctx: SearchContext, node: _Node, agent: str, c: Constraint) -> PlanRecord | None:
+    # oldest first: the order constraints were added
+    cons = list(_iter(node.cons[agent]))[::-1] + [c]
+    return ctx.plan(agent, cons)
+
+
+def _split(ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
+           ) -> list[tuple[str, Constraint, PlanRecord | None]]:
+    out = []
+    occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
+    for i, agent in enumerate(conflict.agents):
+        c = constraint_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window)
+        out.append((agent, c, _replan(ctx, node, agent, c)))
+    return out
+
+
+def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
+    st = ctx.stats
+    chosen = earliest(node.conflicts, ctx.order)
+    assert chosen is not None
+    split = None
+    if opt.prioritize:
+        pos = {n: i for i, n in enumerate(ctx.order)}
+        ranked = sorted(node.conflicts.values(), key=lambda c: (c.fine, pos[c.agents[0]], pos[c.agents[1]]))
+        best_rank = -1
+        for conf in ranked[:opt.max_classify]:
+            s = _split(ctx, node, conf, opt)
+            rises = sum(1 for a, _, r in s if r is None or r.cost > node.plans[a].cost + _EPS)
+            if rises > best_rank:
+                best_rank, chosen, split = rises, conf, s
+            if rises == 2:
+                break
+        st[("non_cardinal", "semi_cardinal", "cardinal")[best_rank]] += 1
+    if split is None:
+        split = _split(ctx, node, chosen, opt)
+    children = []
+    for agent, c, rec in split:
+        if rec is None:
+            continue
+        child = _child(ctx, node, agent, c, rec)
+        if (opt.bypass and child.cost <= node.cost + _EPS and len(child.conflicts) < len(node.conflicts)):
+            # adopt the child's plan: the node's constraints are a subset of the child's
+            st["bypasses"] += 1
+            return [_Node(child.plans, node.cons, child.cost, child.conflicts, node.depth)]
+        children.append(child)
+    return children

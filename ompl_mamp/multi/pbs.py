@@ -1,0 +1,177 @@
+"""Priority-based search (Ma et al. 2019) over any single-agent planner.
+
+Depth-first on the priority tree. A node adds one priority pair hi < lo (hi plans first) to
+its parent's partial order (a linked list of pairs, never copied). Lower-priority agents plan
+around every higher-priority agent's trajectory (as DynamicObstacles, parked forever after
+their last move). After adding hi < lo, lo and every agent below it in the priority DAG that
+now conflicts with a higher-priority agent are replanned, in topological order; the cheaper
+child is expanded first. PBS is incomplete: an exhausted tree is reported as 'infeasible' with
+a message saying so.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Iterator
+
+from ompl_mamp.multi.conflicts import Conflict, earliest
+from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, Timeout
+
+
+@dataclass(frozen=True)
+class PBSOptions:
+    node_limit: int = 1_000_000
+
+    @classmethod
+    def paper(cls) -> "PBSOptions":
+        return cls()
+
+    @classmethod
+    def improved(cls) -> "PBSOptions":
+        return cls()
+
+
+class _Pair:
+    __slots__ = ("hi", "lo", "next")
+
+    def __init__(self, hi: str, lo: str, nxt: "_Pair | None"):
+        self.hi, self.lo, self.next = hi, lo, nxt
+
+
+def _pairs(p: _Pair | None) -> Iterator[tuple[str, str]]:
+    while p is not None:
+        yield p.hi, p.lo
+        p = p.next
+
+
+@dataclass(eq=False)
+class _Node:
+    plans: dict[str, PlanRecord]
+    prio: _Pair | None
+    cost: float
+    conflicts: dict[tuple[str, str], Conflict]
+    depth: int
+
+
+class _Order:
+    """The transitive closure of a node's priority pairs."""
+
+    def __init__(self, prio: _Pair | None, order: list[str]):
+        self.order = order
+        self.below: dict[str, set[str]] = {n: set() for n in order}  # direct
+        for hi, lo in _pairs(prio):
+            self.below[hi].add(lo)
+
+    def descendants(self, a: str) -> set[str]:
+        seen: set[str] = set()
+        todo = [a]
+        while todo:
+            for b in self.below[todo.pop()]:
+                if b not in seen:
+                    seen.add(b)
+                    todo.append(b)
+        return seen
+
+    def ancestors(self, a: str) -> list[str]:
+        return [h for h in self.order if h != a and a in self.descendants(h)]
+
+    def topological(self, agents: set[str]) -> list[str]:
+        """Kahn's algorithm on the sub-DAG, ties broken by the problem's agent order."""
+        indeg = {a: 0 for a in agents}
+        for a in agents:
+            for b in self.below[a]:
+                if b in agents:
+                    indeg[b] += 1
+        pos = {n: i for i, n in enumerate(self.order)}
+        ready = sorted((a for a in agents if indeg[a] == 0), key=pos.__getitem__)
+        out = []
+        while ready:
+            a = ready.pop(0)
+            out.append(a)
+            for b in sorted(self.below[a], key=pos.__getitem__):
+                if b in agents:
+                    indeg[b] -= 1
+                    if indeg[b] == 0:
+                        ready.append(b)
+                        ready.sort(key=pos.__getitem__)
+        return out
+
+
+def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | None = None) -> MultiResult:
+    opt = options or PBSOptions()
+    ctx = SearchContext(problem, time_limit, opt.node_limit)
+    st = ctx.stats
+    st.update({"inconsistent_replans": 0, "max_depth": 0, "cycles_skipped": 0})
+    order = ctx.order
+    best: _Node | None = None
+    counter = itertools.count()
+    try:
+        plans = {}
+        for n in order:
+            rec = ctx.plan(n)
+            if rec is None:
+                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+            plans[n] = rec
+        root = _Node(plans, None, _sum(plans, order), ctx.conflicts(plans), 0)
+        st["root_cost"] = root.cost
+        st["root_conflicts"] = len(root.conflicts)
+        st["nodes_generated"] = 1
+        best = root
+        stack = [root]
+        while stack:
+            node = stack.pop()
+            if not node.conflicts:
+                st["solution_depth"] = node.depth
+                return ctx.finish("solved", node.plans)
+            ctx.check_time()
+            st["nodes_expanded"] += 1
+            conf = earliest(node.conflicts, order)
+            assert conf is not None
+            a, b = conf.agents
+            children = []
+            for hi, lo in ((a, b), (b, a)):
+                child = _child(ctx, node, hi, lo)
+                if child is not None:
+                    children.append((child.cost, len(child.conflicts), next(counter), child))
+                    st["nodes_generated"] += 1
+                    st["max_depth"] = max(st["max_depth"], child.depth)
+                    if len(child.conflicts) < len(best.conflicts):
+                        best = child
+            # cheaper child on top of the stack (expanded first)
+            for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
+                stack.append(child)
+        return ctx.finish("infeasible", None, "PBS priority tree exhausted (PBS is incomplete)")
+    except Timeout as e:
+        st["best_conflicts"] = len(best.conflicts) if best else None
+        st["best_cost"] = best.cost if best else None
+        return ctx.finish("timeout", None, f"PBS stopped at the {e}", best.plans if best else None)
+
+
+def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
+    return float(sum(plans[n].cost for n in order))
+
+
+def _child(ctx: SearchContext, node: _Node, hi: str, lo: str) -> _Node | None:
+    prio = _Pair(hi, lo, node.prio)
+    od = _Order(prio, ctx.order)
+    if hi in od.descendants(lo) or hi in od.descendants(hi):
+        ctx.stats["cycles_skipped"] += 1
+        return None
+    plans = dict(node.plans)
+    changed = []
+    for agent in od.topological({lo} | od.descendants(lo)):
+        higher = od.ancestors(agent)
+        if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
+            continue
+        rec = ctx.plan(agent, (), [plans[h].obstacle() for h in higher])
+        if rec is None:
+            return None
+        if any(ctx.conflict(rec, plans[h]) for h in higher):
+            # the low level's collision model disagrees with the conflict check: treat as a failure
+            ctx.stats["inconsistent_replans"] += 1
+            return None
+        plans[agent] = rec
+        changed.append(agent)
+    return _Node(plans, prio, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, changed),
+                 node.depth + 1)

@@ -1,0 +1,198 @@
+"""What CBS and PBS share: the problem (agents, one single-agent planner, disc geometry), the
+result type, and a search context that calls the low level under one hard deadline and
+caches what nodes share (occupancies and pairwise conflicts of unchanged plans).
+
+Memory stays bounded: nodes hold references to shared plan records (no copies), plan
+records drop their sampled trajectories (rebuilt for the final plan only), and the
+occupancy and pair caches are LRU-bounded.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ompl_mamp.multi.conflicts import Conflict, ExactCheck, pair_conflict
+from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry, build_occupancy
+from ompl_mamp.single.base import (Constraint, DynamicObstacle, LatticeState, PlanRequest, PlanResult,
+                                   SingleAgentPlanner)
+from ompl_mamp.solution import AgentTrajectory
+
+MULTI_STATUSES = ("solved", "timeout", "infeasible", "error")
+
+
+@dataclass(frozen=True)
+class AgentTask:
+    name: str
+    start: LatticeState
+    goal: LatticeState
+
+
+@dataclass
+class MultiProblem:
+    """Agents (in a fixed order: ties are broken by it), the low level and the geometry."""
+
+    agents: Sequence[AgentTask]
+    planner: SingleAgentPlanner
+    geometry: PlanGeometry
+    t_s: float
+    exact: ExactCheck | None = None
+    #: rebuilds a sampled trajectory for a final plan (None: keep the planner's trajectories)
+    trajectory: Callable[[AgentTask, PlanResult], AgentTrajectory] | None = None
+
+    def __post_init__(self) -> None:
+        names = [a.name for a in self.agents]
+        if len(set(names)) != len(names):
+            raise ValueError(f"agent names must be unique: {names}")
+
+
+@dataclass
+class MultiResult:
+    status: str  # one of MULTI_STATUSES
+    plans: dict[str, PlanResult] = field(default_factory=dict)  # complete, conflict-free plans when solved
+    cost: float | None = None
+    time_s: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict)
+    message: str | None = None
+    #: when not solved: the plans of the node with the fewest conflicts (diagnostics only)
+    best_plans: dict[str, PlanResult] = field(default_factory=dict)
+
+
+class Timeout(Exception):
+    """The overall deadline (or the node limit) is reached."""
+
+
+@dataclass(eq=False)
+class PlanRecord:
+    """One low-level plan, shared by every node that keeps it; ``serial`` keys the caches."""
+
+    serial: int
+    agent: str
+    result: PlanResult
+    final: LatticeState  # where the agent stays parked
+
+    @property
+    def cost(self) -> float:
+        return self.result.cost
+
+    def obstacle(self) -> DynamicObstacle:
+        return DynamicObstacle(self.agent, tuple(self.result.moves), self.final, self.result.end_step)
+
+
+class SearchContext:
+    """Low-level calls under the deadline, with statistics and bounded caches."""
+
+    OCC_CACHE = 512
+    PAIR_CACHE = 100_000
+
+    def __init__(self, problem: MultiProblem, time_limit: float, node_limit: int):
+        self.problem = problem
+        self.t0 = time.monotonic()
+        self.deadline = self.t0 + time_limit
+        self.node_limit = node_limit
+        self.tasks = {a.name: a for a in problem.agents}
+        self.order = [a.name for a in problem.agents]
+        self.radii = np.asarray(problem.geometry.radii, dtype=float)
+        self._serial = itertools.count()
+        self._occ: OrderedDict[int, Occupancy] = OrderedDict()
+        self._pairs: OrderedDict[tuple[int, int], Conflict | None] = OrderedDict()
+        self.stats: dict[str, Any] = {"nodes_expanded": 0, "nodes_generated": 0, "low_level_calls": 0,
+                                      "low_level_expansions": 0, "low_level_time_s": 0.0,
+                                      "low_level_infeasible": 0, "conflict_checks": 0}
+
+    # -- time ---------------------------------------------------------------
+    def elapsed(self) -> float:
+        return time.monotonic() - self.t0
+
+    def check_time(self) -> None:
+        if time.monotonic() >= self.deadline:
+            raise Timeout("deadline")
+        if self.stats["nodes_expanded"] >= self.node_limit:
+            raise Timeout("node limit")
+
+    # -- low level ------------------------------------------------------------
+    def plan(self, agent: str, constraints: Sequence[Constraint] = (),
+             obstacles: Sequence[DynamicObstacle] = ()) -> PlanRecord | None:
+        """A new plan for ``agent``; None when infeasible; Timeout when out of time."""
+        self.check_time()
+        task = self.tasks[agent]
+        req = PlanRequest(agent, task.start, task.goal, list(constraints), list(obstacles), self.deadline)
+        t = time.monotonic()
+        res = self.problem.planner.plan(req)
+        self.stats["low_level_calls"] += 1
+        self.stats["low_level_expansions"] += int(res.expansions)
+        self.stats["low_level_time_s"] += time.monotonic() - t
+        if res.status == "timeout":
+            raise Timeout("deadline")
+        if res.status != "solved":
+            self.stats["low_level_infeasible"] += 1
+            return None
+        if self.problem.trajectory is not None:
+            res = replace(res, trajectory=None)  # memory: rebuilt for the final plan only
+        return PlanRecord(next(self._serial), agent, res, task.goal if res.moves else task.start)
+
+    # -- geometry -------------------------------------------------------------
+    def occupancy(self, rec: PlanRecord) -> Occupancy:
+        occ = self._occ.get(rec.serial)
+        if occ is None:
+            task = self.tasks[rec.agent]
+            occ = build_occupancy(self.problem.geometry, task.start, rec.result.moves, rec.final,
+                                  rec.result.end_step)
+            self._occ[rec.serial] = occ
+            if len(self._occ) > self.OCC_CACHE:
+                self._occ.popitem(last=False)
+        else:
+            self._occ.move_to_end(rec.serial)
+        return occ
+
+    def conflict(self, a: PlanRecord, b: PlanRecord) -> Conflict | None:
+        """First conflict of two plans, agents ordered as in the problem (cached)."""
+        if self.order.index(a.agent) > self.order.index(b.agent):
+            a, b = b, a
+        key = (a.serial, b.serial)
+        if key in self._pairs:
+            self._pairs.move_to_end(key)
+            return self._pairs[key]
+        self.stats["conflict_checks"] += 1
+        c = pair_conflict(self.occupancy(a), self.occupancy(b), (a.agent, b.agent), self.radii,
+                          self.problem.t_s, self.problem.exact)
+        self._pairs[key] = c
+        if len(self._pairs) > self.PAIR_CACHE:
+            self._pairs.popitem(last=False)
+        return c
+
+    def conflicts(self, plans: dict[str, PlanRecord], old: dict[tuple[str, str], Conflict] | None = None,
+                  changed: Sequence[str] | None = None) -> dict[tuple[str, str], Conflict]:
+        """First conflict of every conflicting pair; with ``old`` and ``changed``, only pairs
+        touching a changed agent are rechecked."""
+        out: dict[tuple[str, str], Conflict] = {}
+        ch = set(changed) if changed is not None else None
+        for i, ni in enumerate(self.order):
+            for nj in self.order[i + 1:]:
+                if ch is not None and old is not None and ni not in ch and nj not in ch:
+                    c = old.get((ni, nj))
+                else:
+                    c = self.conflict(plans[ni], plans[nj])
+                if c is not None:
+                    out[(ni, nj)] = c
+        return out
+
+    # -- results --------------------------------------------------------------
+    def finish(self, status: str, plans: dict[str, PlanRecord] | None, message: str | None = None,
+               best: dict[str, PlanRecord] | None = None) -> MultiResult:
+        self.stats["time_s"] = self.elapsed()
+        out = {n: self.result_of(plans[n]) for n in self.order} if plans else {}
+        cost = float(sum(p.cost for p in out.values())) if out else None
+        bp = {n: self.result_of(best[n]) for n in self.order} if best and status != "solved" else {}
+        return MultiResult(status, out, cost, self.elapsed(), dict(self.stats), message, bp)
+
+    def result_of(self, rec: PlanRecord) -> PlanResult:
+        res = rec.result
+        if self.problem.trajectory is not None and res.trajectory is None:
+            res = replace(res, trajectory=self.problem.trajectory(self.tasks[rec.agent], res))
+        return res
