@@ -1,0 +1,316 @@
+"""The multi-phase OCP: transcription (multiple shooting, RK4, ZOH), constraints, solve.
+
+Decision variables: per agent its states at every global node up to its arrival node and
+its controls on every interval before it; one free duration T_m per phase. All agents
+still moving in phase m share its grid T_m / N_m, so a collision constraint pairs two
+states at the same time; an agent that has arrived is represented by its (fixed) final
+node, so it stays an obstacle. Continuity across phases is structural (the last node of
+phase m is the first of m + 1). Start and goal states are fixed through lbx = ubx, the
+map size enters through lbg/ubg and obstacle geometry through the parameter vector, so
+one built solver serves every instance of the same shape (``Shape`` is the cache key).
+
+Constraints, each a small block (``blocks.py``):
+- dynamics: x_{k+1} = RK4(x_k, u_k, T_m / N_m) with ``substeps`` steps; cost = RK4 quadrature of l;
+- agent pairs: |c_a - c_b|^2 >= (r_a + r_b + margin)^2 for covering discs a, b of two agents;
+- circles: |c_a - o|^2 >= (r_a + R + margin)^2;
+- convex polygons: separating unit vector n per (disc, piece, node), see ``shapes.py``;
+- border: every disc centre in [r + margin, W - r - margin] x [r + margin, H - r - margin].
+Pair/obstacle/border rows are prefiltered: only (node, disc, other) whose warm start comes
+within ``prefilter`` metres; the solution is then checked at every node and missing rows
+are added and the problem re-solved (``improve.py``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ompl_mamp.improve.blocks import BlockNLP, BlockType
+from ompl_mamp.improve.phases import PhasePlan
+from ompl_mamp.improve.shapes import ObstacleModel
+from statespaces import geometry
+from statespaces.tractor_trailer import NU, NX, VehicleParams, rk4_step
+
+BIG = 1e20
+
+
+@dataclass(frozen=True)
+class OcpConfig:
+    """Transcription and solver settings (all in SI units)."""
+
+    dt_target: float = 0.5  # s per interval, from the step-1 phase durations
+    max_intervals: int = 400  # cap on the total number of intervals (longer intervals beyond)
+    min_intervals: int = 2  # per phase
+    substeps: int = 1  # RK4 steps per interval (the output is re-simulated with the same)
+    pair_margin: float = 0.15  # m added to r_a + r_b: covers the dip between nodes
+    obstacle_margin: float = 0.1
+    border_margin: float = 0.02
+    prefilter: float = 3.0  # m: disc gap below which a row is built
+    pair_window_s: float = 20.0  # s: agent pairs also compare states this far apart in time
+    bound_shrink: float = 0.995  # node bounds of joint angles, steering, rates, speed, acceleration
+    max_rounds: int = 4  # solve, add missing rows, re-solve
+    tol: float = 1e-6
+    max_iter: int = 1000
+    mu_strategy: str = "adaptive"
+    print_level: int = 0
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Everything that fixes the NLP's structure (the cache key)."""
+
+    intervals: tuple[int, ...]
+    params: VehicleParams
+    substeps: int
+    margins: tuple[float, float, float]
+    pairs: bytes  # (R, 5) int rows: node, i, j, disc a, disc b (i, j in phase order)
+    circles: bytes  # (R, 4): node, i, disc a, circle c   (c indexes the circle list)
+    polys: tuple[tuple[int, bytes], ...]  # per vertex count V: (R, 4): node, i, disc a, piece k
+    border: bytes  # (R, 3): node, i, disc a
+    n_circles: int
+    piece_sizes: tuple[int, ...]
+
+
+def rows(a: bytes, width: int) -> np.ndarray:
+    return np.frombuffer(a, dtype=np.int64).reshape(-1, width)
+
+
+def pack(a) -> bytes:
+    return np.ascontiguousarray(np.asarray(a, dtype=np.int64)).tobytes()
+
+
+@dataclass
+class Layout:
+    """Indices of the decision variables in w."""
+
+    plan: PhasePlan
+    x0: np.ndarray  # (M,) start of each agent's state block
+    u0: np.ndarray
+    t0: int
+    n0: int  # first separating-normal variable
+    nw: int = 0
+
+    @classmethod
+    def create(cls, plan: PhasePlan, n_normals: int) -> "Layout":
+        last = plan.node_offsets[1:]
+        xs, us, off = [], [], 0
+        for K in last:
+            xs.append(off)
+            off += NX * (int(K) + 1)
+        for K in last:
+            us.append(off)
+            off += NU * int(K)
+        t0 = off
+        off += plan.n_phases
+        lay = cls(plan, np.array(xs), np.array(us), t0, off)
+        lay.nw = off + 2 * n_normals
+        return lay
+
+    def x(self, i: int, node) -> np.ndarray:
+        """Indices (..., 9) of agent i's state at global node(s) (parked agents: their arrival node)."""
+        node = np.minimum(np.asarray(node), self.plan.last_node(i))
+        return self.x0[i] + NX * node[..., None] + np.arange(NX)
+
+    def u(self, i: int, k) -> np.ndarray:
+        return self.u0[i] + NU * np.asarray(k)[..., None] + np.arange(NU)
+
+
+# -- block types (built once per vehicle and substeps) -----------------------------------
+_BLOCKS: dict = {}
+
+
+def _onehot_center(x, d, p: VehicleParams):
+    cen = geometry.disc_cover(p).centers(x, p)
+    cx = sum(d[k] * c[0] for k, c in enumerate(cen))
+    cy = sum(d[k] * c[1] for k, c in enumerate(cen))
+    return cx, cy
+
+
+def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
+    key = (p, substeps)
+    if key in _BLOCKS:
+        return _BLOCKS[key]
+    D = geometry.disc_cover(p).count
+
+    def dyn(z, q, d):
+        x, u, xn, T = z[:NX], z[NX:NX + NU], z[NX + NU:2 * NX + NU], z[2 * NX + NU]
+        x1, c = rk4_step(x, u, T * d[0], p, substeps)
+        return x1 - xn, c
+
+    def pair(z, q, d):
+        ax, ay = _onehot_center(z[:NX], d[:D], p)
+        bx, by = _onehot_center(z[NX:], d[D:2 * D], p)
+        return (ax - bx) ** 2 + (ay - by) ** 2 - d[2 * D] ** 2, None
+
+    def circle(z, q, d):
+        ax, ay = _onehot_center(z, d[:D], p)
+        return (ax - q[0]) ** 2 + (ay - q[1]) ** 2 - (q[2] + d[D]) ** 2, None
+
+    def border(z, q, d):
+        return ca.vertcat(*_onehot_center(z, d[:D], p)), None
+
+    out = {
+        "dyn": BlockType.create("dyn", 2 * NX + NU + 1, 0, 1, dyn),
+        "pair": BlockType.create("pair", 2 * NX, 0, 2 * D + 1, pair),
+        "circle": BlockType.create("circle", NX, 3, D + 1, circle),
+        "border": BlockType.create("border", NX, 0, D, border),
+    }
+    _BLOCKS[key] = out
+    return out
+
+
+def poly_block(p: VehicleParams, nv: int) -> BlockType:
+    key = (p, "poly", nv)
+    if key not in _BLOCKS:
+        D = geometry.disc_cover(p).count
+
+        def poly(z, q, d):
+            ax, ay = _onehot_center(z[:NX], d[:D], p)
+            nx_, ny_ = z[NX], z[NX + 1]
+            g = [nx_ * (q[2 * j] - ax) + ny_ * (q[2 * j + 1] - ay) - d[D] for j in range(nv)]
+            g.append(1 - nx_ ** 2 - ny_ ** 2)
+            return ca.vertcat(*g), None
+
+        _BLOCKS[key] = BlockType.create(f"poly{nv}", NX + 2, 2 * nv, D + 1, poly)
+    return _BLOCKS[key]
+
+
+class Deadline(ca.Callback):
+    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter) has passed.
+
+    Options of a built nlpsol are fixed, so a per-solve wall-time limit lives here."""
+
+    def __init__(self, nx: int, ng: int, npar: int):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.npar = nx, ng, npar
+        self.deadline = float("inf")
+        self.construct("deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n == "f":
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() > self.deadline else 0]
+
+
+# -- the built problem ---------------------------------------------------------------
+@dataclass
+class BuiltOcp:
+    shape: Shape
+    layout: Layout
+    solver: ca.Function
+    ng: int
+    border_rows: slice
+    border_radius: np.ndarray  # per border row pair: disc radius + margin
+    poly_normal_idx: list  # per poly group: (R, 2) variable indices of n
+    build_s: float
+    deadline: "Deadline"
+    p_circles: slice = field(default_factory=lambda: slice(0, 0))
+    p_polys: list = field(default_factory=list)  # per piece: slice into p
+
+
+_CACHE: "OrderedDict[Shape, BuiltOcp]" = OrderedDict()
+CACHE_SIZE = 8
+
+
+def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
+    """The solver for ``shape``, from the cache when the same shape was built before."""
+    if shape in _CACHE:
+        _CACHE.move_to_end(shape)
+        return _CACHE[shape]
+    t0 = time.perf_counter()
+    p = shape.params
+    cover = geometry.disc_cover(p)
+    D = cover.count
+    eye = np.eye(D)
+    bt = block_types(p, shape.substeps)
+    pair_m, ob_m, bd_m = shape.margins
+    polys = [(nv, rows(b, 4)) for nv, b in shape.polys]
+    n_normals = sum(len(r) for _, r in polys)
+    lay = Layout.create(plan, n_normals)
+    # parameters: circles (3 each), then every polygon piece's vertices
+    npar = 3 * shape.n_circles
+    p_polys = []
+    for nv in shape.piece_sizes:
+        p_polys.append(slice(npar, npar + 2 * nv))
+        npar += 2 * nv
+    nlp = BlockNLP(lay.nw, npar)
+    # dynamics
+    for i in range(plan.n_phases):
+        K = plan.last_node(i)
+        k = np.arange(K)
+        phase = np.searchsorted(plan.node_offsets, k, side="right") - 1
+        z = np.concatenate([lay.x(i, k), lay.u(i, k), lay.x(i, k + 1), (lay.t0 + phase)[:, None]], axis=1)
+        nlp.add(bt["dyn"], z, data=1.0 / np.asarray(plan.intervals)[phase][:, None])
+    # agent pairs
+    pr = rows(shape.pairs, 5)
+    if len(pr):
+        z = np.concatenate([_xs(lay, pr[:, 1], pr[:, 0]), _xs(lay, pr[:, 2], pr[:, 0])], axis=1)
+        R = cover.radius[pr[:, 3]] + cover.radius[pr[:, 4]] + pair_m
+        nlp.add(bt["pair"], z, data=np.concatenate([eye[pr[:, 3]], eye[pr[:, 4]], R[:, None]], axis=1))
+    # circles
+    cr = rows(shape.circles, 4)
+    if len(cr):
+        z = _xs(lay, cr[:, 1], cr[:, 0])
+        q = 3 * cr[:, 3:4] + np.arange(3)
+        nlp.add(bt["circle"], z, q, np.concatenate([eye[cr[:, 2]], (cover.radius[cr[:, 2]] + ob_m)[:, None]], axis=1))
+    # polygons
+    normal_idx, nxt = [], lay.n0
+    for nv, r in polys:
+        nidx = nxt + 2 * np.arange(len(r))[:, None] + np.arange(2)
+        nxt += 2 * len(r)
+        normal_idx.append(nidx)
+        if not len(r):
+            continue
+        z = np.concatenate([_xs(lay, r[:, 1], r[:, 0]), nidx], axis=1)
+        q = np.array([np.arange(p_polys[k].start, p_polys[k].stop) for k in r[:, 3]])
+        nlp.add(poly_block(p, nv), z, q, np.concatenate([eye[r[:, 2]], (cover.radius[r[:, 2]] + ob_m)[:, None]], axis=1))
+    # border
+    br = rows(shape.border, 3)
+    z = _xs(lay, br[:, 1], br[:, 0]) if len(br) else np.zeros((0, NX))
+    border_rows = nlp.add(bt["border"], z, data=eye[br[:, 2]] if len(br) else None)
+    deadline = Deadline(lay.nw, nlp.ng, npar)
+    opts = {
+        "ipopt.print_level": cfg.print_level, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.mumps_pivot_order": 0, "ipopt.linear_solver": "mumps",
+        "ipopt.tol": cfg.tol, "ipopt.max_iter": cfg.max_iter, "ipopt.mu_strategy": cfg.mu_strategy,
+        "error_on_fail": False, "iteration_callback": deadline,
+    }
+    solver, _ = nlp.build(opts)
+    built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, cover.radius[br[:, 2]] + bd_m if len(br) else np.zeros(0),
+                     normal_idx, time.perf_counter() - t0, deadline, slice(0, 3 * shape.n_circles), p_polys)
+    _CACHE[shape] = built
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return built
+
+
+def _xs(lay: Layout, agents: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    out = np.empty((len(agents), NX), dtype=np.int64)
+    for i in np.unique(agents):
+        sel = agents == i
+        out[sel] = lay.x(int(i), nodes[sel])
+    return out

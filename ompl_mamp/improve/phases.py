@@ -1,0 +1,98 @@
+"""Phases of the multi-phase OCP and the warm start resampled from a step-1 plan.
+
+Agents are ordered by their step-1 arrival; phase m ends when agent m (in that order)
+reaches its goal, so every phase has one common time grid for the agents still moving
+and the arrival order of step 1 is kept (the paper, section "Improvement using Optimal
+Control"). Ties in arrival are kept as separate phases in name order; their phase has
+step-1 duration zero, gets the minimum number of intervals and may stay (nearly) empty:
+the duration's lower bound is zero and RK4 with dt = 0 is the identity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from statespaces.tractor_trailer import NU, NX, VehicleParams, rk4_step
+
+
+@dataclass(frozen=True)
+class PhasePlan:
+    """order[m] reaches its goal at the end of phase m; phase m has ``intervals[m]`` intervals."""
+
+    order: tuple[str, ...]
+    ends: tuple[float, ...]  # step-1 end time of each phase (arrival of order[m])
+    intervals: tuple[int, ...]
+
+    @property
+    def n_phases(self) -> int:
+        return len(self.order)
+
+    @property
+    def durations(self) -> np.ndarray:
+        return np.diff(np.concatenate([[0.0], self.ends]))
+
+    @property
+    def node_offsets(self) -> np.ndarray:
+        """Global node index at the start of each phase, and the last node (length M + 1)."""
+        return np.concatenate([[0], np.cumsum(self.intervals)]).astype(int)
+
+    def last_node(self, m: int) -> int:
+        """Global index of the node at which the agent finishing phase m arrives."""
+        return int(self.node_offsets[m + 1])
+
+    def node_times(self, durations: np.ndarray | None = None) -> np.ndarray:
+        """Times of all global nodes for given phase durations (default: step 1's)."""
+        d = self.durations if durations is None else np.asarray(durations, float)
+        parts = [np.zeros(1)]
+        start = 0.0
+        for T, n in zip(d, self.intervals):
+            parts.append(start + T * np.arange(1, n + 1) / n)
+            start += T
+        return np.concatenate(parts)
+
+
+def make_phases(arrivals: dict[str, float], dt_target: float = 0.5, min_intervals: int = 2,
+                max_intervals: int = 600) -> PhasePlan:
+    """Phases from step-1 arrival times: about one interval per ``dt_target`` seconds.
+
+    ``max_intervals`` caps the total; beyond it the intervals simply get longer."""
+    order = tuple(sorted(arrivals, key=lambda n: (arrivals[n], n)))
+    ends = np.array([arrivals[n] for n in order], float)
+    d = np.diff(np.concatenate([[0.0], ends]))
+    total = max(float(ends[-1]), 1e-9)
+    dt = max(dt_target, total / max_intervals)
+    n = [max(min_intervals, int(math.ceil(di / dt - 1e-6))) for di in d]
+    return PhasePlan(order, tuple(float(e) for e in ends), tuple(n))
+
+
+def state_at(t: np.ndarray, x: np.ndarray, u: np.ndarray, tau: float, p: VehicleParams,
+             max_step: float = 0.05) -> np.ndarray:
+    """Step-1 state at time tau: re-integrate the held control from the last sample; parked after."""
+    if tau >= t[-1] or len(t) < 2:
+        return x[-1].copy()
+    k = int(np.clip(np.searchsorted(t, tau, side="right") - 1, 0, len(t) - 2))
+    h = tau - t[k]
+    if h <= 0:
+        return x[k].copy()
+    xs, _ = rk4_step(x[k], u[k], h, p, max(1, int(math.ceil(h / max_step))))
+    return np.asarray(xs, float)
+
+
+def control_at(t: np.ndarray, u: np.ndarray, tau: float) -> np.ndarray:
+    """The step-1 control held at time tau (zero after the last sample)."""
+    if len(u) == 0 or tau >= t[-1] or tau < t[0]:
+        return np.zeros(NU)
+    k = int(np.clip(np.searchsorted(t, tau, side="right") - 1, 0, len(u) - 1))
+    return u[k].copy()
+
+
+def resample(t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """States at ``times`` and the control held at each interval's midpoint."""
+    xs = np.array([state_at(t, x, u, float(tau), p) for tau in times]).reshape(-1, NX)
+    mids = 0.5 * (times[:-1] + times[1:])
+    us = np.array([control_at(t, u, float(tau)) for tau in mids]).reshape(-1, NU)
+    return xs, us

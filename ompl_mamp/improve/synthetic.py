@@ -1,0 +1,107 @@
+"""Hand-made step-1 plans for tests and benchmarks, built with the simulator.
+
+Each agent drives a sequence of ZOH maneuvers sampled every t_s (accelerate, cruise,
+steer, brake, wait) from a start at rest; its goal is where it stops. The plans are
+deliberately suboptimal (waiting, slow cruising, late braking), as a lattice plan is.
+Acceleration and braking use symmetric jerk pulses, so a1 and v1 return exactly to
+their levels and the end state is at rest; after a steering pulse pair the joint
+angles decay while driving straight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ompl_mamp.solution import AgentTrajectory, StepResult
+from statespaces.tractor_trailer import DEFAULT_PARAMS, NU, VehicleParams, rest_state, simulate
+
+T_S = 0.5
+
+
+def _rep(u, seconds: float) -> list[list[float]]:
+    return [list(u)] * int(round(seconds / T_S))
+
+
+def accelerate(v: float = 1.0) -> list[list[float]]:
+    """From rest (a1 = 0) to speed v: jerk +j for 1 s, then -j for 1 s (v = j * 1 s^2)."""
+    return _rep([0.0, v], 1.0) + _rep([0.0, -v], 1.0)
+
+
+def brake(v: float = 1.0) -> list[list[float]]:
+    return _rep([0.0, -v], 1.0) + _rep([0.0, v], 1.0)
+
+
+def cruise(seconds: float) -> list[list[float]]:
+    return _rep([0.0, 0.0], seconds)
+
+
+def wait(seconds: float) -> list[list[float]]:
+    return _rep([0.0, 0.0], seconds)
+
+
+def steer(alpha: float, hold: float = 0.0) -> list[list[float]]:
+    """Steering pulse to alpha and back (omega ramps through 0.5 s pulses of u_omega)."""
+    u = 2 * alpha / (T_S * T_S) / 2  # omega peaks at u * t_s, alpha = u * t_s^2
+    return (_rep([u, 0.0], T_S) + _rep([-u, 0.0], T_S) + _rep([0.0, 0.0], hold)
+            + _rep([-u, 0.0], T_S) + _rep([u, 0.0], T_S))
+
+
+def drive(start: tuple[float, float, float], controls: list, p: VehicleParams = DEFAULT_PARAMS,
+          substeps: int = 10) -> AgentTrajectory:
+    """Simulate ZOH controls from a rest start; a trailing stop at rest is assumed."""
+    u = np.asarray(controls, float).reshape(-1, NU)
+    x, cost = simulate(rest_state(*start), u, T_S, p, substeps)
+    # the last state is the goal: clean round-off of the rest components
+    x[-1, 3:] = np.where(np.abs(x[-1, 3:]) < 1e-9, 0.0, x[-1, 3:])
+    return AgentTrajectory(np.arange(len(x)) * T_S, x, u, cost)
+
+
+def goal_of(traj: AgentTrajectory) -> tuple[float, float, float]:
+    return float(traj.x[-1, 0]), float(traj.x[-1, 1]), float(traj.x[-1, 2])
+
+
+def step(trajs: dict[str, AgentTrajectory]) -> StepResult:
+    return StepResult("solved", 0.0, agents=dict(trajs))
+
+
+@dataclass(frozen=True)
+class Case:
+    """A scenario (as a plain dict in the DESIGN.md format) and a step-1 plan for it."""
+
+    scenario: dict
+    initial: StepResult
+
+
+def _scenario(name: str, size, trajs: dict[str, AgentTrajectory], starts: dict, obstacles=()) -> dict:
+    return {"name": name, "map": {"size": list(size), "obstacles": list(obstacles)},
+            "agents": [{"name": n, "start": list(starts[n]), "goal": list(goal_of(t))} for n, t in trajs.items()]}
+
+
+def crossing(wait_s: float = 42.0, cruise_v: float = 0.8, p: VehicleParams = DEFAULT_PARAMS) -> Case:
+    """Two agents on crossing routes; b waits at its start until a has passed."""
+    sa, sb = (5.0, 50.0, 0.0), (50.0, 5.0, math.pi / 2)
+    ua = accelerate(cruise_v) + cruise(80.0 / cruise_v) + brake(cruise_v)
+    ub = wait(wait_s) + accelerate(cruise_v) + cruise(60.0 / cruise_v) + brake(cruise_v)
+    trajs = {"a": drive(sa, ua, p), "b": drive(sb, ub, p)}
+    return Case(_scenario("crossing", (120, 110), trajs, {"a": sa, "b": sb}), step(trajs))
+
+
+def parallel(n: int = 3, obstacles: bool = False, p: VehicleParams = DEFAULT_PARAMS) -> Case:
+    """n agents in lanes 8 m apart, slow with a lane change each; with obstacles between lanes."""
+    trajs, starts, obs = {}, {}, []
+    for k in range(n):
+        s = (5.0, 10.0 + 8.0 * k, 0.0)
+        v = 0.6 + 0.1 * k
+        u = (wait(2.0 * k) + accelerate(v) + cruise(15.0 / v) + steer(0.12 * (-1) ** k, 1.0)
+             + cruise(4.0 / v) + steer(-0.12 * (-1) ** k, 1.0) + cruise(40.0 / v) + brake(v))
+        trajs[f"t{k}"] = drive(s, u, p)
+        starts[f"t{k}"] = s
+    height = 10.0 + 8.0 * (n - 1) + 10.0
+    if obstacles:
+        obs = [{"circle": {"center": [60.0, 14.0], "radius": 1.0}},
+               {"rectangle": {"center": [80.0, height - 1.0], "size": [20.0, 1.2], "yaw": 0.0}},
+               {"polygon": [[40.0, 0.0], [50.0, 0.0], [45.0, 4.5]]}]
+    return Case(_scenario("parallel", (120, height), trajs, starts, obs), step(trajs))
