@@ -320,12 +320,14 @@ def _agent_checks(name: str, spec, traj, p: VehicleParams, rep: ValidationReport
         want = rest_state(*getattr(spec, key))
         pos, other = state_error(x[row], want)
         if pos > POSE_TOL or other > REST_TOL:
-            comp = int(np.argmax(np.abs(np.where(np.arange(NX) == _ANGLE, wrap_angle(x[row] - want), x[row] - want))
-                                 * (np.arange(NX) >= 2)))
+            err = x[row] - want
+            err[_ANGLE] = wrap_angle(err[_ANGLE])
+            off = [f"{STATE_NAMES[c]} = {x[row, c]:.4g}" for c in range(2, NX) if abs(err[c]) > REST_TOL]
+            which = "last" if row else "first"
             v.append(Violation(key, name, when, float(max(pos, other)),
-                               f"state {np.round(x[row], 4).tolist()} is not the {key} at rest "
-                               f"{list(getattr(spec, key))} (axle off by {pos:.3g} m, worst other: "
-                               f"{STATE_NAMES[comp]} off by {abs(x[row] - want)[comp] if comp != _ANGLE else abs(wrap_angle(x[row] - want)[comp]):.3g})"))
+                               f"{which} state is not the {key} {list(getattr(spec, key))} at rest: trailer axle off "
+                               f"by {pos:.3g} m" + (f"; {', '.join(off)} (at rest, straight: theta3 as in the pose, "
+                                                    f"all else 0)" if off else "")))
     lo, hi = p.state_bounds()
     v.extend(_bounds("state_bound", name, x, t, lo, hi, STATE_NAMES, STATE_BOUND_TOL, "at a sample"))
     ulo, uhi = p.control_bounds()

@@ -42,7 +42,7 @@ def straight_drive(start: Sequence[float], cruise_s: float, reverse: bool = Fals
                    p: VehicleParams = DEFAULT_PARAMS) -> tuple[AgentTrajectory, tuple[float, float, float]]:
     """A feasible straight drive from rest to rest; returns the trajectory and its end pose."""
     u = straight_controls(int(round(cruise_s / DT)), reverse, int(round(wait_s / DT)))
-    xs, cost = simulate(rest_state(*start), u, DT, p, substeps=20)
+    xs, cost = simulate(rest_state(*start), u, DT, p, substeps=2)  # exact: polynomial speed, straight
     t = DT * np.arange(len(xs))
     end = (float(xs[-1, 0]), float(xs[-1, 1]), float(xs[-1, 2]))
     return AgentTrajectory(t, xs, u, cost), end
