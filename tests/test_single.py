@@ -1,0 +1,208 @@
+"""Single-agent planners (lattice A*, SIPP-IP) on small maps: every plan passes the exact
+validator; constraints and other agents' plans are respected (checked independently, with
+the exact validator on the joint plan); deadlines hold; infeasible problems end."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ompl_mamp.obstacles import Circle, Rectangle
+from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
+from ompl_mamp.single import make_planner
+from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PrimitiveConstraint, StateConstraint
+from ompl_mamp.solution import StepResult
+from ompl_mamp.validate import validate
+
+store = pytest.importorskip("primitives.store")
+
+
+@pytest.fixture(scope="module")
+def pset():
+    try:
+        return store.load_default()
+    except Exception as err:  # pragma: no cover - the shipped set is part of the package
+        pytest.skip(f"no default primitive set: {err}")
+
+
+Z = 1  # velocity index of v = 0 in the default lattice (-1, 0, 1)
+FREE = MapSpec(70.0, 40.0)
+BLOCK = MapSpec(70.0, 40.0, (Rectangle((38.0, 20.0), (4.0, 14.0), 0.0),))
+KINDS = ("lattice", "sipp-ip")
+
+
+@pytest.fixture(scope="module")
+def planners(pset):
+    return {(k, m): make_planner(k, mp, pset) for k in KINDS for m, mp in (("free", FREE), ("block", BLOCK))}
+
+
+def _scenario(map_spec, pset, *agents) -> Scenario:
+    lat = pset.lattice
+    specs = []
+    for name, s, g in agents:
+        pose = lambda q: (q[0] * lat.resolution, q[1] * lat.resolution, float(lat.headings[q[2]]))  # noqa: E731
+        specs.append(AgentSpec(name, pose(s), pose(g)))
+    return Scenario("t", map_spec, specs)
+
+
+def _check(map_spec, pset, results: dict):
+    """Exact validation of the joint plan; results: name -> (start, goal, PlanResult)."""
+    sc = _scenario(map_spec, pset, *[(n, s, g) for n, (s, g, _) in results.items()])
+    step = StepResult("solved", 0.0, None, {n: r.trajectory for n, (_, _, r) in results.items()})
+    rep = validate(sc, step, pset.params)
+    assert rep.ok, rep.summary()
+    for n, (_, _, r) in results.items():
+        assert r.cost == pytest.approx(r.trajectory.cost)
+        assert r.end_step == len(r.trajectory.t) - 1
+
+
+def _states_at(res, pset):
+    """Lattice state of the plan at every step (None inside a primitive)."""
+    out = {}
+    for m in res.moves:
+        out[m.step] = m.state
+        p = pset.primitives[m.primitive]
+        out[m.step + p.n_steps] = (m.state[0] + p.dx, m.state[1] + p.dy, p.end_heading, p.end_v)
+    return out
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_free_space_plan_is_valid_and_not_cheaper_than_heuristic(kind, planners, pset):
+    start, goal = (8, 20, 0, Z), (52, 24, 0, Z)
+    r = planners[(kind, "free")].plan(PlanRequest("a", start, goal))
+    assert r.status == "solved"
+    assert r.moves[0].state == start
+    _check(FREE, pset, {"a": (start, goal, r)})
+    h = planners[("lattice", "free")].heuristic(start, goal)
+    assert r.cost >= h - 1e-6
+
+
+def test_lattice_is_optimal_and_sipp_not_better(planners, pset):
+    """Same problem: A* with the HLUT equals A* with a zero heuristic (Dijkstra); SIPP-IP's more
+    conservative collision model can only cost more."""
+    from ompl_mamp.single.heuristic import fallback_only
+    from ompl_mamp.single.lattice_astar import LatticeAStar
+
+    start, goal = (8, 20, 0, Z), (30, 26, 2, Z)
+    a = planners[("lattice", "block")]
+    r1 = a.plan(PlanRequest("a", start, goal))
+    zero = fallback_only(pset.lattice.n_headings, pset.params)
+    zero.fallback = 0.0
+    r0 = LatticeAStar(a.tables, zero).plan(PlanRequest("a", start, goal))
+    assert r1.status == r0.status == "solved"
+    assert r1.cost == pytest.approx(r0.cost, abs=1e-6)
+    assert r0.expansions > r1.expansions
+    r2 = planners[("sipp-ip", "block")].plan(PlanRequest("a", start, goal))
+    assert r2.status == "solved" and r2.cost >= r1.cost - 1e-6
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_plan_around_static_obstacle(kind, planners, pset):
+    start, goal = (8, 20, 0, Z), (50, 20, 0, Z)
+    r = planners[(kind, "block")].plan(PlanRequest("a", start, goal))
+    assert r.status == "solved"
+    _check(BLOCK, pset, {"a": (start, goal, r)})
+    ys = r.trajectory.x[:, 1]
+    assert ys.max() > 27.0 + 1.25 or ys.min() < 13.0 - 1.25  # went around the block
+
+
+def _dyn(name, res, goal):
+    return DynamicObstacle(name, tuple(res.moves), goal, res.end_step)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_dynamic_obstacle_forces_wait_or_detour(kind, planners, pset):
+    """b crosses a's straight path; a must give way: its plan changes and the joint plan is valid."""
+    P = planners[(kind, "free")]
+    sa, ga = (5, 20, 0, Z), (50, 20, 0, Z)
+    sb, gb = (30, 2, 4, Z), (30, 38, 4, Z)
+    alone = P.plan(PlanRequest("a", sa, ga))
+    rb = P.plan(PlanRequest("b", sb, gb))
+    assert alone.status == rb.status == "solved"
+    _check(FREE, pset, {"a": (sa, ga, alone)})
+    # without yielding the two would collide (the test is meaningful)
+    sc = _scenario(FREE, pset, ("a", sa, ga), ("b", sb, gb))
+    joint = validate(sc, StepResult("solved", 0.0, None, {"a": alone.trajectory, "b": rb.trajectory}), pset.params)
+    assert "collision" in joint.kinds()
+    ra = P.plan(PlanRequest("a", sa, ga, obstacles=[_dyn("b", rb, gb)]))
+    assert ra.status == "solved"
+    assert ra.cost > alone.cost
+    _check(FREE, pset, {"a": (sa, ga, ra), "b": (sb, gb, rb)})
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_goal_waits_until_parking_is_safe(kind, planners, pset):
+    """b drives over a's goal late; a may only arrive (and park) after b has passed."""
+    P = planners[(kind, "free")]
+    sa, ga = (5, 20, 0, Z), (20, 20, 0, Z)
+    sb, gb = (28, 2, 4, Z), (28, 38, 4, Z)  # crosses a's goal footprint (x 17..39) mid-way
+    rb = P.plan(PlanRequest("b", sb, gb))
+    assert rb.status == "solved"
+    alone = P.plan(PlanRequest("a", sa, ga))
+    ra = P.plan(PlanRequest("a", sa, ga, obstacles=[_dyn("b", rb, gb)]))
+    assert ra.status == "solved"
+    _check(FREE, pset, {"a": (sa, ga, ra), "b": (sb, gb, rb)})
+    assert ra.end_step >= alone.end_step
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_constraints_are_respected(kind, planners, pset):
+    P = planners[(kind, "free")]
+    start, goal = (8, 20, 0, Z), (40, 20, 0, Z)
+    r = P.plan(PlanRequest("a", start, goal))
+    assert r.status == "solved"
+    at = _states_at(r, pset)
+    # forbid a state the plan passes through, over a window around its step
+    step = sorted(at)[len(at) // 2]
+    sc = StateConstraint("a", at[step], step - 2, step + 2)
+    mid = r.moves[len(r.moves) // 3]
+    pc = PrimitiveConstraint("a", mid.state, mid.primitive, mid.step)
+    other = StateConstraint("someone-else", start, 0)  # constraints of other agents are ignored
+    r2 = P.plan(PlanRequest("a", start, goal, constraints=[sc, pc, other]))
+    assert r2.status == "solved"
+    at2 = _states_at(r2, pset)
+    assert all(at2.get(t) != sc.state for t in range(sc.step, sc.step_end + 1))
+    assert all(not (m.state == pc.state and m.primitive == pc.primitive and m.step == pc.step) for m in r2.moves)
+    assert r2.cost >= r.cost - 1e-9
+    _check(FREE, pset, {"a": (start, goal, r2)})
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_goal_state_constraint_later_than_arrival(kind, planners, pset):
+    """A constraint on the goal after the earliest arrival: the agent cannot park there before it."""
+    P = planners[(kind, "free")]
+    start, goal = (8, 20, 0, Z), (30, 20, 0, Z)
+    r = P.plan(PlanRequest("a", start, goal))
+    late = r.end_step + 10
+    r2 = P.plan(PlanRequest("a", start, goal, constraints=[StateConstraint("a", goal, late)]))
+    assert r2.status == "solved" and r2.end_step > late
+    at2 = _states_at(r2, pset)
+    assert at2.get(late) != goal
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_infeasible_and_deadline(kind, planners, pset):
+    P = planners[(kind, "free")]
+    start, goal = (8, 20, 0, Z), (50, 20, 0, Z)
+    # goal taken for good by a parked agent: infeasible at once
+    parked = DynamicObstacle("p", (), goal, 0)
+    r = P.plan(PlanRequest("a", start, goal, obstacles=[parked]))
+    assert r.status == "infeasible"
+    # a start constraint at step 0 makes any plan impossible
+    r = P.plan(PlanRequest("a", start, goal, constraints=[StateConstraint("a", start, 0)]))
+    assert r.status == "infeasible"
+    # wall across the map: open list empties (or the deadline hits), never hangs
+    wall = MapSpec(70.0, 40.0, (Rectangle((35.0, 20.0), (3.0, 41.0), 0.0),))
+    W = make_planner(kind, wall, pset)
+    t0 = time.monotonic()
+    r = W.plan(PlanRequest("a", start, goal, deadline=t0 + 20.0))
+    assert r.status in ("infeasible", "timeout")
+    assert time.monotonic() - t0 <= 20.0 * 1.1
+    # small deadlines hold within 10 % (plus a little scheduling slack)
+    for limit in (0.05, 0.3):
+        t0 = time.monotonic()
+        r = W.plan(PlanRequest("a", start, goal, deadline=t0 + limit))
+        assert time.monotonic() - t0 <= limit * 1.1 + 0.01
+        assert r.status in ("infeasible", "timeout")
