@@ -86,18 +86,21 @@ def make_conflict(a: Occupancy, b: Occupancy, names: tuple[str, str], fine: int,
 
 
 def pair_conflict(a: Occupancy, b: Occupancy, names: tuple[str, str], radii: np.ndarray, t_s: float,
-                  exact: ExactCheck | None = None) -> Conflict | None:
-    f = first_overlap(a, b, radii, radii, exact)
+                  exact: ExactCheck | None = None, start: int = 1) -> Conflict | None:
+    """First conflict from fine sample ``start`` on. The default 1 skips sample 0: the start poses,
+    which no plan can change (the scenario loader checks them with the exact bodies), exactly as
+    the single-agent planners do."""
+    f = first_overlap(a, b, radii, radii, exact, start)
     return None if f is None else make_conflict(a, b, names, f, t_s)
 
 
 def all_conflicts(occ: dict[str, Occupancy], order: Sequence[str], radii: np.ndarray, t_s: float,
-                  exact: ExactCheck | None = None) -> dict[tuple[str, str], Conflict]:
+                  exact: ExactCheck | None = None, start: int = 1) -> dict[tuple[str, str], Conflict]:
     """First conflict of every conflicting pair (pairs in ``order``)."""
     out = {}
     for i, ni in enumerate(order):
         for nj in order[i + 1:]:
-            c = pair_conflict(occ[ni], occ[nj], (ni, nj), radii, t_s, exact)
+            c = pair_conflict(occ[ni], occ[nj], (ni, nj), radii, t_s, exact, start)
             if c is not None:
                 out[(ni, nj)] = c
     return out

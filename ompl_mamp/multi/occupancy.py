@@ -83,11 +83,17 @@ class Occupancy:
 
 
 def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence[Move],
-                    final_state: LatticeState, end_step: int) -> Occupancy:
-    """Concatenate the per-move disc centres of a plan (moves must be contiguous in time)."""
+                    final_state: LatticeState, end_step: int, with_states: bool = False) -> Occupancy:
+    """Concatenate the per-move disc centres of a plan (moves must be contiguous in time).
+
+    ``with_states``: also the full states at the fine samples (for the exact FCL check; the
+    geometry then needs ``move_states(move)`` and ``state_vector(state)``)."""
     k = geometry.fine_k
     pieces: list[np.ndarray] = []
     starts = []
+    if with_states:
+        xs = [geometry.move_states(m)[:-1] for m in moves]  # type: ignore[attr-defined]
+        xs.append(geometry.state_vector(final_state if moves else start)[None])  # type: ignore[attr-defined]
     step = moves[0].step if moves else 0
     if moves and step != 0:
         # idle at the start state until the first move (should not happen: plans start at 0)
@@ -105,4 +111,8 @@ def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence
     occ = Occupancy(tuple(moves), final_state if moves else start, end_step if moves else 0, k,
                     np.concatenate(pieces, axis=0), np.array(starts, dtype=np.int64))
     occ.set_radii(np.asarray(geometry.radii, dtype=float))
+    if with_states:
+        if moves and moves[0].step != 0:
+            raise ValueError("exact checks need plans that start at step 0")
+        occ.states = np.concatenate(xs, axis=0)
     return occ

@@ -142,7 +142,7 @@ class SearchContext:
         if occ is None:
             task = self.tasks[rec.agent]
             occ = build_occupancy(self.problem.geometry, task.start, rec.result.moves, rec.final,
-                                  rec.result.end_step)
+                                  rec.result.end_step, with_states=self.problem.exact is not None)
             self._occ[rec.serial] = occ
             if len(self._occ) > self.OCC_CACHE:
                 self._occ.popitem(last=False)

@@ -1,0 +1,86 @@
+"""Step 1 for a whole scenario: CBS or PBS over lattice A* or SIPP-IP, as a StepResult."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from ompl_mamp.multi.cbs import CBSOptions, cbs
+from ompl_mamp.multi.conflicts import fcl_exact_check
+from ompl_mamp.multi.geometry import PrimitiveGeometry, planner_margin
+from ompl_mamp.multi.pbs import PBSOptions, pbs
+from ompl_mamp.multi.problem import AgentTask, MultiProblem, MultiResult
+from ompl_mamp.solution import StepResult
+from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+
+MULTI_KINDS = ("cbs", "pbs")
+
+
+def make_options(multi: str, options: Any = None):
+    """Options for ``multi``: an options object, a dict of fields, 'paper' or 'improved' (default)."""
+    cls = CBSOptions if multi == "cbs" else PBSOptions
+    if options is None or options == "improved":
+        return cls.improved()
+    if options == "paper":
+        return cls.paper()
+    if isinstance(options, dict):
+        return cls(**options)
+    if not isinstance(options, cls):
+        raise ValueError(f"options for {multi} must be {cls.__name__}, a dict, 'paper' or 'improved'")
+    return options
+
+
+def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
+                  planner=None, exact: bool = False) -> MultiProblem:
+    """The scenario as a MultiProblem: lattice start/goal states, one planner for the map."""
+    from ompl_mamp.single import make_planner, moves_to_trajectory
+
+    if pset is None:
+        from primitives.store import load_default
+
+        pset = load_default()
+    lat = pset.lattice
+    scenario.check_lattice(lat)
+    if planner is None:
+        planner = make_planner(single, scenario, pset, hlut, params)
+    z = lat.zero_velocity_index
+    tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z))
+             for a in scenario.agents]
+    geo = PrimitiveGeometry(pset, params, planner_margin(planner))
+    return MultiProblem(tasks, planner, geo, float(pset.t_s), fcl_exact_check(params) if exact else None,
+                        trajectory=lambda task, res: moves_to_trajectory(res.moves, pset, start=task.start))
+
+
+def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100.0, options: Any = None
+              ) -> MultiResult:
+    if multi not in MULTI_KINDS:
+        raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
+    opt = make_options(multi, options)
+    return (cbs if multi == "cbs" else pbs)(problem, time_limit, opt)
+
+
+def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limit: float = 100.0,
+                options: Any = None, *, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
+                planner=None, exact: bool = False) -> StepResult:
+    """Plan every agent of ``scenario``; the time limit covers building the planner too.
+
+    Returns a StepResult with one AgentTrajectory per agent when solved; otherwise no
+    trajectories, the reason in ``message`` and the search statistics in ``stats``.
+    """
+    t0 = time.monotonic()
+    problem = build_problem(scenario, single, pset, hlut, params, planner, exact)
+    res = run_multi(problem, multi, max(0.0, time_limit - (time.monotonic() - t0)), options)
+    elapsed = time.monotonic() - t0
+    stats = dict(res.stats)
+    stats.update(multi=multi, single=single, options=_opt_dict(make_options(multi, options)),
+                 setup_s=elapsed - res.time_s)
+    if res.status != "solved":
+        return StepResult(res.status, elapsed, None, {}, message=res.message, stats=stats)
+    agents = {a.name: res.plans[a.name].trajectory for a in scenario.agents}
+    return StepResult("solved", elapsed, res.cost, agents, message=None, stats=stats)
+
+
+def _opt_dict(opt) -> dict[str, Any]:
+    from dataclasses import asdict
+
+    return asdict(opt)
