@@ -135,7 +135,15 @@ def _dask(jobs: list[_Job], address: Any) -> Iterator[tuple[_Job, list[dict]]]:
     except ImportError:
         raise UserError(Problem("", "--dask", "dask.distributed is not installed",
                                 "pip install 'ompl-mamp[dask]'")) from None
-    client = address if isinstance(address, Client) else Client(address)
+    if isinstance(address, Client):
+        client = address
+    else:
+        try:
+            client = Client(address, timeout="15s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise UserError(Problem("", "--dask", f"cannot reach the Dask scheduler {address!r}: {err}",
+                                    "start one (dask scheduler / LocalCluster) and pass its address, "
+                                    "e.g. tcp://127.0.0.1:8786")) from None
     try:
         futures = {client.submit(run_isolated, j.task, pure=False,
                                  key=f"run-{j.experiment_id}-{j.planner_id}-{j.task['instance']}"): j for j in jobs}
