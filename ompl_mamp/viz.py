@@ -101,8 +101,9 @@ def figure(scenario, solution=None, p: VehicleParams = DEFAULT_PARAMS, truck: bo
     """A matplotlib Figure of the scenario and, if given, both steps of the solution."""
     plt = _pyplot()
     W, H = scenario.map.width, scenario.map.height
-    side = 7.0
-    fig, ax = plt.subplots(figsize=(side * min(1.6, max(0.6, W / H)) + 0.8, side))
+    base = 8.0  # inches along the map's longer side; the other follows the aspect ratio
+    size = (base + 0.8, max(3.0, base * H / W) + 0.8) if W >= H else (max(3.0, base * W / H) + 0.8, base + 0.8)
+    fig, ax = plt.subplots(figsize=size)
     draw_scenario(ax, scenario, p)
     parts = []
     if solution is not None:
@@ -113,8 +114,21 @@ def figure(scenario, solution=None, p: VehicleParams = DEFAULT_PARAMS, truck: bo
                 parts.append(f"{'step 1' if name == 'initial' else 'step 2'} ({STEP_STYLES[name]['ls']}) "
                              f"cost {step.cost:.1f}")
     ax.set_title(title or (scenario.name + (": " + ", ".join(parts) if parts else "")), fontsize=10)
+    _legend(ax, [name for name in ("initial", "improved") if solution is not None
+                 and getattr(solution, name, None) is not None and getattr(solution, name).agents])
     fig.tight_layout()
     return fig
+
+
+def _legend(ax, steps: list[str]) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor="none", edgecolor="k", label="start"),
+               Patch(facecolor="0.6", alpha=0.6, edgecolor="0.4", label="goal (agent colour)")]
+    handles += [Line2D([], [], color="0.2", label=f"{'step 1' if s == 'initial' else 'step 2'} trailer axle",
+                       **STEP_STYLES[s]) for s in steps]
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
 
 
 def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams = DEFAULT_PARAMS,
@@ -138,8 +152,12 @@ def plot_solution(solution, out: str | Path, truck: bool = False) -> Path:
 
 def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, fps: int = 10,
             max_frames: int = 150, dpi: int = 80) -> Path:
-    """GIF of every vehicle moving through ``step``; parked agents stay at their goals."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    """GIF of every vehicle moving through ``step``; parked agents stay at their goals.
+
+    The static picture is drawn once; each frame only blits the moving bodies onto it
+    (a full matplotlib redraw per frame is ~50x slower), and Pillow writes the GIF."""
+    from matplotlib.patches import Polygon as MplPolygon
+    from PIL import Image
 
     from ompl_mamp.validate import FineTrajectory
 
@@ -149,24 +167,33 @@ def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, 
     times = np.linspace(0.0, t_end, max(2, min(max_frames, int(np.ceil(t_end * 2)) + 1)))
     states = {n: f.states_at(times, p) for n, f in fines.items()}
     fig = figure(scenario, None, p, title=f"{scenario.name}")
+    fig.set_dpi(dpi)
     ax = fig.axes[0]
     colors = dict(zip([a.name for a in scenario.agents], agent_colors(len(scenario.agents))))
     for n, tr in step.agents.items():
         ax.plot(tr.x[:, 0], tr.x[:, 1], color=colors.get(n, "k"), lw=0.8, alpha=0.5, zorder=3)
-    moving: list = []
-    label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9)
-
-    def frame(i: int):
-        for patch in moving:
-            patch.remove()
-        moving.clear()
+    bodies = {n: [ax.add_patch(MplPolygon(np.zeros((4, 2)), closed=True, facecolor=colors.get(n, "k"),
+                                          edgecolor="k", lw=0.8, alpha=0.85, zorder=5, animated=True))
+                  for _ in range(3)] for n in states}
+    label = ax.text(1.0, 1.01, "", transform=ax.transAxes, ha="right", va="bottom", fontsize=9, animated=True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    frames: list = []
+    palette = None  # one adaptive palette from the first frame (it shows every colour), reused: fast
+    for i, t in enumerate(times):
+        canvas.restore_region(background)
         for n, xs in states.items():
-            moving.extend(draw_vehicle(ax, xs[i], p, colors.get(n, "k"), fill=True, lw=1.2, zorder=5))
-        label.set_text(f"t = {times[i]:.1f} s")
-        return [*moving, label]
-
-    anim = FuncAnimation(fig, frame, frames=len(times), blit=False)
-    out = Path(out)
-    anim.save(out, writer=PillowWriter(fps=fps), dpi=dpi)
+            for patch, corners in zip(bodies[n], rectangle_corners(xs[i], p)):
+                patch.set_xy(corners)
+                ax.draw_artist(patch)
+        label.set_text(f"t = {t:.1f} s")
+        ax.draw_artist(label)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+        if palette is None:
+            palette = rgb.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
     plt.close(fig)
+    out = Path(out)
+    frames[0].save(out, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
     return out

@@ -27,16 +27,14 @@ def run(args: argparse.Namespace) -> int:
 
     problems: list[Problem] = []
     scenario = solution = None
-    for load, path in ((Scenario.load, args.scenario), (load_solution, args.solution)):
-        try:
-            obj = load(path)
-        except UserError as err:
-            problems.extend(err.problems)
-            continue
-        if load is Scenario.load:
-            scenario = obj
-        else:
-            solution = obj
+    try:
+        scenario = Scenario.load(args.scenario)
+    except UserError as err:
+        problems.extend(err.problems)
+    try:
+        solution = load_solution(args.solution)
+    except UserError as err:
+        problems.extend(err.problems)
     if problems:
         raise UserError(problems)
     assert scenario is not None and solution is not None

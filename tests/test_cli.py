@@ -1,0 +1,136 @@
+"""The CLI: exit status 0 / 1 / 2, one line per problem, no tracebacks; the installed script."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import Drive, make_plan
+
+from ompl_mamp.cli import main
+from ompl_mamp.solution import Solution
+from statespaces.tractor_trailer import DEFAULT_PARAMS
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "ompl_mamp" / "examples"
+
+
+def write_plan(tmp_path: Path, drives=None, size=(80.0, 30.0), tamper=None) -> tuple[Path, Path]:
+    import yaml
+
+    scen, step = make_plan(drives or [Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0)], size)
+    if tamper:
+        step = copy.deepcopy(step)
+        tamper(step)
+    sf, pf = tmp_path / "scen.yaml", tmp_path / "sol.json"
+    sf.write_text(yaml.safe_dump(scen.to_dict()))
+    Solution(scen.to_dict(), DEFAULT_PARAMS.to_dict(), {"multi": "hand"}, "initial", initial=step).save(pf)
+    return sf, pf
+
+
+def run(argv, capsys) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_validate_valid_plan(tmp_path, capsys):
+    sf, pf = write_plan(tmp_path)
+    code, out, err = run(["validate", sf, pf], capsys)
+    assert code == 0, out + err
+    assert out.strip().splitlines()[-1].startswith("initial: valid")
+
+
+def test_validate_invalid_plan_prints_each_violation(tmp_path, capsys):
+    def tamper(step):
+        step.agents["a"].x[10:, 0] += 1.0  # teleport
+        step.agents["b"].cost += 3.0
+        step.cost = sum(a.cost for a in step.agents.values())
+
+    sf, pf = write_plan(tmp_path, tamper=tamper)
+    code, out, err = run(["validate", sf, pf], capsys)
+    assert code == 1
+    lines = out.strip().splitlines()
+    assert any(line.startswith("dynamics: agent a at t=4.500 s") for line in lines), lines
+    assert any(line.startswith("cost: agent b") for line in lines), lines
+    assert "INVALID" in lines[-1]
+
+
+def test_validate_step_choice(tmp_path, capsys):
+    sf, pf = write_plan(tmp_path)
+    code, out, err = run(["validate", sf, pf, "--step", "improved"], capsys)
+    assert code == 2 and "has no 'improved' step" in err and "--step initial" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_validate_against_another_scenario_is_bad_input(tmp_path, capsys):
+    _, pf = write_plan(tmp_path)
+    code, out, err = run(["validate", EXAMPLES / "single.yaml", pf], capsys)
+    assert code == 2 and "another scenario" in err
+
+
+@pytest.mark.parametrize("content,expect", [
+    ("map: {size: [10, -1]}\nagents: [{name: a, start: [1, 1, 0], goal: [2, 2, 0]}]\n", "map.size[1]: must be positive"),
+    ("map: [\n - x", "invalid YAML"),
+    (b"\x00\x01\x02\xff\xfe", "binary"),
+    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+     " - {name: a, start: [10, 50, 0], goal: [50, 80, 0]}\n", "agents[1].name: duplicate agent name 'a'"),
+    ("map: {size: [100, 100], obstacles: [{circle: {center: [15, 10], radius: 2}}]}\n"
+     "agents: [{name: a, start: [10, 10, 0], goal: [50, 50, 0]}]\n", "agents[0].start: agent 'a': the vehicle at start hits"),
+    ("map: {size: [100, 100]}\nagents: [{name: a, start: [90, 10, 0], goal: [50, 50, 0]}]\n", "out of the map"),
+    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+     " - {name: b, start: [10, 11, 0], goal: [50, 80, 0]}\n", "agents[1].start: agent 'b': start overlaps"),
+    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+     " - {name: b, start: [10, 50, 0], goal: [51, 51, 0]}\n", "agents[1].goal: agent 'b': goal overlaps"),
+    ("map: {size: [100, 100]}\nagents: [{name: a, start: [10, 10, .nan], goal: [50, 50, 0], v: 1}]\n",
+     "agents[0].start[2]: must be a finite number"),
+])
+def test_bad_scenarios_exit_2_with_one_line_each(tmp_path, capsys, content, expect):
+    _, pf = write_plan(tmp_path)
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(content if isinstance(content, bytes) else content.encode())
+    for command in (["validate", bad, pf], ["plot", bad, "--out", tmp_path / "x.png"]):
+        code, out, err = run(command, capsys)
+        assert code == 2, (out, err)
+        lines = err.strip().splitlines()
+        assert any(expect in line for line in lines), lines
+        assert all(line.startswith(f"ompl-mamp {command[0]}: error: {bad}") for line in lines), lines
+        assert "Traceback" not in err
+
+
+def test_bad_solution_exit_2(tmp_path, capsys):
+    sf, pf = write_plan(tmp_path)
+    pf.write_text(pf.read_text().replace('"initial": {"status": "solved"', '"initial": {"status": "done"'))
+    code, out, err = run(["validate", sf, pf], capsys)
+    assert code == 2 and "initial.status: must be one of" in err
+    pf.write_bytes(b"\x89PNG\r\n")
+    code, out, err = run(["validate", sf, pf], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+def test_plot_and_demo_write_pictures(tmp_path, capsys):
+    sf, pf = write_plan(tmp_path)
+    png, gif = tmp_path / "p.png", tmp_path / "p.gif"
+    code, out, err = run(["plot", sf, pf, "--out", png, "--animate", gif, "--truck"], capsys)
+    assert code == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and gif.read_bytes()[:6] == b"GIF89a"
+    code, out, err = run(["demo", "--out", tmp_path / "demo"], capsys)
+    assert code == 0 and (tmp_path / "demo" / "plan.png").stat().st_size > 10_000
+    code, out, err = run(["plot", sf, "--out", png, "--animate", gif], capsys)
+    assert code == 2 and "--animate needs a SOLUTION" in err
+
+
+def test_installed_console_script(tmp_path):
+    """The entry point of the installed distribution (not just the module) works end to end."""
+    exe = Path(sys.executable).with_name("ompl-mamp")
+    if not exe.exists():
+        pytest.skip("ompl-mamp console script not installed next to this python")
+    sf, pf = write_plan(tmp_path)
+    ok = subprocess.run([exe, "validate", sf, pf], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    (tmp_path / "bad.yaml").write_text("agents: 3\n")
+    bad = subprocess.run([exe, "validate", tmp_path / "bad.yaml", pf], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert sorted(line.split(": ")[3] for line in bad.stderr.strip().splitlines()) == ["agents", "map"]
