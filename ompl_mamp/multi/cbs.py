@@ -12,6 +12,7 @@ scripts/bench_multi.py:
   conflicting pairs, instead of splitting.
 - ``window``: time-window constraints (see constraints.py; may lose optimality/completeness).
 - ``tiebreak_conflicts``: among equal costs, expand the node with fewer conflicting pairs first.
+- ``focal_w > 1``: focal search on the high level (bounded suboptimal, ECBS-style).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ class CBSOptions:
     bypass: bool = False
     window: int = 0
     tiebreak_conflicts: bool = False
+    focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
     node_limit: int = 1_000_000
 
     @classmethod
@@ -76,6 +78,54 @@ class _Node:
         return (round(self.cost, 9), len(self.conflicts) if tiebreak else 0, serial)
 
 
+class _Open:
+    """Best-first open list on (cost, [conflicts], serial); with ``w > 1`` a focal list (ECBS's
+    high level): among the nodes costing at most w times the lowest cost, the one with the
+    fewest conflicting pairs is expanded (the solution costs at most w times the optimum)."""
+
+    def __init__(self, w: float, tiebreak: bool):
+        self.w = float(w)
+        self.tiebreak = tiebreak
+        self.open: list = []
+        self.focal: list = []
+        self.done: set[int] = set()
+        self.bound = -1.0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def push(self, node: _Node, serial: int) -> None:
+        self.size += 1
+        item = (node.key(self.tiebreak, serial), node)
+        heapq.heappush(self.open, item)
+        if self.w > 1.0 and node.cost <= self.bound + _EPS:
+            heapq.heappush(self.focal, ((len(node.conflicts), item[0]), node))
+
+    def _clean(self) -> None:
+        while self.open and self.open[0][0][2] in self.done:
+            heapq.heappop(self.open)
+
+    def pop(self) -> _Node:
+        self.size -= 1
+        self._clean()
+        if self.w <= 1.0:
+            key, node = heapq.heappop(self.open)
+            return node
+        bound = self.open[0][1].cost * self.w
+        if bound > self.bound + _EPS:
+            old = self.bound
+            for key, node in self.open:  # nodes newly under the bound join the focal list
+                if key[2] not in self.done and old + _EPS < node.cost <= bound + _EPS:
+                    heapq.heappush(self.focal, ((len(node.conflicts), key), node))
+            self.bound = bound
+        while True:
+            (_, key), node = heapq.heappop(self.focal)
+            if key[2] not in self.done:
+                self.done.add(key[2])
+                return node
+
+
 def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | None = None) -> MultiResult:
     """Solve with CBS; status 'solved' only with a complete, conflict-free plan."""
     opt = options or CBSOptions()
@@ -95,11 +145,12 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
         root = _Node(plans, {n: None for n in order}, _sum(plans, order), ctx.conflicts(plans), 0)
         st["root_cost"] = root.cost
         st["root_conflicts"] = len(root.conflicts)
-        open_: list = [(root.key(opt.tiebreak_conflicts, next(counter)), root)]
+        open_ = _Open(opt.focal_w, opt.tiebreak_conflicts)
+        open_.push(root, next(counter))
         st["nodes_generated"] = 1
         best = root
         while open_:
-            _, node = heapq.heappop(open_)
+            node = open_.pop()
             if not node.conflicts:
                 st["solution_depth"] = node.depth
                 return ctx.finish("solved", node.plans)
@@ -110,7 +161,7 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                 st["max_depth"] = max(st["max_depth"], child.depth)
                 if len(child.conflicts) < len(best.conflicts):
                     best = child
-                heapq.heappush(open_, (child.key(opt.tiebreak_conflicts, next(counter)), child))
+                open_.push(child, next(counter))
         return ctx.finish("infeasible", None, "CBS open list exhausted: no conflict-free plan exists")
     except Timeout as e:
         st["best_conflicts"] = len(best.conflicts) if best else None

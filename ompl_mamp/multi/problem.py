@@ -87,7 +87,7 @@ class PlanRecord:
 class SearchContext:
     """Low-level calls under the deadline, with statistics and bounded caches."""
 
-    OCC_CACHE = 512
+    OCC_CACHE = 256
     PAIR_CACHE = 100_000
 
     def __init__(self, problem: MultiProblem, time_limit: float, node_limit: int):
