@@ -79,72 +79,87 @@ class BlockNLP:
         return rows
 
     # -- assembly -------------------------------------------------------------
-    def build(self, options: dict) -> tuple[ca.Function, dict]:
-        """The nlpsol and the plain SX functions (f, g) for checks."""
+    def _functions(self, bt: BlockType) -> dict[str, ca.Function]:
+        """Value, Jacobian, gradient and Lagrangian-Hessian nonzeros of one block type."""
+        args = [bt.z, bt.q, bt.d]
+        out: dict[str, ca.Function] = {}
+        out["_Jsp"] = out["_gsp"] = out["_Hsp"] = None
+        lam, sig = ca.SX.sym("lam", bt.ng), ca.SX.sym("sig")
+        lag = 0
+        if bt.g is not None:
+            out["g"] = ca.Function(f"{bt.name}_g", args, [bt.g])
+            Jb = ca.jacobian(bt.g, bt.z)
+            if Jb.nnz():
+                out["J"] = ca.Function(f"{bt.name}_J", args, [ca.vertcat(*Jb.nonzeros())])
+                out["_Jsp"] = Jb.sparsity()
+            lag = ca.dot(lam, bt.g)
+        if bt.f is not None:
+            out["f"] = ca.Function(f"{bt.name}_f", args, [bt.f])
+            gb = ca.gradient(bt.f, bt.z)
+            if gb.nnz():
+                out["gf"] = ca.Function(f"{bt.name}_gf", args, [ca.vertcat(*gb.nonzeros())])
+                out["_gsp"] = gb.sparsity()
+            lag = lag + sig * bt.f
+        if not isinstance(lag, int):
+            Hb = ca.hessian(lag, bt.z)[0]
+            if Hb.nnz():
+                out["H"] = ca.Function(f"{bt.name}_H", args + [sig, lam], [ca.vertcat(*Hb.nonzeros())])
+                out["_Hsp"] = Hb.sparsity()
+        return out
+
+    def build(self, options: dict, jit: bool = False) -> tuple[ca.Function, dict]:
+        """The nlpsol and plain functions (f, g) for checks; ``jit`` compiles the block functions."""
         S = ca.MX if self.mx else ca.SX
         w, p = S.sym("w", self.nw), S.sym("p", self.npar)
         lam_f, lam_g = S.sym("lam_f"), S.sym("lam_g", self.ng)
-        g_parts, f_terms = [], []
+        types = {}
+        for grp in self.groups:
+            types.setdefault(id(grp.btype), grp.btype)
+        fns = {k: _function_cache(self, bt) for k, bt in types.items()}
+        plain = fns  # differentiable SX versions: nlpsol's own (rarely used) derivatives need them
+        if jit:
+            from ompl_mamp.improve import jit as jitmod
+
+            keys = [(k, n) for k, d in fns.items() for n, f in d.items() if not n.startswith("_")]
+            comp = jitmod.compile_all([fns[k][n] for k, n in keys])
+            fns = {k: dict(d) for k, d in fns.items()}
+            for (k, n), f in zip(keys, comp):
+                fns[k][n] = f
+        g_parts, f_terms, g_plain, f_plain = [], [], [], []
         jr, jc, jv = [], [], []  # Jacobian triplets
         gr, gv = [], []  # gradient (with duplicates)
         hr, hc, hv = [], [], []  # Hessian upper-triangle triplets (with duplicates)
         for grp in self.groups:
             bt, k = grp.btype, len(grp.zidx)
+            fn = fns[id(bt)]
             Z = ca.reshape(w[grp.zidx.ravel().tolist()], bt.nz, k)
             Q = ca.reshape(p[grp.qidx.ravel().tolist()], bt.nq, k) if bt.nq else S(0, k)
             D = ca.DM(grp.data.T) if bt.nd else ca.DM(0, k)
-            args = [bt.z, bt.q, bt.d]
-            lam_terms = 0
-            if bt.g is not None:
-                ng = bt.ng
-                gfun = ca.Function(f"{bt.name}_g", args, [bt.g]).map(k)
-                g_parts.append(ca.vec(gfun(Z, Q, D)))
-                Jb = ca.jacobian(bt.g, bt.z)
-                sp = Jb.sparsity()
-                if sp.nnz():
-                    jfun = ca.Function(f"{bt.name}_J", args, [ca.vertcat(*Jb.nonzeros())]).map(k)
-                    vals = jfun(Z, Q, D)  # (nnz, k)
-                    r, c = (np.array(a) for a in sp.get_triplet())
-                    kk = np.arange(k)[:, None]
-                    jr.append((grp.row0 + kk * ng + r[None, :]).ravel())
-                    jc.append(grp.zidx[:, c].ravel())
-                    jv.append(ca.vec(vals))
-                lam = ca.SX.sym("lam", ng)
-                lam_terms = ca.dot(lam, bt.g)
-            else:
-                lam = ca.SX.sym("lam", 0)
-            sig = ca.SX.sym("sig")
-            if bt.f is not None:
-                ffun = ca.Function(f"{bt.name}_f", args, [bt.f]).map(k)
-                f_terms.append(ca.sum2(ffun(Z, Q, D)))
-                gb = ca.gradient(bt.f, bt.z)
-                gsp = gb.sparsity()
-                if gsp.nnz():
-                    gfun2 = ca.Function(f"{bt.name}_gf", args, [ca.vertcat(*gb.nonzeros())]).map(k)
-                    rows = np.array(gsp.get_triplet()[0])
-                    gr.append(grp.zidx[:, rows].ravel())
-                    gv.append(ca.vec(gfun2(Z, Q, D)))
-                lag = sig * bt.f + lam_terms
-            else:
-                lag = lam_terms
-            if isinstance(lag, int):
-                continue
-            Hb = ca.hessian(lag, bt.z)[0]
-            hsp = Hb.sparsity()
-            if not hsp.nnz():
-                continue
-            r, c = (np.array(a) for a in hsp.get_triplet())
-            hfun = ca.Function(f"{bt.name}_H", args + [sig, lam], [ca.vertcat(*Hb.nonzeros())]).map(k)
-            if bt.g is not None:
-                L = ca.reshape(lam_g[grp.row0:grp.row0 + k * bt.ng], bt.ng, k)
-            else:
-                L = S(0, k)
-            vals = ca.vec(hfun(Z, Q, D, ca.repmat(lam_f, 1, k), L))
-            R, C = grp.zidx[:, r].ravel(), grp.zidx[:, c].ravel()
-            keep = R <= C  # the block is symmetric: one triangle carries everything
-            hr.append(R[keep])
-            hc.append(C[keep])
-            hv.append(vals[np.flatnonzero(keep).tolist()])
+            if "g" in fn:
+                g_parts.append(ca.vec(fn["g"].map(k)(Z, Q, D)))
+                g_plain.append(ca.vec(plain[id(bt)]["g"].map(k)(Z, Q, D)))
+            if "J" in fn:
+                r, c = (np.array(a) for a in fn["_Jsp"].get_triplet())
+                kk = np.arange(k)[:, None]
+                jr.append((grp.row0 + kk * bt.ng + r[None, :]).ravel())
+                jc.append(grp.zidx[:, c].ravel())
+                jv.append(ca.vec(fn["J"].map(k)(Z, Q, D)))
+            if "f" in fn:
+                f_terms.append(ca.sum2(fn["f"].map(k)(Z, Q, D)))
+                f_plain.append(ca.sum2(plain[id(bt)]["f"].map(k)(Z, Q, D)))
+            if "gf" in fn:
+                rows = np.array(fn["_gsp"].get_triplet()[0])
+                gr.append(grp.zidx[:, rows].ravel())
+                gv.append(ca.vec(fn["gf"].map(k)(Z, Q, D)))
+            if "H" in fn:
+                r, c = (np.array(a) for a in fn["_Hsp"].get_triplet())
+                L = ca.reshape(lam_g[grp.row0:grp.row0 + k * bt.ng], bt.ng, k) if bt.ng else S(0, k)
+                vals = ca.vec(fn["H"].map(k)(Z, Q, D, ca.repmat(lam_f, 1, k), L))
+                R, C = grp.zidx[:, r].ravel(), grp.zidx[:, c].ravel()
+                keep = R <= C  # the block is symmetric: one triangle carries everything
+                hr.append(R[keep])
+                hc.append(C[keep])
+                hv.append(vals[np.flatnonzero(keep).tolist()])
         g = ca.vertcat(*g_parts) if g_parts else S(0, 1)
         f = sum(f_terms[1:], f_terms[0]) if f_terms else S(0)
         J = _sparse(S, self.ng, self.nw, jr, jc, jv)
@@ -155,9 +170,23 @@ class BlockNLP:
         opts["jac_g"] = ca.Function("jac_g", [w, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
         opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [H],
                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        solver = ca.nlpsol("improve", "ipopt", {"x": w, "p": p, "f": f, "g": g}, opts)
+        g0 = ca.vertcat(*g_plain) if g_plain else S(0, 1)
+        f0 = sum(f_plain[1:], f_plain[0]) if f_plain else S(0)
+        solver = ca.nlpsol("improve", "ipopt", {"x": w, "p": p, "f": f0, "g": g0}, opts)
         funcs = {"f": ca.Function("f", [w, p], [f]), "g": ca.Function("g", [w, p], [g])}
         return solver, funcs
+
+
+_FN_CACHE: dict[int, tuple[BlockType, dict]] = {}
+
+
+def _function_cache(nlp: BlockNLP, bt: BlockType) -> dict:
+    """Derivative functions per block type object, made once (block types are long-lived)."""
+    hit = _FN_CACHE.get(id(bt))
+    if hit is None or hit[0] is not bt:
+        hit = (bt, nlp._functions(bt))
+        _FN_CACHE[id(bt)] = hit
+    return hit[1]
 
 
 def _sparse(S, nrow: int, ncol: int, rows: list, cols: list, vals: list) -> ca.SX:

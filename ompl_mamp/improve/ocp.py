@@ -57,6 +57,8 @@ class OcpConfig:
     max_iter: int = 1000
     mu_strategy: str = "adaptive"
     print_level: int = 0
+    ipopt: tuple = ()  # extra IPOPT options as (name, value) pairs
+    jit: bool = True  # compile the block functions to C (cached on disk; SX VM without a compiler)
 
 
 @dataclass(frozen=True)
@@ -299,7 +301,8 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
         "ipopt.tol": cfg.tol, "ipopt.max_iter": cfg.max_iter, "ipopt.mu_strategy": cfg.mu_strategy,
         "error_on_fail": False, "iteration_callback": deadline,
     }
-    solver, _ = nlp.build(opts)
+    opts.update({f"ipopt.{k}": v for k, v in cfg.ipopt})
+    solver, _ = nlp.build(opts, jit=cfg.jit)
     built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, cover.radius[br[:, 2]] + bd_m if len(br) else np.zeros(0),
                      normal_idx, time.perf_counter() - t0, deadline, slice(0, 3 * shape.n_circles), p_polys)
     _CACHE[shape] = built

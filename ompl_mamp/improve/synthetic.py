@@ -80,28 +80,47 @@ def _scenario(name: str, size, trajs: dict[str, AgentTrajectory], starts: dict, 
             "agents": [{"name": n, "start": list(starts[n]), "goal": list(goal_of(t))} for n, t in trajs.items()]}
 
 
-def crossing(wait_s: float = 42.0, cruise_v: float = 0.8, p: VehicleParams = DEFAULT_PARAMS) -> Case:
-    """Two agents on crossing routes; b waits at its start until a has passed."""
-    sa, sb = (5.0, 50.0, 0.0), (50.0, 5.0, math.pi / 2)
-    ua = accelerate(cruise_v) + cruise(80.0 / cruise_v) + brake(cruise_v)
-    ub = wait(wait_s) + accelerate(cruise_v) + cruise(60.0 / cruise_v) + brake(cruise_v)
+def crossing(wait_s: float = 42.0, cruise_v: float = 0.8, scale: float = 1.0,
+             p: VehicleParams = DEFAULT_PARAMS) -> Case:
+    """Two agents on crossing routes; b waits at its start until a has passed.
+
+    ``scale`` < 1 shortens the routes (and the wait) for fast tests."""
+    c = 5.0 + 45.0 * scale
+    sa, sb = (5.0, c, 0.0), (c, 5.0, math.pi / 2)
+    ua = accelerate(cruise_v) + cruise((35.0 + 45.0 * scale) / cruise_v) + brake(cruise_v)
+    ub = wait(wait_s * (0.5 + 0.5 * scale)) + accelerate(cruise_v) + cruise((15.0 + 45.0 * scale) / cruise_v) + brake(cruise_v)
     trajs = {"a": drive(sa, ua, p), "b": drive(sb, ub, p)}
-    return Case(_scenario("crossing", (120, 110), trajs, {"a": sa, "b": sb}), step(trajs))
+    return Case(_scenario("crossing", (c + 70, c + 60), trajs, {"a": sa, "b": sb}), step(trajs))
 
 
-def parallel(n: int = 3, obstacles: bool = False, p: VehicleParams = DEFAULT_PARAMS) -> Case:
-    """n agents in lanes 8 m apart, slow with a lane change each; with obstacles between lanes."""
+def parallel(n: int = 3, obstacles: bool = False, length: float = 40.0, lane_change: bool = True,
+             p: VehicleParams = DEFAULT_PARAMS) -> Case:
+    """n agents in lanes 8 m apart, slow with a lane change each; with obstacles between lanes.
+
+    ``length`` is the straight run after the lane change (shorter = faster tests; the joint
+    angles need ~50 m to settle after a lane change, so short runs go without one)."""
     trajs, starts, obs = {}, {}, []
     for k in range(n):
         s = (5.0, 10.0 + 8.0 * k, 0.0)
         v = 0.6 + 0.1 * k
-        u = (wait(2.0 * k) + accelerate(v) + cruise(15.0 / v) + steer(0.12 * (-1) ** k, 1.0)
-             + cruise(4.0 / v) + steer(-0.12 * (-1) ** k, 1.0) + cruise(40.0 / v) + brake(v))
+        a = 0.12 * (-1) ** k if lane_change else 0.0
+        u = (wait(2.0 * k) + accelerate(v) + cruise(15.0 / v) + steer(a, 1.0)
+             + cruise(4.0 / v) + steer(-a, 1.0) + cruise(length / v) + brake(v))
         trajs[f"t{k}"] = drive(s, u, p)
         starts[f"t{k}"] = s
     height = 10.0 + 8.0 * (n - 1) + 10.0
     if obstacles:
         obs = [{"circle": {"center": [60.0, 14.0], "radius": 1.0}},
-               {"rectangle": {"center": [80.0, height - 1.0], "size": [20.0, 1.2], "yaw": 0.0}},
-               {"polygon": [[40.0, 0.0], [50.0, 0.0], [45.0, 4.5]]}]
-    return Case(_scenario("parallel", (120, height), trajs, starts, obs), step(trajs))
+               {"rectangle": {"center": [80.0, height - 5.0], "size": [20.0, 1.2], "yaw": 0.1}},
+               {"polygon": [[40.0, 0.0], [50.0, 0.0], [45.0, 6.0]]}]
+    return Case(_scenario("parallel", (80 + length, height), trajs, starts, obs), step(trajs))
+
+
+def wall(p: VehicleParams = DEFAULT_PARAMS) -> Case:
+    """One agent whose step-1 'plan' drives straight through a wall spanning the map:
+    a deliberately bad warm start that no optimizer can repair."""
+    s = (5.0, 10.0, 0.0)
+    u = accelerate(1.0) + cruise(50.0) + brake(1.0)
+    trajs = {"a": drive(s, u, p)}
+    obs = [{"rectangle": {"center": [45.0, 10.0], "size": [2.0, 20.0], "yaw": 0.0}}]
+    return Case(_scenario("wall", (90, 20), trajs, {"a": s}, obs), step(trajs))

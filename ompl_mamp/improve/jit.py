@@ -1,0 +1,80 @@
+"""Compile small CasADi SX functions to C once and keep the shared objects on disk.
+
+The OCP's block functions (one RK4 interval's Jacobian and Hessian, one disc pair, ...)
+are evaluated hundreds of times per IPOPT iteration; compiled they run 3-8x faster
+than CasADi's SX virtual machine. Only these small functions are compiled (seconds,
+once per vehicle parameter set, cached in ``cache_dir()`` by a hash of the C source),
+never the whole NLP (NOTES.md: that does not finish). Without a C compiler, or if
+compiling fails, the SX functions are used as they are.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+_LOADED: dict[str, ca.Function] = {}
+FLAGS = ("-O2", "-shared", "-fPIC")
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("OMPL_MAMP_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ompl-mamp")
+    return Path(base) / "casadi-jit"
+
+
+def compiler() -> str | None:
+    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+
+
+def _source(f: ca.Function) -> str:
+    cg = ca.CodeGenerator(f.name(), {"with_header": False})
+    cg.add(f)
+    return cg.dump()
+
+
+def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
+    """The compiled equivalents of ``funcs`` (same names and signatures); originals on failure."""
+    cc = compiler()
+    if cc is None:
+        return list(funcs)
+    out_dir = cache_dir()
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return list(funcs)
+    jobs, plan = [], []
+    for f in funcs:
+        src = _source(f)
+        key = hashlib.sha1((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
+        so = out_dir / f"{f.name()}_{key}.so"
+        plan.append((f, key, so))
+        if key in _LOADED or so.exists():
+            continue
+        tmpdir = Path(tempfile.mkdtemp(prefix="jit", dir=out_dir))
+        c = tmpdir / f"{f.name()}.c"
+        c.write_text(src)
+        tmp_so = tmpdir / "out.so"
+        proc = subprocess.Popen([cc, *FLAGS, "-o", str(tmp_so), str(c), "-lm"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        jobs.append((proc, tmp_so, so, tmpdir))
+    for proc, tmp_so, so, tmpdir in jobs:
+        proc.wait()
+        if proc.returncode == 0 and tmp_so.exists():
+            os.replace(tmp_so, so)  # atomic: concurrent builders never see half a file
+        shutil.rmtree(tmpdir, ignore_errors=True)
+    result = []
+    for f, key, so in plan:
+        if key not in _LOADED:
+            try:
+                _LOADED[key] = ca.external(f.name(), str(so)) if so.exists() else f
+            except RuntimeError:
+                _LOADED[key] = f
+        result.append(_LOADED[key])
+    return result

@@ -1,0 +1,182 @@
+"""Step 2 (multi-phase OCP): derivatives, phases, warm start, improved plans, fallbacks."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ompl_mamp.improve import OcpConfig, improve, improve_solution, synthetic
+from ompl_mamp.improve.blocks import BlockNLP, BlockType
+from ompl_mamp.improve.phases import make_phases, resample
+from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
+from ompl_mamp.obstacles import Polygon, Rectangle
+from ompl_mamp.scenario import Scenario
+from ompl_mamp.solution import AgentTrajectory, Solution, StepResult
+from ompl_mamp.validate import validate
+from statespaces.tractor_trailer import DEFAULT_PARAMS, simulate
+
+
+# -- the block NLP's hand-assembled derivatives equal CasADi's own ------------------------
+def test_block_derivatives_match_casadi():
+    rng = np.random.default_rng(0)
+
+    def blk(z, q, d):  # shared variable z[1] between instances, a parameter and data
+        return ca.vertcat(ca.sin(z[0]) * z[1] ** 2 + q[0] * z[2], z[0] * z[2] - d[0]), ca.exp(0.1 * z[0] * z[1]) + z[2] ** 2
+
+    bt = BlockType.create("t", 3, 1, 1, blk)
+    nw, npar = 7, 2
+    zidx = np.array([[0, 1, 2], [3, 1, 4], [5, 6, 1]])
+    qidx = np.array([[0], [1], [0]])
+    data = rng.normal(size=(3, 1))
+    for mx in (True, False):
+        nlp = BlockNLP(nw, npar, mx=mx)
+        nlp.add(bt, zidx, qidx, data)
+        solver, funcs = nlp.build({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+        # reference: the same NLP written out in one expression
+        w, p = ca.SX.sym("w", nw), ca.SX.sym("p", npar)
+        gs, fs = [], 0
+        for z, q, d in zip(zidx, qidx, data):
+            g, f = blk(w[z.tolist()], p[q.tolist()], ca.DM(d))
+            gs.append(g)
+            fs += f
+        g = ca.vertcat(*gs)
+        lam, sig = ca.SX.sym("l", g.numel()), ca.SX.sym("s")
+        H_ref = ca.Function("H", [w, p, sig, lam], [ca.triu(ca.hessian(sig * fs + ca.dot(lam, g), w)[0])])
+        J_ref = ca.Function("J", [w, p], [ca.jacobian(g, w)])
+        G_ref = ca.Function("G", [w, p], [ca.gradient(fs, w)])
+        wv, pv, lv, sv = rng.normal(size=nw), rng.normal(size=npar), rng.normal(size=g.numel()), 0.7
+        H = solver.get_function("nlp_hess_l")(wv, pv, sv, lv)
+        J = solver.get_function("nlp_jac_g")(wv, pv)[1]
+        G = solver.get_function("nlp_grad_f")(wv, pv)[1]
+        assert np.allclose(ca.densify(H).full(), ca.densify(H_ref(wv, pv, sv, lv)).full(), atol=1e-12)
+        assert np.allclose(ca.densify(J).full(), J_ref(wv, pv).full(), atol=1e-12)
+        assert np.allclose(np.asarray(G).ravel(), G_ref(wv, pv).full().ravel(), atol=1e-12)
+
+
+# -- phases and warm start -----------------------------------------------------------------
+def test_phases_order_ties_and_grid():
+    plan = make_phases({"b": 10.0, "a": 10.0, "c": 4.0}, dt_target=0.5, min_intervals=2)
+    assert plan.order == ("c", "a", "b")  # by arrival, ties by name
+    assert plan.intervals == (8, 12, 2)  # the tie phase gets the minimum
+    assert np.allclose(plan.durations, [4.0, 6.0, 0.0])
+    times = plan.node_times()
+    assert len(times) == sum(plan.intervals) + 1
+    assert times[plan.last_node(0)] == pytest.approx(4.0) and times[-1] == pytest.approx(10.0)
+    capped = make_phases({"a": 1000.0}, dt_target=0.5, max_intervals=100)
+    assert capped.intervals == (100,)
+
+
+def test_resample_reproduces_step1_between_samples():
+    case = synthetic.parallel(1, length=5.0, lane_change=False)
+    tr = case.initial.agents["t0"]
+    times = np.array([0.0, 0.5, 1.3, 7.77, tr.t[-1] - 0.2, tr.t[-1], tr.t[-1] + 5.0])
+    xs, us = resample(tr.t, tr.x, tr.u, times, DEFAULT_PARAMS)
+    assert np.allclose(xs[[0, 1, 5, 6]], tr.x[[0, 1, -1, -1]], atol=1e-9)  # samples, parked after the end
+    k = int(7.77 // 0.5)
+    ref, _ = simulate(tr.x[k], tr.u[k:k + 1], 7.77 - tr.t[k], DEFAULT_PARAMS, 100)
+    assert np.allclose(xs[3], ref[-1], atol=1e-8)
+    assert np.allclose(us[0], tr.u[0]) and np.allclose(us[-1], 0.0)
+
+
+def test_polygon_distance_against_brute_force():
+    rng = np.random.default_rng(1)
+    verts = Rectangle((3.0, -1.0), (4.0, 2.0), 0.4).outline()
+    pts = rng.uniform(-5, 10, size=(500, 2))
+    d, n = polygon_distance(pts, verts)
+    # brute force: dense boundary samples, sign from a point-in-convex-polygon test
+    edges = [verts[i] + s[:, None] * (verts[(i + 1) % 4] - verts[i]) for i in range(4)
+             for s in [np.linspace(0, 1, 4001)]]
+    bnd = np.concatenate(edges)
+    dist = np.min(np.linalg.norm(pts[:, None] - bnd[None], axis=-1), axis=1)
+    e = np.roll(verts, -1, axis=0) - verts
+    cross = e[:, 0] * (pts[:, None, 1] - verts[:, 1]) - e[:, 1] * (pts[:, None, 0] - verts[:, 0])
+    inside = np.all(cross > 0, axis=1)
+    assert np.allclose(d, np.where(inside, -dist, dist), atol=2e-3)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    out = ~inside & (d > 0.1)  # outside, the separating direction proves the distance
+    proj = np.min(np.einsum("pk,pvk->pv", n[out], pts[out, None] - verts[None]), axis=1)
+    assert np.allclose(proj, d[out], atol=1e-9)
+
+
+def test_obstacle_model_splits_nonconvex_polygons():
+    L = Polygon(((0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)))
+    m = ObstacleModel.from_obstacles([L])
+    assert len(m.polygons) >= 2 and set(m.source) == {0}
+    area = sum(0.5 * abs((v[1] - v[0])[0] * (v[2] - v[0])[1] - (v[1] - v[0])[1] * (v[2] - v[0])[0]) for v in m.polygons)
+    assert area == pytest.approx(7.0)
+
+
+# -- improved plans ------------------------------------------------------------------------
+def _check_improved(case, time_limit=60.0):
+    sc = Scenario.from_dict(case.scenario)
+    assert validate(sc, case.initial).ok, "the test's step-1 plan must itself be valid"
+    out = improve(sc, case.initial, time_limit=time_limit)
+    assert out.ok, out.step.message
+    rep = validate(sc, out.step)  # independent exact check, between nodes included
+    assert rep.ok, [str(v) for v in rep.violations]
+    assert out.step.cost < case.initial.cost
+    specs = {a.name: a for a in sc.agents}
+    for name, tr in out.step.agents.items():  # the stored samples are reproducible from the exact start
+        assert np.array_equal(tr.x[0], specs[name].start_state)
+        xs, cost = simulate(specs[name].start_state, tr.u, np.diff(tr.t), DEFAULT_PARAMS, OcpConfig().substeps)
+        assert np.allclose(xs, tr.x, atol=1e-9) and cost == pytest.approx(tr.cost, rel=1e-9)
+    assert out.step.stats["iterations"] > 0 and out.step.stats["J1"] == pytest.approx(case.initial.cost)
+    return out
+
+
+def test_two_agents_crossing_improves_and_validates():
+    out = _check_improved(synthetic.crossing(scale=0.6))
+    assert out.step.stats["rows"]["pairs"] > 0  # the crossing is constrained
+
+
+def test_three_agents_with_obstacles_improves_and_validates():
+    out = _check_improved(synthetic.parallel(3, obstacles=True, length=10.0, lane_change=False))
+    rows = out.step.stats["rows"]
+    assert rows["circles"] > 0 and rows["polys"] > 0 and rows["border"] > 0
+
+
+def test_improve_solution_sets_status():
+    case = synthetic.parallel(2, length=5.0, lane_change=False)
+    sc = Scenario.from_dict(case.scenario)
+    sol = Solution(case.scenario, DEFAULT_PARAMS.to_dict(), {}, "initial", case.initial)
+    sol = improve_solution(sol, sc, DEFAULT_PARAMS, 60.0)
+    assert sol.status == "improved" and sol.improved.status == "solved"
+    assert sol.best() is sol.improved and sol.improved.cost < sol.initial.cost
+    Solution.from_dict(sol.to_dict())  # still a valid solution document
+
+
+# -- fallbacks -------------------------------------------------------------------------------
+def _fallback(case, initial=None, time_limit=60.0):
+    sc = Scenario.from_dict(case.scenario)
+    initial = case.initial if initial is None else initial
+    sol = Solution(case.scenario, DEFAULT_PARAMS.to_dict(), {}, "initial", initial)
+    sol = improve_solution(sol, sc, DEFAULT_PARAMS, time_limit)
+    assert sol.status == "initial" and sol.best() is initial
+    assert sol.improved.status != "solved" and sol.improved.message
+    return sol.improved
+
+
+def test_impossible_deadline_falls_back():
+    res = _fallback(synthetic.parallel(2, length=5.0, lane_change=False), time_limit=0.01)
+    assert res.status == "timeout" and "deadline" in res.message
+    assert res.time_s < 1.0
+
+
+def test_garbage_warm_start_falls_back():
+    case = synthetic.parallel(2, length=5.0, lane_change=False)
+    bad = case.initial.agents["t0"]
+    x = bad.x.copy()
+    x[3, 4] = math.nan
+    garbage = StepResult("solved", 0.0, agents={**case.initial.agents, "t0": AgentTrajectory(bad.t, x, bad.u, bad.cost)})
+    res = _fallback(case, garbage)
+    assert res.status == "error" and "malformed" in res.message and "t0" in res.message
+    missing = StepResult("solved", 0.0, agents={"t1": case.initial.agents["t1"]})
+    assert "no trajectory for agent 't0'" in _fallback(case, missing).message
+
+
+def test_warm_start_through_a_wall_falls_back():
+    res = _fallback(synthetic.wall(), time_limit=4.0)
+    assert res.status in ("timeout", "infeasible")
