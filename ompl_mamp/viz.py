@@ -38,7 +38,7 @@ def agent_colors(n: int) -> list:
 
 
 def draw_vehicle(ax, x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS, color: Any = "k", fill: bool = False,
-                 lw: float = 1.0, zorder: int = 3) -> list:
+                 lw: float = 1.0, zorder: int = 3, arrow: bool = False) -> list:
     """The three bodies of one vehicle in state x as polygons; returns the patches."""
     from matplotlib.patches import Polygon as MplPolygon
 
@@ -48,6 +48,16 @@ def draw_vehicle(ax, x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS, color: An
                            edgecolor=color, alpha=0.45 if fill else 1.0, lw=lw, zorder=zorder)
         ax.add_patch(patch)
         patches.append(patch)
+    if arrow:  # a small wedge on the truck's front edge shows which way the vehicle faces
+        bx, by, th = (float(v) for v in body_poses(np.asarray(x, float), p)[2])
+        c, s = np.cos(th), np.sin(th)
+        f = p.truck.front
+        h = 0.35 * p.truck.width
+        tip = np.array([[f - 1.2 * h, -h], [f, 0.0], [f - 1.2 * h, h]])
+        wedge = MplPolygon(np.column_stack([bx + c * tip[:, 0] - s * tip[:, 1], by + s * tip[:, 0] + c * tip[:, 1]]),
+                           closed=True, facecolor=color, edgecolor=color, lw=0.5, zorder=zorder)
+        ax.add_patch(wedge)
+        patches.append(wedge)
     return patches
 
 
@@ -61,8 +71,8 @@ def draw_scenario(ax, scenario, p: VehicleParams = DEFAULT_PARAMS, labels: bool 
         ax.add_patch(MplPolygon(ob.outline(), closed=True, facecolor="0.55", edgecolor="0.3", zorder=2))
     for a, color in zip(scenario.agents, agent_colors(len(scenario.agents))):
         xs, xg = rest_state(*a.start), rest_state(*a.goal)
-        draw_vehicle(ax, xs, p, "k", lw=1.0)
-        draw_vehicle(ax, xg, p, color, fill=True, lw=1.0)
+        draw_vehicle(ax, xs, p, "k", lw=1.0, arrow=True)
+        draw_vehicle(ax, xg, p, color, fill=True, lw=1.0, arrow=True)
         if labels:
             for x, txt in ((xs, a.name), (xg, a.name)):
                 ax.annotate(txt, (x[0], x[1]), fontsize=7, ha="center", va="center", zorder=6,
@@ -102,7 +112,7 @@ def figure(scenario, solution=None, p: VehicleParams = DEFAULT_PARAMS, truck: bo
     plt = _pyplot()
     W, H = scenario.map.width, scenario.map.height
     base = 8.0  # inches along the map's longer side; the other follows the aspect ratio
-    size = (base + 0.8, max(3.0, base * H / W) + 0.8) if W >= H else (max(3.0, base * W / H) + 0.8, base + 0.8)
+    size = (base + 2.2, max(3.0, base * H / W) + 0.8) if W >= H else (max(3.0, base * W / H) + 2.2, base + 0.8)
     fig, ax = plt.subplots(figsize=size)
     draw_scenario(ax, scenario, p)
     parts = []
@@ -128,7 +138,7 @@ def _legend(ax, steps: list[str]) -> None:
                Patch(facecolor="0.6", alpha=0.6, edgecolor="0.4", label="goal (agent colour)")]
     handles += [Line2D([], [], color="0.2", label=f"{'step 1' if s == 'initial' else 'step 2'} trailer axle",
                        **STEP_STYLES[s]) for s in steps]
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.8)
 
 
 def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams = DEFAULT_PARAMS,
