@@ -120,11 +120,18 @@ def test_head_on_swap_in_corridor_with_pocket_is_optimal():
     agents = [AgentTask("a", (0, 1, 0, 0), (4, 1, 0, 0)), AgentTask("b", (4, 1, 0, 0), (0, 1, 0, 0))]
     bf = brute_force(planner, agents)
     assert bf == 14.0  # by hand: one agent ducks into the pocket, waits two steps
-    for opt in (CBSOptions.paper(), CBSOptions.improved()):
+    nodes = {}
+    for name, opt in (("paper", CBSOptions.paper()), ("window", CBSOptions(window=8)),
+                      ("improved", CBSOptions.improved())):
         r = cbs(problem(planner, agents, geo), 20.0, opt)
         assert r.status == "solved"
-        assert r.cost == pytest.approx(bf)
+        assert r.cost == pytest.approx(bf)  # sound windows keep CBS optimal
         assert_conflict_free(r, agents)
+        nodes[name] = r.stats["nodes_expanded"]
+    # the sound time windows save most of the step-by-step branching (766 -> ~160 nodes)
+    assert nodes["window"] < nodes["paper"] / 3 and nodes["improved"] < nodes["paper"] / 3
+    r = cbs(problem(planner, agents, geo), 20.0, CBSOptions(window=8, window_mode="plan"))
+    assert r.status == "solved" and r.cost >= bf
     # PBS: either order leaves the lower agent no way out (it is incomplete)
     r = pbs(problem(planner, agents, geo), 20.0)
     assert r.status == "infeasible" and "incomplete" in r.message
@@ -140,7 +147,7 @@ def test_cbs_matches_joint_brute_force(seed):
     for a in agents:
         res = planner.plan(PlanRequest(a.name, a.start, a.goal))
         alone += res.cost if res.status == "solved" else float("inf")
-    for opt in (CBSOptions.paper(), CBSOptions.improved()):
+    for opt in (CBSOptions.paper(), CBSOptions.improved(), CBSOptions(window=8)):
         r = cbs(problem(planner, agents, geo), 30.0, opt)
         if bf == float("inf"):
             assert r.status in ("infeasible", "timeout")
@@ -151,7 +158,7 @@ def test_cbs_matches_joint_brute_force(seed):
         if r.stats["root_conflicts"] == 0:
             assert r.cost == pytest.approx(alone)
         assert_conflict_free(r, agents)
-    for res in (cbs(problem(planner, agents, geo), 30.0, CBSOptions(window=4, bypass=True)),
+    for res in (cbs(problem(planner, agents, geo), 30.0, CBSOptions(window=4, window_mode="plan", bypass=True)),
                 pbs(problem(planner, agents, geo), 30.0)):
         if res.status == "solved":
             assert res.cost >= bf - 1e-9

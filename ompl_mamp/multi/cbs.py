@@ -10,7 +10,8 @@ scripts/bench_multi.py:
   the replanned children are reused, so the split costs no extra low-level calls.
 - ``bypass``: adopt a child's plan into the node when it costs the same and has fewer
   conflicting pairs, instead of splitting.
-- ``window``: time-window constraints (see constraints.py; may lose optimality/completeness).
+- ``window``: time-window constraints (constraints.py): sound with ``window_mode='move'``,
+  aggressive (may lose optimality/completeness) with ``'plan'``.
 - ``tiebreak_conflicts``: among equal costs, expand the node with fewer conflicting pairs first.
 - ``focal_w > 1``: focal search on the high level (bounded suboptimal, ECBS-style).
 """
@@ -35,7 +36,8 @@ class CBSOptions:
     prioritize: bool = False
     max_classify: int = 6  # conflicts classified per node (earliest first)
     bypass: bool = False
-    window: int = 0
+    window: int = 0  # max extra steps of a time-window constraint (0: single time, as in the paper)
+    window_mode: str = "move"  # 'move' (sound) or 'plan' (aggressive, may lose optimality)
     tiebreak_conflicts: bool = False
     focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
     node_limit: int = 1_000_000
@@ -47,7 +49,8 @@ class CBSOptions:
 
     @classmethod
     def improved(cls) -> "CBSOptions":
-        return cls(prioritize=True, bypass=True, window=0, tiebreak_conflicts=True)
+        """Every sound improvement on: still optimal (sum of costs) over the lattice."""
+        return cls(prioritize=True, bypass=True, window=20, window_mode="move", tiebreak_conflicts=True)
 
 
 class _Link:
@@ -193,7 +196,7 @@ def _split(ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
     for i, agent in enumerate(conflict.agents):
-        c = constraint_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window)
+        c = constraint_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window, opt.window_mode)
         out.append((agent, c, _replan(ctx, node, agent, c)))
     return out
 

@@ -1,19 +1,26 @@
 """CBS constraints from a conflict, as in the paper, optionally over a time window.
 
-For the agent involved in a conflict at fine sample f:
-- at a lattice state at that instant (a move boundary, or parked at its goal exactly at a step):
-  "not in state s at step f / k";
-- parked at its final state between two steps: "not in state s at step floor(f / k)", which the
-  planner's "can stay parked for the rest of the horizon" check turns into a later arrival or
-  another goal approach;
+What agent X does at the conflict instant (fine sample f, step t = floor(f / k)) is an *event*
+with a piece of motion (disc centres over some fine samples):
+
+- at a lattice state at that instant (a move boundary, or parked exactly at a step):
+  "not in state s at step t" (piece: that one sample);
+- parked at its final state g between two steps: "not waiting at g from step t" (the wait
+  primitive; the planners' "may stay parked from step T" check honours it, so a later arrival
+  or another approach is forced), "not in g at step t" when the lattice has no wait primitive;
 - otherwise inside a move (a wait at rest included): "not applying primitive p from s at step t".
 
-Both children of a conflict are sound (every conflict-free joint plan obeys one of them), so
-CBS stays optimal. A time window ``window > 0`` widens each constraint to the following steps
-for as long as the same state/move, started that much later, still collides with the other
-agent's current plan (at most ``window`` extra steps). That saves CBS from branching step by
-step on an agent that just waits, but it is not sound in general: optimality and completeness
-may be lost (an option, off in the paper-faithful configuration).
+Single-time constraints of both children are sound (CBS stays optimal). Time windows
+(``window > 0``) widen a constraint to the steps t..t+w for which the same event, started
+that many steps later, still collides:
+
+- ``window_mode='move'`` (sound): against the other agent's *event* at its fixed time. A
+  collision of two fixed motions depends only on their relative offset, and the two windows
+  together cover every relative offset between the two children's forbidden ranges, so every
+  conflict-free joint plan still obeys one child (CCBS's argument): optimality is kept.
+- ``window_mode='plan'`` (aggressive): against the other agent's whole current plan (including
+  it parking for ever). Wider windows, fewer nodes, but not sound: optimality and completeness
+  may be lost.
 """
 
 from __future__ import annotations
@@ -24,30 +31,73 @@ from ompl_mamp.multi.conflicts import PARKED, Conflict, overlap_window
 from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry
 from ompl_mamp.single.base import Constraint, PrimitiveConstraint, StateConstraint
 
+WINDOW_MODES = ("move", "plan")
+
+
+def event_piece(conflict: Conflict, idx: int, own: Occupancy, geometry: PlanGeometry
+                ) -> tuple[np.ndarray, int, str]:
+    """(disc centres (S, D, 2), first fine sample, kind) of what agent ``idx`` does at the conflict."""
+    k, f = conflict.k, conflict.fine
+    ev, state = conflict.moves[idx], conflict.states[idx]
+    if state is not None and (ev != PARKED or f % k == 0):
+        return geometry.state_centres(state)[None], f, "state"
+    if ev == PARKED:
+        t0 = f // k
+        return np.repeat(geometry.state_centres(state)[None], k + 1, axis=0), t0 * k, "parked"
+    n = geometry.move_steps(ev.primitive)
+    return own.centres[ev.step * k: (ev.step + n) * k + 1], ev.step * k, "move"
+
+
+def _piece_window(piece: np.ndarray, fine0: int, other: np.ndarray, other0: int, radii: np.ndarray, k: int,
+                  max_shift: int) -> int:
+    """Largest w <= max_shift such that ``piece`` shifted by every d in 1..w steps overlaps the
+    fixed piece ``other`` (at fine samples other0..) at some common sample."""
+    if max_shift <= 0:
+        return 0
+    S, So = piece.shape[0], other.shape[0]
+    r2 = (radii[:, None] + radii[None, :]) ** 2
+    w = 0
+    for d in range(1, max_shift + 1):
+        lo = max(fine0 + d * k, other0)
+        hi = min(fine0 + d * k + S, other0 + So)  # exclusive
+        if lo >= hi:
+            break
+        a = piece[lo - fine0 - d * k: hi - fine0 - d * k]
+        b = other[lo - other0: hi - other0]
+        diff = a[:, :, None, :] - b[:, None, :, :]
+        if not ((diff * diff).sum(-1) < r2).any():
+            break
+        w = d
+    return w
+
 
 def constraint_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupancy, geometry: PlanGeometry,
-                   window: int = 0) -> Constraint:
-    """The constraint on agent ``conflict.agents[idx]`` that resolves its side of ``conflict``."""
+                   window: int = 0, mode: str = "move") -> Constraint:
+    """The constraint on agent ``conflict.agents[idx]`` that resolves its side of ``conflict``.
+
+    ``own``/``other``: the occupancies of this agent and of the other agent of the conflict."""
     name = conflict.agents[idx]
-    ev = conflict.moves[idx]
-    state = conflict.states[idx]
     k = conflict.k
-    f = conflict.fine
-    radii = np.asarray(geometry.radii, dtype=float)
-    if state is not None:
-        step = f // k
-        w = 0
-        if window > 0:
-            rest = geometry.state_centres(state)
-            n = k + 1 if (ev == PARKED and f % k) else 1
-            piece = np.repeat(rest[None], n, axis=0)
-            w = overlap_window(piece, step * k, other, radii, k, window)
-        return StateConstraint(name, state, step, step + w if w else None)
-    assert ev != PARKED
-    move = ev
+    piece, fine0, kind = event_piece(conflict, idx, own, geometry)
     w = 0
     if window > 0:
-        n = geometry.move_steps(move.primitive)
-        piece = own.centres[move.step * k: (move.step + n) * k + 1]
-        w = overlap_window(piece, move.step * k, other, radii, k, window)
-    return PrimitiveConstraint(name, move.state, move.primitive, move.step, move.step + w if w else None)
+        radii = np.asarray(geometry.radii, dtype=float)
+        if mode == "plan":
+            w = overlap_window(piece, fine0, other, radii, k, window)
+        elif mode == "move":
+            opiece, ofine0, _ = event_piece(conflict, 1 - idx, other, geometry)
+            w = _piece_window(piece, fine0, opiece, ofine0, radii, k, window)
+        else:
+            raise ValueError(f"window_mode must be one of {WINDOW_MODES}, got {mode!r}")
+    step = fine0 // k
+    end = step + w if w else None
+    if kind == "state":
+        return StateConstraint(name, conflict.states[idx], step, end)
+    if kind == "parked":
+        state = conflict.states[idx]
+        wait = getattr(geometry, "wait_primitive", lambda s: None)(state)
+        if wait is None:
+            return StateConstraint(name, state, step, end)
+        return PrimitiveConstraint(name, state, int(wait), step, end)
+    move = conflict.moves[idx]
+    return PrimitiveConstraint(name, move.state, move.primitive, move.step, end)

@@ -30,6 +30,12 @@ class PrimitiveGeometry:
         self.cover = disc_cover(self.params)
         self.radii = np.asarray(self.cover.radius, dtype=float) + float(self.margin)
         self.res = float(self.pset.lattice.resolution)
+        z = self.pset.lattice.zero_velocity_index
+        self._wait: dict[int, int] = {}
+        for p in self.pset.primitives:  # the one-step wait at rest of each heading
+            if (p.start_v == z and p.end_v == z and p.dx == 0 and p.dy == 0 and p.n_steps == 1
+                    and p.end_heading == p.start_heading):
+                self._wait.setdefault(p.start_heading, p.id)
 
     def move_steps(self, primitive: int) -> int:
         return int(self.pset.primitives[primitive].n_steps)
@@ -40,6 +46,12 @@ class PrimitiveGeometry:
 
     def state_centres(self, state: LatticeState) -> np.ndarray:
         return self.cover.centers(self.state_vector(state), self.params)
+
+    def wait_primitive(self, state: LatticeState) -> int | None:
+        """The wait primitive from a rest state (None when it is not at rest or there is none)."""
+        if state[3] != self.pset.lattice.zero_velocity_index:
+            return None
+        return self._wait.get(state[2])
 
     def state_vector(self, state: LatticeState) -> np.ndarray:
         return self.pset.lattice.state(*state)

@@ -47,6 +47,9 @@ class GridGeometry:
     def state_centres(self, state: LatticeState) -> np.ndarray:
         return np.array([[float(state[0]), float(state[1])]])
 
+    def wait_primitive(self, state: LatticeState) -> int:
+        return WAIT
+
 
 @dataclass
 class GridPlanner:
