@@ -197,3 +197,19 @@ def test_goal_blocking_agent_is_forced_to_arrive_later():
         assert r.cost >= bf - 1e-9
         assert_conflict_free(r, agents)
     assert cbs(problem(planner, agents, geo), 20.0).cost == pytest.approx(bf)
+
+
+def test_memory_stays_bounded_when_run_to_the_deadline():
+    """A hard instance (a dead-end corridor three agents must permute through) run to its deadline:
+    nodes share plans and constraint lists, so memory per generated node stays small."""
+    import tracemalloc
+
+    rng = random.Random(8)
+    planner, agents, geo = random_instance(rng, 4, 4, 3, 3)
+    tracemalloc.start()
+    r = cbs(problem(planner, agents, geo), 3.0, CBSOptions.paper())
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert r.status == "timeout" and not r.plans
+    assert r.stats["nodes_generated"] > 300
+    assert peak / r.stats["nodes_generated"] < 8_000, (peak, r.stats["nodes_generated"])
