@@ -255,25 +255,20 @@ def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: f
 def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, window: int):
     """(n, a, b): disc a of i at node n and disc b of j come within thr at nodes n, n' with
     |n - n'| <= window (either agent's node n gets the row)."""
-    N = len(Ci)
-    ci, cj = Ci.mean(axis=1), Cj.mean(axis=1)  # vehicle centres, radius below
+    ci, cj = Ci.mean(axis=1), Cj.mean(axis=1)  # vehicle centres and covering radii
     rad_i = np.max(np.linalg.norm(Ci - ci[:, None], axis=-1) + r, axis=1)
     rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + r, axis=1)
+    dist = np.linalg.norm(ci[:, None] - cj[None], axis=-1)  # (N, N): i at n, j at m
+    idx = np.arange(len(Ci))
+    coarse = (dist < rad_i[:, None] + rad_j[None] + thr) & (np.abs(idx[:, None] - idx[None]) <= window)
+    n, m = np.nonzero(coarse)
     found = set()
-    for s in range(-window, window + 1):
-        lo, hi = max(0, -s), min(N, N - s)  # n in [lo, hi): i at n, j at n + s
-        if hi <= lo:
-            continue
-        n = np.arange(lo, hi)
-        m = n + s
-        close = np.linalg.norm(ci[n] - cj[m], axis=-1) < rad_i[n] + rad_j[m] + thr
-        if not close.any():
-            continue
-        n, m = n[close], m[close]
-        d = np.linalg.norm(Ci[n][:, :, None] - Cj[m][:, None], axis=-1) - r[:, None] - r[None, :]
+    for s in range(0, len(n), 4096):  # bounded memory
+        nn, mm = n[s:s + 4096], m[s:s + 4096]
+        d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - r[None, :]
         k, a, b = np.nonzero(d < thr)
-        found.update(zip(n[k].tolist(), a.tolist(), b.tolist()))
-        found.update(zip(m[k].tolist(), a.tolist(), b.tolist()))
+        found.update(zip(nn[k].tolist(), a.tolist(), b.tolist()))
+        found.update(zip(mm[k].tolist(), a.tolist(), b.tolist()))
     return found
 
 
