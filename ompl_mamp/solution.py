@@ -27,7 +27,9 @@ class AgentTrajectory:
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, dtype=float).reshape(-1)
         self.x = np.asarray(self.x, dtype=float).reshape(len(self.t), -1)
-        self.u = np.asarray(self.u, dtype=float).reshape(max(len(self.t) - 1, 0), -1)
+        u = np.asarray(self.u, dtype=float)
+        # a single-sample trajectory (an agent already at its goal) has no controls: shape (0, 2)
+        self.u = u.reshape(0, 2) if u.size == 0 else u.reshape(max(len(self.t) - 1, 0), -1)
         self.cost = float(self.cost)
 
     @property

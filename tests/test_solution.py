@@ -121,3 +121,13 @@ def test_binary_and_missing(tmp_path):
     with pytest.raises(UserError) as err:
         load_solution(tmp_path / "none.json")
     assert "not found" in err.value.problems[0].what
+
+
+def test_single_sample_trajectory_round_trips(tmp_path):
+    """An agent whose start is its goal has one sample and no controls (bug fixed: u = [] failed to load)."""
+    tr = AgentTrajectory([0.0], [[1.0] * 9], [], 0.0)
+    assert tr.u.shape == (0, 2)
+    sol = Solution({}, {}, {}, "initial", initial=StepResult("solved", 0.0, agents={"p": tr}))
+    sol.save(tmp_path / "s.json")
+    back = load_solution(tmp_path / "s.json").initial.agents["p"]
+    assert back.u.shape == (0, 2) and back.x.shape == (1, 9)

@@ -204,3 +204,14 @@ def test_speed_five_agents_200s(lanes_plan):
     print(f"\nvalidate: 5 agents x 200 s plan, {rep.grid_points} common times: {elapsed:.2f} s")
     assert rep.ok, rep.violations[:3]
     assert elapsed < 10.0
+
+
+def test_agent_already_at_its_goal_is_an_obstacle(two_lane_plan):
+    """A one-sample plan (start = goal) is valid alone, and others must avoid the parked vehicle."""
+    scen, step = two_lane_plan
+    spec = type(scen.agents[0])("p", (40.0, 20.0, 0.0), (40.0, 20.0, 0.0))  # parked in b's lane, ahead of b
+    step = copy.deepcopy(step)
+    step.agents["p"] = AgentTrajectory([0.0], [rest_state(40.0, 20.0, 0.0)], [], 0.0)
+    step.cost = sum(a.cost for a in step.agents.values())
+    rep = V.validate(type(scen)(scen.name, scen.map, [*scen.agents, spec]), step)
+    assert [v.agent for v in rep.violations] == ["b/p"] and rep.kinds() == {"collision"}
