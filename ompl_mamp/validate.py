@@ -232,19 +232,25 @@ class World:
                 out.append((k, dep))
         return out
 
-    def pair_candidates(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
-        """Indices of rows where some disc of vehicle a overlaps some disc of vehicle b."""
+    def pair_candidates(self, xa: np.ndarray, xb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows where some disc of vehicle a overlaps some disc of vehicle b, and for each such
+        row the (3, 3) mask of body pairs whose discs overlap (only those can touch)."""
         xa, xb = np.asarray(xa, float), np.asarray(xb, float)
         # whole-vehicle prefilter: circles about the trailer axles that contain every body
         gap = np.hypot(xa[:, 0] - xb[:, 0], xa[:, 1] - xb[:, 1])
         coarse = np.flatnonzero(gap <= 2 * self.vehicle_radius)
         if len(coarse) == 0:
-            return coarse
+            return coarse, np.zeros((0, 3, 3), bool)
         ca = self.discs.centers(xa[coarse], self.p)
         cb = self.discs.centers(xb[coarse], self.p)
         d = np.linalg.norm(ca[:, :, None] - cb[:, None], axis=-1)
         rr = self.discs.radius[:, None] + self.discs.radius[None, :]
-        return coarse[(d <= rr + 1e-9).any(axis=(1, 2))]
+        hit = d <= rr + 1e-9  # (N, D, D)
+        onehot = np.eye(3, dtype=bool)[self.discs.body]  # (D, 3)
+        bodies = np.einsum("ndk,da,kb->nab", hit.astype(np.int32), onehot.astype(np.int32),
+                           onehot.astype(np.int32)) > 0
+        keep = bodies.any(axis=(1, 2))
+        return coarse[keep], bodies[keep]
 
     @property
     def vehicle_radius(self) -> float:
@@ -253,11 +259,14 @@ class World:
         ext = max(math.hypot(max(abs(r.rear), abs(r.front)), r.width / 2) for r in (p.trailer, p.dolly, p.truck))
         return p.L3 + p.L2 + p.M1 + ext
 
-    def vehicle_overlap(self, xa: np.ndarray, xb: np.ndarray) -> float | None:
-        """Deepest overlap (m) between the bodies of two vehicles, None when clear."""
+    def vehicle_overlap(self, xa: np.ndarray, xb: np.ndarray, bodies: np.ndarray | None = None) -> float | None:
+        """Deepest overlap (m) between the bodies of two vehicles, None when clear; ``bodies``
+        (3, 3) restricts the body pairs tested (from pair_candidates)."""
         best = None
-        for a in self._va.set_state(xa):
-            for b in self._vb.set_state(xb):
+        for i, a in enumerate(self._va.set_state(xa)):
+            for j, b in enumerate(self._vb.set_state(xb)):
+                if bodies is not None and not bodies[i, j]:
+                    continue
                 dep = _depth(a, b)
                 if dep is not None and (best is None or dep > best):
                     best = dep
@@ -416,8 +425,9 @@ def _geometry_checks(scenario, trajs: dict[str, FineTrajectory], samples: list[n
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             a, b = names[i], names[j]
-            cand = world.pair_candidates(states[a], states[b])
-            lst = [(n, dep) for n in cand if (dep := world.vehicle_overlap(states[a][n], states[b][n])) is not None]
+            cand, bodies = world.pair_candidates(states[a], states[b])
+            lst = [(n, dep) for n, mask in zip(cand, bodies)
+                   if (dep := world.vehicle_overlap(states[a][n], states[b][n], mask)) is not None]
             if lst:
                 v.extend(_runs(grid, np.array([n for n, _ in lst]), np.array([d for _, d in lst]), "collision",
                                f"{a}/{b}", f"bodies of {a} and {b} overlap"))

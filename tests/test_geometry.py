@@ -112,7 +112,8 @@ def test_fcl_vehicle_pairs_agree_with_separating_axes():
     xb = xa.copy()
     xb[:, :2] += rng.uniform(-20, 20, (250, 2))  # often close, sometimes overlapping
     xb[:, 2] = rng.uniform(-np.pi, np.pi, 250)
-    cand = set(world.pair_candidates(xa, xb).tolist())
+    rows, masks = world.pair_candidates(xa, xb)
+    cand = dict(zip(rows.tolist(), masks))
     n_hit = 0
     for i in range(len(xa)):
         depth = max(sat_overlap(a, b) for a in vehicle_polys(xa[i]) for b in vehicle_polys(xb[i]))
@@ -122,7 +123,8 @@ def test_fcl_vehicle_pairs_agree_with_separating_axes():
         assert (fcl_depth is not None) == (depth > 0), (i, depth, fcl_depth)
         if depth > 0:
             n_hit += 1
-            assert i in cand  # the disc prefilter never drops a real overlap
+            assert i in cand  # the disc prefilter never drops a real overlap...
+            assert world.vehicle_overlap(xa[i], xb[i], cand[i]) == fcl_depth  # ...nor the body pair that has it
     assert 30 < n_hit < 220  # both outcomes well represented
 
 
