@@ -1,0 +1,34 @@
+"""`ompl-mamp hlut build [--rho M]`: the heuristic lookup table for the shipped primitive set."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ompl_mamp.errors import Problem, UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("hlut", help="build the heuristic lookup table")
+    sub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    b = sub.add_parser("build", help="Dijkstra over the primitives in free space, from each start class")
+    b.add_argument("--rho", type=int, default=200, help="side of the square around the start (m), default 200")
+    b.add_argument("--primitives", type=Path, default=None, help="primitive-set file (default: the shipped set)")
+    b.add_argument("--out", type=Path, default=None, help="output file (default: the user cache directory)")
+    b.set_defaults(func=_build)
+
+
+def _build(args: argparse.Namespace) -> int:
+    from primitives.hlut import build_hlut, cached_path
+    from primitives.store import load, load_default
+
+    if args.rho < 2:
+        raise UserError(Problem("", "--rho", f"must be at least 2 m, got {args.rho}", "use --rho 200"))
+    pset = load(args.primitives, params=None, lattice=None) if args.primitives else load_default()
+    t0 = time.perf_counter()
+    h = build_hlut(pset, args.rho, progress=True)
+    path = h.save(args.out or cached_path(pset.key(), args.rho))
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB), table {h.table.shape}, "
+          f"{time.perf_counter() - t0:.1f} s")
+    return 0

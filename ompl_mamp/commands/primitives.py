@@ -1,0 +1,82 @@
+"""`ompl-mamp primitives build|show`: generate the motion-primitive set, or print it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ompl_mamp.errors import Problem, UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("primitives", help="build or show the motion-primitive set")
+    sub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    b = sub.add_parser("build", help="optimise the time-synchronous primitives (CasADi + IPOPT)")
+    b.add_argument("--out", type=Path, default=None,
+                   help="output file (default: the shipped set, primitives/data/default.npz)")
+    b.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    b.add_argument("--seed", type=int, default=0, help="recorded in the file; the generator is deterministic")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b.set_defaults(func=_build)
+    s = sub.add_parser("show", help="print the primitives (summary, or every primitive with --json)")
+    s.add_argument("--file", type=Path, default=None, help="primitive-set file (default: the shipped set)")
+    s.add_argument("--json", action="store_true", help="every primitive in world coordinates, as JSON")
+    s.set_defaults(func=_show)
+
+
+def _build(args: argparse.Namespace) -> int:
+    from primitives.build import build
+    from primitives.store import DEFAULT_PATH
+
+    if args.workers < 1:
+        raise UserError(Problem("", "--workers", f"must be at least 1, got {args.workers}", "use --workers 2"))
+    rep = build(args.out or DEFAULT_PATH, workers=args.workers, seed=args.seed, progress=not args.no_progress)
+    print(f"wrote {rep['path']} ({rep['bytes'] / 1e6:.2f} MB): {rep['class_primitives']} class primitives, "
+          f"fine_k={rep['fine_k']} (max disc displacement {rep['max_fine_displacement']:.3f} m)")
+    o = rep["ocp"]
+    print(f"OCP solves {o['solves']}, not converged {o['failed']}, rejected after re-simulation {o['rejected']}; "
+          f"maneuvers dropped {len(rep['dropped'])}" + (f": {', '.join(rep['dropped'])}" if rep["dropped"] else ""))
+    print(f"time {rep['seconds_total']:.1f} s")
+    return 0
+
+
+def primitives_json(pset) -> dict:
+    """The DESIGN.md `primitives show --json` document."""
+    lat = pset.lattice
+    heads, vel, res = lat.headings, lat.velocities, lat.resolution
+    out = []
+    for p in pset.primitives:
+        out.append({
+            "id": p.id, "kind": p.kind, "name": p.name,
+            "start": [0.0, 0.0, float(heads[p.start_heading]), vel[p.start_v]],
+            "end": [p.dx * res, p.dy * res, float(heads[p.end_heading]), vel[p.end_v]],
+            "duration": p.n_steps * pset.t_s, "cost": p.cost,
+            "t": [k * pset.t_s for k in range(p.n_steps + 1)],
+            "x": p.x.tolist(), "u": p.u.tolist(),
+        })
+    return {"t_s": pset.t_s, "lattice": lat.to_dict(), "primitives": out}
+
+
+def _show(args: argparse.Namespace) -> int:
+    from primitives.store import load, load_default
+
+    pset = load(args.file, params=None, lattice=None) if args.file else load_default()
+    if args.json:
+        json.dump(primitives_json(pset), sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    lat = pset.lattice
+    m = pset.meta
+    print(f"{len(pset.primitives)} primitives ({len(pset.class_primitives)} per heading class, expanded by "
+          f"symmetry), t_s = {pset.t_s} s, fine_k = {pset.fine_k}, generator {m.get('generator_version')}")
+    print(f"{'start (heading, v)':>20} {'count':>6} {'kinds'}")
+    for c in lat.heading_classes():
+        for iv, v in enumerate(lat.velocities):
+            ps = pset.from_start(c, iv)
+            kinds: dict[str, int] = {}
+            for p in ps:
+                kinds[p.kind] = kinds.get(p.kind, 0) + 1
+            print(f"{f'({c}, {v:+g})':>20} {len(ps):>6} " + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())))
+    return 0

@@ -1,0 +1,326 @@
+"""Heuristic lookup table (HLUT): optimal obstacle-free lattice costs from the origin.
+
+For every heading-class representative c and velocity level iv, a Dijkstra search over the
+primitives from lattice state (0, 0, c, iv) gives the optimal cost to every lattice state within a
+rho x rho square centred on the origin. Queries from other start headings are mapped onto a class
+representative by a lattice symmetry (the primitive set is invariant under all of them, so costs
+are too).
+
+Only goals at rest (end velocity level 0) are stored: planners' goals are always lattice states
+with v = 0 (agents end at rest), so the other levels would triple the table for nothing. Queries
+for moving goals, or outside the square, fall back to an admissible, consistent bound: the
+distance between the trailer-axle positions divided by the largest trailer-axle speed, times the
+time weight (l >= time_weight everywhere). The trailer axle moves at
+|v3| = |v1| cos(beta3) cos(beta2) |C|, C = 1 + M1/L1 tan(beta2) tan(alpha), which can exceed |v1|
+(``axle_speed_ratio`` bounds it over the state box). Inside the table the heuristic is
+max(table, fallback), both admissible.
+
+The searches run on a square larger than the table by ``margin`` on every side so that optimal
+paths to states near the table's border may leave the table; tests check the result against an
+unrestricted search.
+
+Array form for numba kernels (``HLUT.arrays()`` -> ``HLUTArrays``, queried by ``h_lookup``):
+``table[class_index[sh], sv, M[sh] @ (g - s) + half, heading_map[sh, gh]]`` with M[sh] the 2x2
+integer matrix of the symmetry taking start heading sh to its class representative.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numba as nb
+import numpy as np
+
+from ompl_mamp.errors import Problem, UserError
+from primitives.lattice import Lattice
+from primitives.store import PrimitiveSet
+from statespaces.tractor_trailer import VehicleParams
+
+FORMAT = "ompl-mamp-hlut/1"
+DEFAULT_RHO = 200
+SHIPPED_RHO = 100
+DATA_DIR = Path(__file__).resolve().parent / "data"
+
+
+def axle_speed_ratio(p: VehicleParams) -> float:
+    """max |v3 / v1| = max cos(beta3) |cos(beta2) C| over |beta2|, |beta3| <= beta_max, |alpha| <= alpha_max.
+
+    cos(b2) C = cos(b2) + k sin(b2) tan(alpha), k = M1 / L1, is maximal at tan(b2) = k tan(alpha_max)
+    (value sqrt(1 + (k tan alpha_max)^2)) when that b2 is within bounds, else at b2 = beta_max; it is
+    positive on the box, so this is also the maximum of its absolute value; cos(beta3) <= 1.
+    """
+    kt = p.M1 / p.L1 * math.tan(p.alpha_max)
+    if math.atan(kt) <= p.beta_max:
+        return math.sqrt(1.0 + kt * kt)
+    return math.cos(p.beta_max) + kt * math.sin(p.beta_max)
+
+
+class HLUTArrays(NamedTuple):
+    table: np.ndarray  # (C, V, S, S, H) float32
+    half: int
+    class_index: np.ndarray  # (H,) int64: index into table's first axis
+    inv_mat: np.ndarray  # (H, 2, 2) int64
+    heading_map: np.ndarray  # (H, H) int64
+    zero_v: int
+    fallback_scale: float  # cost per cell of trailer-axle distance
+
+
+@nb.njit(cache=True)
+def h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback_scale,
+             sx, sy, sh, sv, gx, gy, gh, gv):
+    """The HLUT heuristic from lattice state (sx, sy, sh, sv) to goal (gx, gy, gh, gv)."""
+    ddx = gx - sx
+    ddy = gy - sy
+    fb = fallback_scale * math.sqrt(float(ddx * ddx + ddy * ddy))
+    if gv != zero_v:
+        return fb
+    mx = inv_mat[sh, 0, 0] * ddx + inv_mat[sh, 0, 1] * ddy
+    my = inv_mat[sh, 1, 0] * ddx + inv_mat[sh, 1, 1] * ddy
+    if mx < -half or mx > half or my < -half or my > half:
+        return fb
+    v = float(table[class_index[sh], sv, mx + half, my + half, heading_map[sh, gh]])
+    return v if v > fb else fb
+
+
+@dataclass
+class HLUT:
+    lattice: Lattice
+    rho: int
+    table: np.ndarray  # (C, V, S, S, H) float32, goal velocity level 0
+    key: str  # primitive-set key it was built from
+    fallback_scale: float
+    meta: dict[str, Any]
+
+    @property
+    def half(self) -> int:
+        return (self.table.shape[2] - 1) // 2
+
+    def arrays(self) -> HLUTArrays:
+        lat = self.lattice
+        classes = lat.heading_classes()
+        H = lat.n_headings
+        ci = np.zeros(H, np.int64)
+        mat = np.zeros((H, 2, 2), np.int64)
+        hm = np.zeros((H, H), np.int64)
+        for sh in range(H):
+            g = next(s for s in lat.symmetries() if s.heading(sh) in classes)
+            ci[sh] = classes.index(g.heading(sh))
+            for col, (a, b) in enumerate(((1, 0), (0, 1))):
+                mx, my = g.cell(a, b)
+                mat[sh, 0, col], mat[sh, 1, col] = int(mx), int(my)
+            hm[sh] = [g.heading(h) for h in range(H)]
+        return HLUTArrays(self.table, self.half, ci, mat, hm, lat.zero_velocity_index, self.fallback_scale)
+
+    def h(self, start: tuple[int, int, int, int], goal: tuple[int, int, int, int]) -> float:
+        """Heuristic cost from lattice state ``start`` (ix, iy, ih, iv) to ``goal``."""
+        a = self._arrays if hasattr(self, "_arrays") else None
+        if a is None:
+            a = self._arrays = self.arrays()
+        return float(h_lookup(a.table, a.half, a.class_index, a.inv_mat, a.heading_map, a.zero_v,
+                              a.fallback_scale, *[int(v) for v in start], *[int(v) for v in goal]))
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = dict(self.meta, format=FORMAT, rho=self.rho, key=self.key, lattice=self.lattice.to_dict(),
+                    fallback_scale=self.fallback_scale)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table=self.table)
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, key: str | None = None) -> "HLUT":
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                table = z["table"]
+        except FileNotFoundError:
+            raise UserError(Problem(str(path), "", "HLUT file not found", "build it with `ompl-mamp hlut build`")) from None
+        except (OSError, ValueError, KeyError) as err:
+            raise UserError(Problem(str(path), "", f"not an HLUT file ({err})", "rebuild it with `ompl-mamp hlut build`")) from None
+        if meta.get("format") != FORMAT:
+            raise UserError(Problem(str(path), "format", f"unknown format {meta.get('format')!r}",
+                                    "rebuild it with `ompl-mamp hlut build`"))
+        if key is not None and meta["key"] != key:
+            raise UserError(Problem(str(path), "key", "the HLUT was built for another primitive set",
+                                    "rebuild it with `ompl-mamp hlut build`"))
+        return cls(Lattice.from_dict(meta["lattice"]), int(meta["rho"]), table, meta["key"],
+                   float(meta["fallback_scale"]), meta)
+
+
+# -- Dijkstra -----------------------------------------------------------------
+@nb.njit(cache=True)
+def _heap_push(hk, hv, n, key, val):
+    if n >= hk.shape[0]:
+        nk = np.empty(hk.shape[0] * 2, hk.dtype)
+        nv = np.empty(hv.shape[0] * 2, hv.dtype)
+        nk[:n] = hk[:n]
+        nv[:n] = hv[:n]
+        hk, hv = nk, nv
+    i = n
+    hk[i] = key
+    hv[i] = val
+    while i > 0:
+        p = (i - 1) >> 1
+        if hk[p] <= hk[i]:
+            break
+        hk[p], hk[i] = hk[i], hk[p]
+        hv[p], hv[i] = hv[i], hv[p]
+        i = p
+    return hk, hv, n + 1
+
+
+@nb.njit(cache=True)
+def _heap_pop(hk, hv, n):
+    key, val = hk[0], hv[0]
+    n -= 1
+    hk[0], hv[0] = hk[n], hv[n]
+    i = 0
+    while True:
+        l = 2 * i + 1
+        if l >= n:
+            break
+        c = l
+        if l + 1 < n and hk[l + 1] < hk[l]:
+            c = l + 1
+        if hk[i] <= hk[c]:
+            break
+        hk[c], hk[i] = hk[i], hk[c]
+        hv[c], hv[i] = hv[i], hv[c]
+        i = c
+    return key, val, n
+
+
+@nb.njit(cache=True)
+def dijkstra(start_offsets, pdx, pdy, peh, pev, pcost, R, H, V, sh, sv):
+    """Costs from (0, 0, sh, sv) to every lattice state with |ix|, |iy| <= R: array (W, W, H, V)."""
+    W = 2 * R + 1
+    dist = np.full(W * W * H * V, np.inf)
+    done = np.zeros(W * W * H * V, np.bool_)
+    hk = np.empty(1 << 16, np.float64)
+    hv = np.empty(1 << 16, np.int64)
+    s0 = ((R * W + R) * H + sh) * V + sv
+    dist[s0] = 0.0
+    hk, hv, n = _heap_push(hk, hv, 0, 0.0, s0)
+    while n > 0:
+        d, s, n = _heap_pop(hk, hv, n)
+        if done[s]:
+            continue
+        done[s] = True
+        iv = s % V
+        t = s // V
+        ih = t % H
+        t //= H
+        iy = t % W
+        ix = t // W
+        b = ih * V + iv
+        for p in range(start_offsets[b], start_offsets[b + 1]):
+            nx = ix + pdx[p]
+            ny = iy + pdy[p]
+            if nx < 0 or nx >= W or ny < 0 or ny >= W:
+                continue
+            ns = ((nx * W + ny) * H + peh[p]) * V + pev[p]
+            nd = d + pcost[p]
+            if nd < dist[ns]:
+                dist[ns] = nd
+                hk, hv, n = _heap_push(hk, hv, n, nd, ns)
+    return dist.reshape((W, W, H, V))
+
+
+def search(pset: PrimitiveSet, R: int, sh: int, sv: int) -> np.ndarray:
+    """Dijkstra from lattice state (0, 0, sh, sv) within |ix|, |iy| <= R: costs (W, W, H, V)."""
+    pk = pset.packed
+    lat = pset.lattice
+    return dijkstra(pk.start_offsets, pk.dx, pk.dy, pk.end_heading, pk.end_v, pk.cost, int(R),
+                    lat.n_headings, len(lat.velocities), int(sh), int(sv))
+
+
+def default_margin(pset: PrimitiveSet) -> int:
+    """Two vehicle lengths (in cells): room for optimal paths to swing out of the table."""
+    p = pset.params
+    length = p.L3 + p.L2 + p.M1 + p.truck.front - p.trailer.rear
+    return int(math.ceil(2 * length / pset.lattice.resolution))
+
+
+def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = None,
+               progress: bool = False) -> HLUT:
+    """Run the searches (one per class representative and velocity level) and crop the table."""
+    lat = pset.lattice
+    half = int(round(rho / (2 * lat.resolution)))
+    margin = default_margin(pset) if margin is None else int(margin)
+    R = half + margin
+    classes = lat.heading_classes()
+    V = len(lat.velocities)
+    iz = lat.zero_velocity_index
+    S = 2 * half + 1
+    table = np.empty((len(classes), V, S, S, lat.n_headings), np.float32)
+    t0 = time.perf_counter()
+    jobs = [(ci, c, iv) for ci, c in enumerate(classes) for iv in range(V)]
+    it = jobs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(jobs, desc="hlut", unit="search")
+    for ci, c, iv in it:
+        d = search(pset, R, c, iv)
+        inner = d[margin: margin + S, margin: margin + S, :, iz]
+        # float32 rounded down keeps the table admissible
+        t32 = inner.astype(np.float32)
+        t32 = np.where(t32.astype(np.float64) > inner, np.nextafter(t32, np.float32(-np.inf)), t32)
+        table[ci, iv] = t32
+    fb = pset.params.time_weight * lat.resolution / (axle_speed_ratio(pset.params) * pset.params.v_max)
+    meta = {"margin": margin, "seconds": time.perf_counter() - t0, "goal_velocity": "zero only"}
+    return HLUT(lat, int(rho), table, pset.key(), fb, meta)
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("OMPL_MAMP_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "ompl-mamp")
+    return Path(base)
+
+
+def shipped_path(rho: int = SHIPPED_RHO) -> Path:
+    return DATA_DIR / f"hlut_rho{rho}.npz"
+
+
+def cached_path(key: str, rho: int) -> Path:
+    return cache_dir() / f"hlut-{key}-rho{rho}.npz"
+
+
+def load_hlut(pset: PrimitiveSet | None = None, rho: int = DEFAULT_RHO, build: bool = True) -> HLUT:
+    """The HLUT for ``pset`` (default set if None) with side ``rho``: shipped, cached, or built now
+    (and cached). Shipped tables of a larger rho serve smaller requests as they are."""
+    from primitives.store import load_default
+
+    pset = pset or load_default()
+    key = pset.key()
+    for path in sorted(DATA_DIR.glob("hlut_rho*.npz")) + [cached_path(key, rho)]:
+        if path.exists():
+            try:
+                h = HLUT.load(path, key)
+            except UserError:
+                continue
+            if h.rho >= rho:
+                return h
+    if not build:
+        raise UserError(Problem("", "hlut", f"no HLUT with rho >= {rho} for this primitive set",
+                                "build it with `ompl-mamp hlut build`"))
+    h = build_hlut(pset, rho)
+    try:
+        h.save(cached_path(key, rho))
+    except OSError:
+        pass
+    return h
+
+
+def digest(arr: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()[:16]
