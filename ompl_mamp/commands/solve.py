@@ -75,12 +75,12 @@ def run(args: argparse.Namespace) -> int:
         sol = plan_single(scenario, args.single, args.time_limit)
     else:
         try:
-            from ompl_mamp.multi import solve_multi
+            from ompl_mamp.api import plan
         except ImportError:
             raise UserError(Problem(args.scenario, "agents", f"{len(scenario.agents)} agents need the multi-agent "
                                     "planner, which is not available in this installation",
                                     "plan one agent at a time")) from None
-        sol = solve_multi(scenario, args)
+        sol = plan(scenario, multi=args.multi, single=args.single, improve=False, time_limit=args.time_limit)
     try:
         sol.save(args.out)
     except OSError as err:
