@@ -74,7 +74,7 @@ def solve_maneuver(m: Maneuver, lattice: Lattice, params: VehicleParams = DEFAUL
     for cx, cy in cells:
         xg = rest_state(cx * res, cy * res, theta_g, vg)
         T_free = None
-        if m.kind == "straight" and m.start_v == m.end_v:
+        if m.kind == "straight" and m.start_v == m.end_v and lattice.velocities[m.start_v] != 0:
             T_free = math.hypot(cx * res, cy * res) / abs(lattice.velocities[m.start_v])
         prim, c = ocp.time_synchronous(x0, xg, guess=guess, direction=m.direction, T_free=T_free)
         for k, v in c.items():

@@ -126,6 +126,17 @@ class HLUT:
         return float(h_lookup(a.table, a.half, a.class_index, a.inv_mat, a.heading_map, a.zero_v,
                               a.fallback_scale, *[int(v) for v in start], *[int(v) for v in goal]))
 
+    def inside(self, start: tuple[int, int, int, int], goal: tuple[int, int, int, int]) -> bool:
+        """True when the query is answered by the table (not by the fallback alone)."""
+        a = self._arrays if hasattr(self, "_arrays") else None
+        if a is None:
+            a = self._arrays = self.arrays()
+        if goal[3] != a.zero_v:
+            return False
+        d = np.array([goal[0] - start[0], goal[1] - start[1]])
+        m = a.inv_mat[start[2] % self.lattice.n_headings] @ d
+        return bool(np.all(np.abs(m) <= a.half))
+
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

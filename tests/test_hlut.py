@@ -1,0 +1,112 @@
+"""HLUT: equal to an unrestricted Dijkstra over the same primitives, admissible and consistent."""
+
+import math
+
+import numpy as np
+import pytest
+
+from primitives.hlut import axle_speed_ratio, build_hlut, search, HLUT
+from primitives.store import load_default
+from statespaces.tractor_trailer import DEFAULT_PARAMS
+
+RHO = 24
+REF_R = 100  # reference searches run on a much larger square than the table's own (rho/2 + margin)
+
+
+@pytest.fixture(scope="module")
+def pset():
+    return load_default()
+
+
+@pytest.fixture(scope="module")
+def hlut(pset):
+    return build_hlut(pset, RHO)
+
+
+@pytest.fixture(scope="module")
+def refs(pset):
+    """Unrestricted (R = 60) Dijkstra from the origin for a few start headings (not only class reps)."""
+    out = {}
+    for sh, sv in ((0, 1), (5, 1), (10, 2), (3, 0), (14, 1)):
+        out[(sh, sv)] = search(pset, REF_R, sh, sv)
+    return out
+
+
+def _ref(refs, sh, sv, gx, gy, gh, gv):
+    return refs[(sh, sv)][gx + REF_R, gy + REF_R, gh, gv]
+
+
+def test_table_equals_reference_search(hlut, refs, pset):
+    rng = np.random.default_rng(0)
+    half = RHO // 2
+    iz = pset.lattice.zero_velocity_index
+    n_finite = 0
+    for (sh, sv) in refs:
+        for _ in range(150):
+            gx, gy = rng.integers(-half, half + 1, 2)
+            gh = int(rng.integers(0, 16))
+            ref = _ref(refs, sh, sv, gx, gy, gh, iz)
+            h = hlut.h((0, 0, sh, sv), (gx, gy, gh, iz))
+            if math.isfinite(ref):
+                n_finite += 1
+                assert h <= ref + 1e-9  # admissible
+                assert h == pytest.approx(ref, rel=1e-6, abs=1e-5)  # and exact inside the table
+            else:
+                assert not math.isfinite(h) or h <= 1e9
+    assert n_finite > 500
+
+
+def test_translation_invariance(hlut):
+    a = hlut.h((0, 0, 5, 1), (7, -3, 9, 1))
+    b = hlut.h((100, -40, 5, 1), (107, -43, 9, 1))
+    assert a == b and a > 0
+
+
+def test_consistency_along_primitives(hlut, pset):
+    """h(s) <= c(s, s') + h(s') for every primitive from random states towards random goals (both
+    answered by the table; across the table's border the fallback is only admissible)."""
+    rng = np.random.default_rng(1)
+    half = RHO // 2
+    iz = pset.lattice.zero_velocity_index
+    checked = 0
+    for _ in range(300):
+        s = (int(rng.integers(-4, 5)), int(rng.integers(-4, 5)), int(rng.integers(0, 16)), int(rng.integers(0, 3)))
+        g = (int(rng.integers(-half + 4, half - 4)), int(rng.integers(-half + 4, half - 4)), int(rng.integers(0, 16)), iz)
+        hs = hlut.h(s, g)
+        if not math.isfinite(hs):
+            continue
+        for p in pset.from_start(s[2], s[3]):
+            s2 = (s[0] + p.dx, s[1] + p.dy, p.end_heading, p.end_v)
+            if not hlut.inside(s2, g):
+                continue
+            assert hs <= p.cost + hlut.h(s2, g) + 1e-4
+            checked += 1
+    assert checked > 1000
+
+
+def test_fallback_is_admissible_outside_the_table(hlut, pset):
+    ratio = axle_speed_ratio(DEFAULT_PARAMS)
+    b2 = np.linspace(-DEFAULT_PARAMS.beta_max, DEFAULT_PARAMS.beta_max, 801)
+    al = np.linspace(-DEFAULT_PARAMS.alpha_max, DEFAULT_PARAMS.alpha_max, 401)
+    B, A = np.meshgrid(b2, al)
+    C = 1 + DEFAULT_PARAMS.M1 / DEFAULT_PARAMS.L1 * np.tan(B) * np.tan(A)
+    sampled = np.abs(np.cos(B) * C).max()
+    assert sampled <= ratio + 1e-12 and sampled >= ratio - 1e-4
+    assert ratio > 1.0  # the trailer axle can outrun the truck
+    # outside the table: the fallback, admissible against the reference search
+    ref = search(pset, 40, 0, 1)
+    iz = pset.lattice.zero_velocity_index
+    for gx, gy, gh in ((30, 5, 0), (-20, 25, 4), (35, -35, 2)):
+        h = hlut.h((0, 0, 0, 1), (gx, gy, gh, iz))
+        assert h == pytest.approx(hlut.fallback_scale * math.hypot(gx, gy))
+        assert h <= ref[gx + 40, gy + 40, gh, iz]
+
+
+def test_save_load_round_trip(hlut, tmp_path, pset):
+    path = hlut.save(tmp_path / "h.npz")
+    h2 = HLUT.load(path, pset.key())
+    assert np.array_equal(h2.table, hlut.table) and h2.rho == RHO
+    from ompl_mamp.errors import UserError
+
+    with pytest.raises(UserError, match="another primitive set"):
+        HLUT.load(path, "0000")
