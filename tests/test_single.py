@@ -21,21 +21,28 @@ store = pytest.importorskip("primitives.store")
 
 @pytest.fixture(scope="module")
 def pset():
-    try:
-        return store.load_default()
+    import os
+
+    try:  # OMPL_MAMP_TEST_PSET: develop against another set file
+        path = os.environ.get("OMPL_MAMP_TEST_PSET")
+        return store.load(path) if path else store.load_default()
     except Exception as err:  # pragma: no cover - the shipped set is part of the package
         pytest.skip(f"no default primitive set: {err}")
 
 
 Z = 1  # velocity index of v = 0 in the default lattice (-1, 0, 1)
-FREE = MapSpec(70.0, 40.0)
-BLOCK = MapSpec(70.0, 40.0, (Rectangle((38.0, 20.0), (4.0, 14.0), 0.0),))
+FREE = MapSpec(80.0, 60.0)
+BLOCK = MapSpec(80.0, 60.0, (Circle((26.0, 33.0), 2.0),))  # on the free-space plan of (10,10,2)->(45,40,2)
+# Problems use diagonal headings (2, 6): the preliminary primitive set has no forward start at heading 0.
 KINDS = ("lattice", "sipp-ip")
 
 
 @pytest.fixture(scope="module")
 def planners(pset):
-    return {(k, m): make_planner(k, mp, pset) for k in KINDS for m, mp in (("free", FREE), ("block", BLOCK))}
+    from primitives.hlut import load_hlut
+
+    hlut = load_hlut(pset, rho=60)  # a small table is enough on these maps (cached after the first build)
+    return {(k, m): make_planner(k, mp, pset, hlut) for k in KINDS for m, mp in (("free", FREE), ("block", BLOCK))}
 
 
 def _scenario(map_spec, pset, *agents) -> Scenario:
@@ -70,7 +77,7 @@ def _states_at(res, pset):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_free_space_plan_is_valid_and_not_cheaper_than_heuristic(kind, planners, pset):
-    start, goal = (8, 20, 0, Z), (52, 24, 0, Z)
+    start, goal = (10, 10, 2, Z), (40, 35, 1, Z)
     r = planners[(kind, "free")].plan(PlanRequest("a", start, goal))
     assert r.status == "solved"
     assert r.moves[0].state == start
@@ -85,11 +92,11 @@ def test_lattice_is_optimal_and_sipp_not_better(planners, pset):
     from ompl_mamp.single.heuristic import fallback_only
     from ompl_mamp.single.lattice_astar import LatticeAStar
 
-    start, goal = (8, 20, 0, Z), (30, 26, 2, Z)
+    start, goal = (10, 10, 2, Z), (45, 40, 2, Z)
     a = planners[("lattice", "block")]
     r1 = a.plan(PlanRequest("a", start, goal))
-    zero = fallback_only(pset.lattice.n_headings, pset.params)
-    zero.fallback = 0.0
+    zero = fallback_only(pset, pset.params)
+    zero.fallback_scale = 0.0
     r0 = LatticeAStar(a.tables, zero).plan(PlanRequest("a", start, goal))
     assert r1.status == r0.status == "solved"
     assert r1.cost == pytest.approx(r0.cost, abs=1e-6)
@@ -100,12 +107,12 @@ def test_lattice_is_optimal_and_sipp_not_better(planners, pset):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_plan_around_static_obstacle(kind, planners, pset):
-    start, goal = (8, 20, 0, Z), (50, 20, 0, Z)
+    start, goal = (10, 10, 2, Z), (45, 40, 2, Z)
     r = planners[(kind, "block")].plan(PlanRequest("a", start, goal))
     assert r.status == "solved"
     _check(BLOCK, pset, {"a": (start, goal, r)})
-    ys = r.trajectory.x[:, 1]
-    assert ys.max() > 27.0 + 1.25 or ys.min() < 13.0 - 1.25  # went around the block
+    free = planners[(kind, "free")].plan(PlanRequest("a", start, goal))
+    assert free.status == "solved" and r.cost > free.cost  # the straight diagonal is blocked
 
 
 def _dyn(name, res, goal):
@@ -116,8 +123,8 @@ def _dyn(name, res, goal):
 def test_dynamic_obstacle_forces_wait_or_detour(kind, planners, pset):
     """b crosses a's straight path; a must give way: its plan changes and the joint plan is valid."""
     P = planners[(kind, "free")]
-    sa, ga = (5, 20, 0, Z), (50, 20, 0, Z)
-    sb, gb = (30, 2, 4, Z), (30, 38, 4, Z)
+    sa, ga = (10, 10, 2, Z), (40, 40, 2, Z)
+    sb, gb = (45, 12, 6, Z), (15, 42, 6, Z)
     alone = P.plan(PlanRequest("a", sa, ga))
     rb = P.plan(PlanRequest("b", sb, gb))
     assert alone.status == rb.status == "solved"
@@ -136,8 +143,8 @@ def test_dynamic_obstacle_forces_wait_or_detour(kind, planners, pset):
 def test_goal_waits_until_parking_is_safe(kind, planners, pset):
     """b drives over a's goal late; a may only arrive (and park) after b has passed."""
     P = planners[(kind, "free")]
-    sa, ga = (5, 20, 0, Z), (20, 20, 0, Z)
-    sb, gb = (28, 2, 4, Z), (28, 38, 4, Z)  # crosses a's goal footprint (x 17..39) mid-way
+    sa, ga = (10, 10, 2, Z), (25, 25, 2, Z)
+    sb, gb = (45, 12, 6, Z), (15, 42, 6, Z)  # crosses a's goal footprint mid-way
     rb = P.plan(PlanRequest("b", sb, gb))
     assert rb.status == "solved"
     alone = P.plan(PlanRequest("a", sa, ga))
@@ -150,7 +157,7 @@ def test_goal_waits_until_parking_is_safe(kind, planners, pset):
 @pytest.mark.parametrize("kind", KINDS)
 def test_constraints_are_respected(kind, planners, pset):
     P = planners[(kind, "free")]
-    start, goal = (8, 20, 0, Z), (40, 20, 0, Z)
+    start, goal = (10, 10, 2, Z), (40, 35, 1, Z)
     r = P.plan(PlanRequest("a", start, goal))
     assert r.status == "solved"
     at = _states_at(r, pset)
@@ -173,7 +180,7 @@ def test_constraints_are_respected(kind, planners, pset):
 def test_goal_state_constraint_later_than_arrival(kind, planners, pset):
     """A constraint on the goal after the earliest arrival: the agent cannot park there before it."""
     P = planners[(kind, "free")]
-    start, goal = (8, 20, 0, Z), (30, 20, 0, Z)
+    start, goal = (10, 10, 2, Z), (30, 30, 2, Z)
     r = P.plan(PlanRequest("a", start, goal))
     late = r.end_step + 10
     r2 = P.plan(PlanRequest("a", start, goal, constraints=[StateConstraint("a", goal, late)]))
@@ -185,7 +192,7 @@ def test_goal_state_constraint_later_than_arrival(kind, planners, pset):
 @pytest.mark.parametrize("kind", KINDS)
 def test_infeasible_and_deadline(kind, planners, pset):
     P = planners[(kind, "free")]
-    start, goal = (8, 20, 0, Z), (50, 20, 0, Z)
+    start, goal = (10, 10, 2, Z), (45, 45, 2, Z)
     # goal taken for good by a parked agent: infeasible at once
     parked = DynamicObstacle("p", (), goal, 0)
     r = P.plan(PlanRequest("a", start, goal, obstacles=[parked]))
@@ -194,7 +201,7 @@ def test_infeasible_and_deadline(kind, planners, pset):
     r = P.plan(PlanRequest("a", start, goal, constraints=[StateConstraint("a", start, 0)]))
     assert r.status == "infeasible"
     # wall across the map: open list empties (or the deadline hits), never hangs
-    wall = MapSpec(70.0, 40.0, (Rectangle((35.0, 20.0), (3.0, 41.0), 0.0),))
+    wall = MapSpec(80.0, 60.0, (Rectangle((40.0, 30.0), (3.0, 61.0), 0.0),))
     W = make_planner(kind, wall, pset)
     t0 = time.monotonic()
     r = W.plan(PlanRequest("a", start, goal, deadline=t0 + 20.0))

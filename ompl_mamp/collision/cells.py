@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from ompl_mamp.collision.clearance import signed_distance
 
@@ -62,23 +63,30 @@ def merge_spans(lin: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_cells: int
     if len(lin) == 0:
         return np.zeros(n_cells + 1, np.int64), np.zeros(0), np.zeros(0)
     order = np.lexsort((lo, lin))
-    lin, lo, hi = lin[order], lo[order], hi[order]
-    # running max of hi within each cell; a new span starts where lo exceeds it
-    new_cell = np.ones(len(lin), dtype=bool)
-    new_cell[1:] = lin[1:] != lin[:-1]
-    out_l, out_lo, out_hi = [], [], []
-    cur_l, cur_lo, cur_hi = lin[0], lo[0], hi[0]
-    for a in range(1, len(lin)):  # python loop over rows; ~1e4-1e5 rows per request
-        if not new_cell[a] and lo[a] <= cur_hi:
-            if hi[a] > cur_hi:
-                cur_hi = hi[a]
-            continue
-        out_l.append(cur_l); out_lo.append(cur_lo); out_hi.append(cur_hi)
-        cur_l, cur_lo, cur_hi = lin[a], lo[a], hi[a]
-    out_l.append(cur_l); out_lo.append(cur_lo); out_hi.append(cur_hi)
-    L = np.array(out_l, dtype=np.int64)
+    L, a, b = _merge_sorted(lin[order].astype(np.int64), lo[order].astype(float), hi[order].astype(float))
     off = np.searchsorted(L, np.arange(n_cells + 1)).astype(np.int64)
-    return off, np.array(out_lo, dtype=float), np.array(out_hi, dtype=float)
+    return off, a, b
+
+
+@njit(cache=True)
+def _merge_sorted(lin, lo, hi):
+    n = len(lin)
+    L = np.empty(n, np.int64)
+    A = np.empty(n)
+    B = np.empty(n)
+    m = 0
+    cl, ca, cb = lin[0], lo[0], hi[0]
+    for i in range(1, n):
+        if lin[i] == cl and lo[i] <= cb:
+            if hi[i] > cb:
+                cb = hi[i]
+            continue
+        L[m] = cl; A[m] = ca; B[m] = cb
+        m += 1
+        cl, ca, cb = lin[i], lo[i], hi[i]
+    L[m] = cl; A[m] = ca; B[m] = cb
+    m += 1
+    return L[:m], A[:m], B[:m]
 
 
 def build_unsafe(obstacles: Sequence, pset, grid: CellGrid, wait_id: np.ndarray

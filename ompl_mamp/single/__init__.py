@@ -14,7 +14,8 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
                  clearance_h: float = 0.25):
     """A planner for one map. ``scenario_or_map``: a Scenario or a MapSpec (anything with
     ``width``, ``height``, ``obstacles``). ``pset`` defaults to the shipped primitive set,
-    ``hlut`` to its heuristic table (``primitives.hlut``; straight-line bound when absent)."""
+    ``hlut``: an HLUT, None (default: load or build the one for ``pset`` via primitives.hlut) or
+    False (straight-line bound only)."""
     from ompl_mamp.single.heuristic import from_hlut
     from ompl_mamp.single.tables import build_map_tables
 
@@ -26,7 +27,7 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
 
         pset = load_default()
     tables = build_map_tables(map_spec, pset, params, clearance_h)
-    heur = from_hlut(pset, hlut, params)
+    heur = from_hlut(pset, True if hlut is None else hlut, params)
     if kind == "lattice":
         from ompl_mamp.single.lattice_astar import LatticeAStar
 

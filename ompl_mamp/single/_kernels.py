@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numba import njit
 
+from primitives.hlut import h_lookup
+
 EMPTY = np.int64(-1)
 
 
@@ -183,16 +185,7 @@ def dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_
 
 # -- heuristic --------------------------------------------------------------------------
 @njit(cache=True)
-def heuristic(ix, iy, ih, iv, gx, gy, gh, res, hl, R, h_cls, h_sym, sym_head, sym_mat, fallback):
-    """h(state -> goal at rest): HLUT value in the frame where the state's heading is its class
-    representative; outside the table an admissible straight-line bound."""
-    dx = gx - ix
-    dy = gy - iy
-    s = h_sym[ih]
-    rx = sym_mat[s, 0, 0] * dx + sym_mat[s, 0, 1] * dy
-    ry = sym_mat[s, 1, 0] * dx + sym_mat[s, 1, 1] * dy
-    if R >= 0 and -R <= rx <= R and -R <= ry <= R:
-        v = hl[h_cls[ih], iv, rx + R, ry + R, sym_head[s, gh]]
-        if v >= 0:
-            return v
-    return fallback * res * math.sqrt(dx * dx + dy * dy)
+def heuristic(ix, iy, ih, iv, gx, gy, gh, res, table, half, class_index, inv_mat, heading_map, zero_v, fallback):
+    """h(state -> goal at rest): the HLUT (primitives.hlut.h_lookup), admissible fallback outside it."""
+    return h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback, ix, iy, ih, iv, gx, gy, gh,
+                    zero_v)

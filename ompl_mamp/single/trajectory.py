@@ -39,6 +39,9 @@ def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None
         x = np.array(p.x, dtype=float)
         x[:, IX["x3"]] += m.state[0] * res
         x[:, IX["y3"]] += m.state[1] * res
+        if xs:  # keep theta3 continuous across primitives (each starts at its lattice heading)
+            th = IX["theta3"]
+            x[:, th] += 2 * np.pi * np.round((xs[-1][-1, th] - x[0, th]) / (2 * np.pi))
         xs.append(x if not xs else x[1:])
         us.append(np.asarray(p.u, dtype=float))
         cost += float(p.cost)
@@ -51,7 +54,7 @@ def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None
     else:
         raise ValueError("a plan without moves needs its start state")
     if end_step is not None and end_step > step:
-        rest = np.repeat(lat.state(*final)[None], end_step - step, axis=0)
+        rest = np.repeat(xs[-1][-1:], end_step - step, axis=0)  # parked: the last sample, at rest
         xs.append(rest)
         us.append(np.zeros((end_step - step, NU)))
         cost += w * t_s * (end_step - step)
