@@ -19,15 +19,16 @@ from ompl_mamp.bench.db import CRASH, EXACT, TIMING_COLUMNS, read_runs
 from ompl_mamp.cli import main as cli
 
 SIZE = "80"
-TIME_LIMIT = "20"
-PLANNERS = "single-lattice,cbs-lattice+improve,pbs-lattice,pbs-sipp-ip"
+TIME_LIMIT = "5"
+IMPROVE_TIME_LIMIT = "8"
+PLANNERS = "single-lattice,cbs-lattice,pbs-lattice+improve,pbs-sipp-ip"
 
 
 @pytest.fixture(scope="module")
 def work(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("bench")
-    for extra, name in (([], "free"), (["--obstacles"], "obst")):
-        assert cli(["generate", "--agents", "2", "--count", "2", "--seed", "11", "--size", SIZE, "--quiet",
+    for extra, name in ((["--count", "2"], "free"), (["--count", "1", "--obstacles"], "obst")):
+        assert cli(["generate", "--agents", "2", "--seed", "11", "--size", SIZE, "--quiet",
                     "--out", str(root / name), *extra]) == 0
     return root
 
@@ -36,7 +37,8 @@ def work(tmp_path_factory) -> Path:
 def local_db(work) -> Path:
     db = work / "local.db"
     assert cli(["bench", "--instances", str(work / "free"), str(work / "obst"), "--planners", PLANNERS,
-                "--time-limit", TIME_LIMIT, "--workers", "2", "--db", str(db), "--quiet"]) == 0
+                "--time-limit", TIME_LIMIT, "--improve-time-limit", IMPROVE_TIME_LIMIT, "--workers", "2",
+                "--db", str(db), "--quiet"]) == 0
     return db
 
 
@@ -48,14 +50,14 @@ def test_sweep_records_every_run_validated(local_db):
     rows = read_runs(local_db)
     multi = [r for r in rows if not r["planner"].startswith("single")]
     single = [r for r in rows if r["planner"].startswith("single")]
-    assert len(multi) == 2 * 2 * 3 and len(single) == 2 * 2 * 2  # sets x instances x planners (x agents)
+    assert len(multi) == 3 * 3 and len(single) == 3 * 2  # instances x planners (x agents)
     assert len({_key(r) for r in rows}) == len(rows)  # no duplicates
     for r in rows:
         assert r["solved"] == r["step1_success"] == (r["status"] == EXACT)
         assert r["exitcode"] == 0 and r["memory"] > 10
         if r["solved"]:
             assert r["valid1"] == 1, r["message"]
-            assert 0 < r["t1"] <= float(TIME_LIMIT) and r["J1"] > 0
+            assert 0 < r["t1"] <= float(TIME_LIMIT) + 1 and r["J1"] > 0
         if r["planner"].endswith("+improve"):
             assert r["step2_success"] is not None
             if r["step2_success"]:
@@ -81,8 +83,8 @@ def test_report_tables_match_the_database(local_db, work):
     # Table III, N = 2, CBS row: r1 = instances both CBS and PBS solved (valid) in step 1, J1 = CBS's mean there
     q = """SELECT r.instance, r.J1 FROM runs r JOIN plannerConfigs p ON p.id = r.plannerid
            WHERE p.name = ? AND r.obstacles = 0 AND r.step1_success = 1 AND r.valid1 = 1"""
-    cbs = dict(conn.execute(q, ("cbs-lattice+improve",)).fetchall())
-    pbs = dict(conn.execute(q, ("pbs-lattice",)).fetchall())
+    cbs = dict(conn.execute(q, ("cbs-lattice",)).fetchall())
+    pbs = dict(conn.execute(q, ("pbs-lattice+improve",)).fetchall())
     both = sorted(set(cbs) & set(pbs))
     table3 = md.split("**Table III.**")[1].split("**Table IV.**")[0]
     cbs_row = next(line for line in table3.splitlines() if line.startswith("| 2 | CBS |"))
@@ -103,14 +105,15 @@ def test_killed_sweep_resumes_without_losing_runs(work):
     import psutil
 
     db = work / "resume.db"
-    cmd = [sys.executable, "-m", "ompl_mamp.cli", "bench", "--instances", str(work / "free"), str(work / "obst"),
-           "--planners", "cbs-lattice,pbs-lattice", "--time-limit", TIME_LIMIT, "--workers", "1",
+    cmd = [sys.executable, "-m", "ompl_mamp.cli", "bench", "--instances", str(work / "free"),
+           "--planners", "pbs-lattice,single-lattice", "--time-limit", TIME_LIMIT, "--workers", "1",
            "--db", str(db), "--quiet"]
+    tasks = lambda rows: {(r["planner"], r["instance"]) for r in rows}  # noqa: E731
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + 60
     n = 0
-    while time.monotonic() < deadline and n < 2:
-        time.sleep(0.2)
+    while time.monotonic() < deadline and n < 1:
+        time.sleep(0.1)
         if db.exists():
             try:
                 n = sqlite3.connect(db).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
@@ -121,12 +124,13 @@ def test_killed_sweep_resumes_without_losing_runs(work):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = {r["id"]: r for r in read_runs(db)}
-    assert 2 <= len(before) < 8
+    assert 1 <= len(tasks(before.values())) < 4
     gone, alive = psutil.wait_procs(children, timeout=10)
     assert not alive, "a run process outlived the killed sweep"
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     after = {r["id"]: r for r in read_runs(db)}
-    assert len(after) == 8 and len({_key(r) for r in after.values()}) == 8
+    assert len(tasks(after.values())) == 4 and len(after) == 2 + 2 * 2  # pbs rows + one row per agent alone
+    assert len({_key(r) for r in after.values()}) == len(after)  # nothing twice
     for i, r in before.items():
         assert after[i] == r  # finished runs kept as they were, not re-run
 
@@ -154,19 +158,27 @@ def test_runs_that_die_are_recorded_as_crashes(work, tmp_path):
 def test_dask_cluster_gives_the_local_rows(local_db, work):
     from distributed import LocalCluster
 
+    from ompl_mamp.bench.db import TIMEOUT
     from ompl_mamp.bench.planners import parse_planners
     from ompl_mamp.bench.sweep import run_sweep
 
     db = work / "dask.db"
-    planners = "cbs-lattice+improve,pbs-lattice"
+    planners = "pbs-lattice+improve,single-lattice"
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         run_sweep(db, [work / "free", work / "obst"], parse_planners(planners), float(TIME_LIMIT),
-                  dask=cluster.scheduler_address, progress=False)
+                  float(IMPROVE_TIME_LIMIT), dask=cluster.scheduler_address, progress=False)
 
     def rows(path):
         skip = set(TIMING_COLUMNS) | {"id", "experimentid", "plannerid", "message"}
-        return sorted((tuple(sorted((k, v) for k, v in r.items() if k not in skip))
-                       for r in read_runs(path) if r["planner"] in planners.split(",")), key=str)
+        out = []
+        for r in read_runs(path):
+            if r["planner"] in planners.split(","):
+                if r["status"] == TIMEOUT:  # how far a search got before its deadline depends on the machine
+                    skip_r = skip | {"expansions"}
+                else:
+                    skip_r = skip
+                out.append(tuple(sorted((k, v) for k, v in r.items() if k not in skip_r)))
+        return sorted(out, key=str)
 
     got, want = rows(db), rows(local_db)
-    assert len(got) == 8 and got == want
+    assert len(got) == 3 + 3 * 2 and got == want

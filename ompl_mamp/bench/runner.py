@@ -40,11 +40,22 @@ def crash_rows(task: dict[str, Any], message: str, exitcode: int | None = None) 
     return [row]
 
 
+def warm_up(single: str) -> None:
+    """Load the compiled search kernels (numba cache) with one throw-away search on a tiny
+    map, so that no run's timing includes the ~0.4-0.7 s of the process's first search (the
+    paper's planners are C++ and have no such start-up)."""
+    from ompl_mamp.scenario import MapSpec
+
+    plan_alone(MapSpec(60.0, 30.0), (10.0, 15.0, 0.0), (40.0, 15.0, 0.0), single, 2.0)
+
+
 def run_task(task: dict[str, Any]) -> list[Row]:
     """Run ``task`` (see sweep.make_task): single-agent mode yields one row per agent."""
     from ompl_mamp.scenario import Scenario
 
     scenario = Scenario.load(task["path"])
+    if task.get("warmup", True):
+        warm_up(task["single"])
     if task["multi"] is None:
         return _run_single(task, scenario)
     return [_run_multi(task, scenario)]
