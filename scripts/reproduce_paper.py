@@ -31,6 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--size", type=float, default=200.0, help="map side in m (paper: 200)")
     ap.add_argument("--seed", type=int, default=2024, help="master seed of the instance generator")
     ap.add_argument("--time-limit", type=float, default=100.0, help="seconds per step (paper: 100)")
+    ap.add_argument("--improve-time-limit", type=float, default=None, help="step-2 seconds (default: --time-limit)")
     ap.add_argument("--check-time-limit", type=float, default=10.0, help="generator's solvability check, s")
     ap.add_argument("--planners", default=",".join(PAPER_PLANNERS), help="planner configurations (see bench)")
     ap.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
@@ -55,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
                 return rc
     bench = ["bench", "--instances", *dirs, "--planners", args.planners, "--time-limit", str(args.time_limit),
              "--db", str(out / "results.db")]
+    if args.improve_time_limit is not None:
+        bench += ["--improve-time-limit", str(args.improve_time_limit)]
     if args.workers:
         bench += ["--workers", str(args.workers)]
     if args.dask:

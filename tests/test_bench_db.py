@@ -91,3 +91,20 @@ def test_planner_names():
     for bad in ("rrt-lattice", "cbs-rrt", "single-lattice+improve", "+improve", ""):
         with pytest.raises(UserError):
             parse_planners(bad)
+
+
+@pytest.mark.parametrize("argv", [
+    ["bench", "--instances", "missing-dir", "--db", "x.db"],
+    ["bench", "--instances", ".", "--planners", "rrt-lattice", "--db", "x.db"],
+    ["bench", "--instances", ".", "--time-limit", "0", "--db", "x.db"],
+    ["report", "missing.db", "--out", "r"],
+    ["report", "junk.db", "--out", "r"],
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv):
+    from ompl_mamp.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "junk.db").write_text("not a database")
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ompl-mamp {argv[0]}: error:")

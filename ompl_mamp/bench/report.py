@@ -46,9 +46,15 @@ class Run:
 
 
 def load_runs(db_path: str | Path) -> list[Run]:
+    """Our runs; rows of other planners (e.g. OMPL's own, from ompl_benchmark_statistics) are skipped."""
+    from ompl_mamp.errors import UserError
+
     out = []
     for r in read_runs(db_path):
-        cfg = PlannerConfig.parse(r["planner"])
+        try:
+            cfg = PlannerConfig.parse(r["planner"])
+        except UserError:
+            continue
         ok1 = bool(r["step1_success"]) and r["valid1"] == 1
         ok2 = ok1 and bool(r["step2_success"]) and r["valid2"] == 1
         invalid = (bool(r["step1_success"]) and r["valid1"] == 0) or (bool(r["step2_success"]) and r["valid2"] == 0)
