@@ -86,7 +86,8 @@ def h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback_sc
     if mx < -half or mx > half or my < -half or my > half:
         return fb
     v = float(table[class_index[sh], sv, mx + half, my + half, heading_map[sh, gh]])
-    return v if v > fb else fb
+    # inf: not reached inside the search square; the fallback stays admissible
+    return v if (v > fb and v < np.inf) else fb
 
 
 @dataclass

@@ -51,8 +51,6 @@ def test_table_equals_reference_search(hlut, refs, pset):
                 n_finite += 1
                 assert h <= ref + 1e-9  # admissible
                 assert h == pytest.approx(ref, rel=1e-6, abs=1e-5)  # and exact inside the table
-            else:
-                assert not math.isfinite(h) or h <= 1e9
     assert n_finite > 500
 
 

@@ -69,8 +69,8 @@ def _show(args: argparse.Namespace) -> int:
         return 0
     lat = pset.lattice
     m = pset.meta
-    print(f"{len(pset.primitives)} primitives ({len(pset.class_primitives)} per heading class, expanded by "
-          f"symmetry), t_s = {pset.t_s} s, fine_k = {pset.fine_k}, generator {m.get('generator_version')}")
+    print(f"{len(pset.primitives)} primitives (expanded by symmetry from {len(pset.class_primitives)} "
+          f"class primitives), t_s = {pset.t_s} s, fine_k = {pset.fine_k}, generator {m.get('generator_version')}")
     print(f"{'start (heading, v)':>20} {'count':>6} {'kinds'}")
     for c in lat.heading_classes():
         for iv, v in enumerate(lat.velocities):
