@@ -122,7 +122,7 @@ def test_head_on_swap_in_corridor_with_pocket_is_optimal():
     assert bf == 14.0  # by hand: one agent ducks into the pocket, waits two steps
     nodes = {}
     for name, opt in (("paper", CBSOptions.paper()), ("window", CBSOptions(window=8)),
-                      ("improved", CBSOptions.improved())):
+                      ("improved", CBSOptions.sound())):
         r = cbs(problem(planner, agents, geo), 20.0, opt)
         assert r.status == "solved"
         assert r.cost == pytest.approx(bf)  # sound windows keep CBS optimal
@@ -147,7 +147,7 @@ def test_cbs_matches_joint_brute_force(seed):
     for a in agents:
         res = planner.plan(PlanRequest(a.name, a.start, a.goal))
         alone += res.cost if res.status == "solved" else float("inf")
-    for opt in (CBSOptions.paper(), CBSOptions.improved(), CBSOptions(window=8)):
+    for opt in (CBSOptions.paper(), CBSOptions.sound(), CBSOptions(window=8)):
         r = cbs(problem(planner, agents, geo), 30.0, opt)
         if bf == float("inf"):
             assert r.status in ("infeasible", "timeout")
@@ -158,7 +158,7 @@ def test_cbs_matches_joint_brute_force(seed):
         if r.stats["root_conflicts"] == 0:
             assert r.cost == pytest.approx(alone)
         assert_conflict_free(r, agents)
-    for res in (cbs(problem(planner, agents, geo), 30.0, CBSOptions(window=4, window_mode="plan", bypass=True)),
+    for res in (cbs(problem(planner, agents, geo), 30.0, CBSOptions.improved()),
                 pbs(problem(planner, agents, geo), 30.0)):
         if res.status == "solved":
             assert res.cost >= bf - 1e-9
@@ -168,8 +168,8 @@ def test_cbs_matches_joint_brute_force(seed):
 def test_deterministic_and_timeout_is_never_labelled_solved():
     rng = random.Random(3)
     planner, agents, geo = random_instance(rng, 6, 6, 4, 6)
-    r1 = cbs(problem(planner, agents, geo), 30.0, CBSOptions.improved())
-    r2 = cbs(problem(planner, agents, geo), 30.0, CBSOptions.improved())
+    r1 = cbs(problem(planner, agents, geo), 30.0, CBSOptions.sound())
+    r2 = cbs(problem(planner, agents, geo), 30.0, CBSOptions.sound())
     assert r1.status == r2.status
     assert {n: p.moves for n, p in r1.plans.items()} == {n: p.moves for n, p in r2.plans.items()}
     for k in ("nodes_expanded", "low_level_calls", "nodes_generated"):
@@ -190,7 +190,8 @@ def test_goal_blocking_agent_is_forced_to_arrive_later():
     planner = GridPlanner(6, 3, blocked, geo)
     agents = [AgentTask("a", (0, 1, 0, 0), (5, 1, 0, 0)), AgentTask("b", (3, 0, 0, 0), (2, 1, 0, 0))]
     bf = brute_force(planner, agents)
-    for solver in (lambda p: cbs(p, 20.0, CBSOptions.paper()), lambda p: cbs(p, 20.0, CBSOptions.improved()),
+    for solver in (lambda p: cbs(p, 20.0, CBSOptions.paper()), lambda p: cbs(p, 20.0, CBSOptions.sound()),
+                   lambda p: cbs(p, 20.0, CBSOptions.improved()),
                    lambda p: pbs(p, 20.0)):
         r = solver(problem(planner, agents, geo))
         assert r.status == "solved"

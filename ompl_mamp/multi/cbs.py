@@ -12,6 +12,9 @@ scripts/bench_multi.py:
   conflicting pairs, instead of splitting.
 - ``window``: time-window constraints (constraints.py): sound with ``window_mode='move'``,
   aggressive (may lose optimality/completeness) with ``'plan'``.
+- ``equivalent``: a conflict inside a move forbids every primitive application that puts the
+  vehicle in the same configuration at the same time (one long straight and several short ones
+  are the same motion; without this CBS wades through a plateau of equal-cost decompositions).
 - ``tiebreak_conflicts``: among equal costs, expand the node with fewer conflicting pairs first.
 - ``focal_w > 1``: focal search on the high level (bounded suboptimal, ECBS-style).
 """
@@ -24,7 +27,7 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.constraints import constraint_for
+from ompl_mamp.multi.constraints import constraints_for
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, Timeout
 from ompl_mamp.single.base import Constraint
 
@@ -38,6 +41,7 @@ class CBSOptions:
     bypass: bool = False
     window: int = 0  # max extra steps of a time-window constraint (0: single time, as in the paper)
     window_mode: str = "move"  # 'move' (sound) or 'plan' (aggressive, may lose optimality)
+    equivalent: bool = False  # forbid every primitive application through the conflicting configuration
     tiebreak_conflicts: bool = False
     focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
     node_limit: int = 1_000_000
@@ -48,9 +52,17 @@ class CBSOptions:
         return cls()
 
     @classmethod
+    def sound(cls) -> "CBSOptions":
+        """The improvements that keep CBS optimal (sum of costs over the lattice)."""
+        return cls(prioritize=True, bypass=True, window=20, window_mode="move", equivalent=True,
+                   tiebreak_conflicts=True)
+
+    @classmethod
     def improved(cls) -> "CBSOptions":
-        """Every sound improvement on: still optimal (sum of costs) over the lattice."""
-        return cls(prioritize=True, bypass=True, window=20, window_mode="move", tiebreak_conflicts=True)
+        """The fastest measured configuration: configuration-class constraints with aggressive time
+        windows (as long as the other agent's plan still collides, up to 100 s), bypassing and
+        conflict tie-breaking. Not guaranteed optimal or complete (the windows)."""
+        return cls(bypass=True, window=200, window_mode="plan", equivalent=True, tiebreak_conflicts=True)
 
 
 class _Link:
@@ -58,12 +70,12 @@ class _Link:
 
     __slots__ = ("constraint", "next")
 
-    def __init__(self, constraint: Constraint, nxt: "_Link | None"):
-        self.constraint = constraint
+    def __init__(self, constraints: tuple[Constraint, ...], nxt: "_Link | None"):
+        self.constraint = constraints
         self.next = nxt
 
 
-def _iter(link: _Link | None) -> Iterator[Constraint]:
+def _iter(link: _Link | None) -> Iterator[tuple[Constraint, ...]]:
     while link is not None:
         yield link.constraint
         link = link.next
@@ -176,7 +188,7 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(ctx: SearchContext, node: _Node, agent: str, c: Constraint, rec: PlanRecord) -> _Node:
+def _child(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], rec: PlanRecord) -> _Node:
     plans = dict(node.plans)
     plans[agent] = rec
     cons = dict(node.cons)
@@ -185,18 +197,19 @@ def _child(ctx: SearchContext, node: _Node, agent: str, c: Constraint, rec: Plan
                  node.depth + 1)
 
 
-def _replan(ctx: SearchContext, node: _Node, agent: str, c: Constraint) -> PlanRecord | None:
+def _replan(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...]) -> PlanRecord | None:
     # oldest first: the order constraints were added
-    cons = list(_iter(node.cons[agent]))[::-1] + [c]
+    cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
     return ctx.plan(agent, cons)
 
 
 def _split(ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
-           ) -> list[tuple[str, Constraint, PlanRecord | None]]:
+           ) -> list[tuple[str, tuple[Constraint, ...], PlanRecord | None]]:
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
     for i, agent in enumerate(conflict.agents):
-        c = constraint_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window, opt.window_mode)
+        c = constraints_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window, opt.window_mode,
+                            opt.equivalent)
         out.append((agent, c, _replan(ctx, node, agent, c)))
     return out
 

@@ -144,19 +144,28 @@ def overlap_window(event_centres: np.ndarray, fine0: int, other: Occupancy, radi
 
     ``event_centres`` (S, D, 2) are the agent's disc centres over the samples fine0 .. fine0+S-1.
     Used for time-window constraints: forbid the move for as long as it would still collide.
+    Shifts are tested in chunks, stopping at the first miss.
     """
     if max_shift <= 0:
         return 0
     s = event_centres.shape[0]
-    shifts = np.arange(1, max_shift + 1)
-    idx = fine0 + shifts[:, None] * k + np.arange(s)[None, :]  # (W, S)
-    idx = np.minimum(idx, other.end_fine)
-    pb = other.centres[idx]  # (W, S, D, 2)
-    diff = event_centres[None, :, :, None, :] - pb[:, :, None, :, :]
     r2 = (radii[:, None] + radii[None, :]) ** 2
-    hit = ((diff * diff).sum(-1) < r2).any(axis=(1, 2, 3))  # (W,)
-    miss = np.flatnonzero(~hit)
-    return int(miss[0]) if miss.size else max_shift
+    chunk = max(1, 4096 // max(s, 1))
+    for lo in range(1, max_shift + 1, chunk):
+        shifts = np.arange(lo, min(lo + chunk, max_shift + 1))
+        idx = np.minimum(fine0 + shifts[:, None] * k + np.arange(s)[None, :], other.end_fine)  # (W, S)
+        d = event_centres.mean(axis=1)[None] - other.bc[idx]  # prefilter by bounding circles
+        er = (np.linalg.norm(event_centres - event_centres.mean(axis=1)[:, None], axis=-1) + radii).max(axis=1)
+        near = (d * d).sum(-1) < (er[None] + other.br[idx]) ** 2  # (W, S)
+        hit = np.zeros(len(shifts), dtype=bool)
+        for w in np.flatnonzero(near.any(axis=1)):
+            cols = np.flatnonzero(near[w])
+            diff = event_centres[cols][:, :, None, :] - other.centres[idx[w, cols]][:, None, :, :]
+            hit[w] = bool(((diff * diff).sum(-1) < r2).any())
+        miss = np.flatnonzero(~hit)
+        if miss.size:
+            return int(shifts[miss[0]]) - 1
+    return max_shift
 
 
 def piece_overlaps(piece: np.ndarray, fine0: int, other: Occupancy, radii: np.ndarray) -> bool:

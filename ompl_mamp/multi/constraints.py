@@ -71,6 +71,35 @@ def _piece_window(piece: np.ndarray, fine0: int, other: np.ndarray, other0: int,
     return w
 
 
+def constraints_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupancy, geometry: PlanGeometry,
+                    window: int = 0, mode: str = "move", equivalent: bool = False) -> tuple[Constraint, ...]:
+    """The constraints on agent ``conflict.agents[idx]`` that resolve its side of ``conflict``.
+
+    ``equivalent``: inside a move, forbid every primitive application that puts the vehicle in
+    the same configuration at the same fine time (the geometry's ``equivalent_applications``),
+    not only the move itself. The event is then "in configuration C at time f", still sound
+    (two vehicles in C_a and C_b at f collide); windows then need ``mode='plan'``."""
+    ev = conflict.moves[idx]
+    eq = getattr(geometry, "equivalent_applications", None)
+    if not (equivalent and eq is not None and ev != PARKED and conflict.states[idx] is None):
+        return (constraint_for(conflict, idx, own, other, geometry, window, mode),)
+    name = conflict.agents[idx]
+    k, f = conflict.k, conflict.fine
+    apps, lat_state = eq(ev, f)
+    w = 0
+    if window > 0 and mode == "plan":
+        piece = own.centres[f:f + 1]
+        w = overlap_window(piece, f, other, np.asarray(geometry.radii, dtype=float), k, window)
+    out: list[Constraint] = [PrimitiveConstraint(name, ev.state, ev.primitive, ev.step, ev.step + w if w else None)]
+    for state, prim, step in apps:
+        c = PrimitiveConstraint(name, state, prim, step, step + w if w else None)
+        if c not in out:
+            out.append(c)
+    if lat_state is not None:
+        out.append(StateConstraint(name, lat_state, f // k, f // k + w if w else None))
+    return tuple(out)
+
+
 def constraint_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupancy, geometry: PlanGeometry,
                    window: int = 0, mode: str = "move") -> Constraint:
     """The constraint on agent ``conflict.agents[idx]`` that resolves its side of ``conflict``.

@@ -62,8 +62,89 @@ class PrimitiveGeometry:
         x[:, IX["y3"]] += move.state[1] * self.res
         return x
 
+    def equivalent_applications(self, move: Move, fine: int) -> tuple[list[tuple[LatticeState, int, int]],
+                                                                      LatticeState | None]:
+        """Every primitive application that puts the vehicle where ``move`` has it at fine sample
+        ``fine`` (same configuration, same time), and the lattice state there when the sample is
+        a step boundary at a lattice state (else None)."""
+        k = self.fine_k
+        j = fine - move.step * k
+        x = np.array(self.pset.primitives[move.primitive].fine_x[j], dtype=float)
+        x[IX["x3"]] += move.state[0] * self.res
+        x[IX["y3"]] += move.state[1] * self.res
+        apps = configuration_index(self.pset).applications(x, fine)
+        lat_state = None
+        if fine % k == 0:
+            lat_state = _lattice_state_of(self.pset.lattice, x)
+        return apps, lat_state
+
+
+def _lattice_state_of(lat, x: np.ndarray) -> LatticeState | None:
+    """The lattice state equal to the full state x (1e-6), or None."""
+    if not lat.is_lattice_pose(float(x[0]), float(x[1]), float(x[2])):
+        return None
+    ix, iy, ih = lat.pose_index(float(x[0]), float(x[1]), float(x[2]))
+    others = [i for i in range(len(x)) if i != IX["theta3"]]
+    for iv in range(len(lat.velocities)):
+        if np.allclose(x[others], lat.state(ix, iy, ih, iv)[others], atol=1e-6):
+            return (ix, iy, ih, iv)
+    return None
+
 
 def planner_margin(planner) -> float:
     """The collision margin a single-agent planner uses between agents (0 when it has none)."""
     tables = getattr(planner, "tables", None)
     return float(getattr(tables, "margin", 0.0))
+
+
+# -- configuration classes: every primitive application through one configuration ------
+_QUANT = 1000.0  # 1 mm / 1 mrad: configurations equal at this resolution are the same
+
+
+class ConfigurationIndex:
+    """All (primitive, interior fine sample) pairs, keyed by the vehicle configuration at that
+    sample modulo lattice translations, so that every primitive application putting the vehicle
+    in a given configuration at a given fine time can be listed (e.g. one long straight or four
+    short ones: the same motion, different primitives)."""
+
+    def __init__(self, pset):
+        self.pset = pset
+        self.k = int(pset.fine_k)
+        self.cell_q = int(round(float(pset.lattice.resolution) * _QUANT))
+        self.index: dict[tuple, list[tuple[int, int, int, int]]] = {}
+        for p in pset.primitives:
+            fx = np.asarray(p.fine_x, dtype=float)
+            for j in range(1, len(fx) - 1):
+                key, cx, cy = self.key(fx[j], j)
+                self.index.setdefault(key, []).append((p.id, j, cx, cy))
+
+    def key(self, x: np.ndarray, fine: int) -> tuple[tuple, int, int]:
+        q = np.rint(np.asarray(x, dtype=float) * _QUANT).astype(np.int64)
+        two_pi = int(round(2 * np.pi * _QUANT))
+        th = int(np.rint((float(x[IX["theta3"]]) % (2 * np.pi)) * _QUANT)) % two_pi
+        cx, fxq = divmod(int(q[IX["x3"]]), self.cell_q)
+        cy, fyq = divmod(int(q[IX["y3"]]), self.cell_q)
+        rest = tuple(int(v) for i, v in enumerate(q) if i not in (IX["x3"], IX["y3"], IX["theta3"]))
+        return (fine % self.k, fxq, fyq, th) + rest, cx, cy
+
+    def applications(self, x: np.ndarray, fine: int) -> list[tuple[LatticeState, int, int]]:
+        """(start state, primitive, start step) of every application at the configuration x at
+        fine sample ``fine`` (interior samples only)."""
+        key, cx, cy = self.key(x, fine)
+        out = []
+        for pid, j, ox, oy in self.index.get(key, ()):
+            if fine - j < 0:
+                continue
+            p = self.pset.primitives[pid]
+            out.append(((cx - ox, cy - oy, int(p.start_heading), int(p.start_v)), pid, (fine - j) // self.k))
+        return out
+
+
+_INDEX: dict[int, ConfigurationIndex] = {}
+
+
+def configuration_index(pset) -> ConfigurationIndex:
+    idx = _INDEX.get(id(pset))
+    if idx is None or idx.pset is not pset:
+        idx = _INDEX[id(pset)] = ConfigurationIndex(pset)
+    return idx
