@@ -9,8 +9,9 @@ from primitives.hlut import axle_speed_ratio, build_hlut, search, HLUT
 from primitives.store import load_default
 from statespaces.tractor_trailer import DEFAULT_PARAMS
 
-RHO = 24
-REF_R = 100  # reference searches run on a much larger square than the table's own (rho/2 + margin)
+RHO = 20
+MARGIN = 30  # smaller than the default (two vehicle lengths) to keep the test fast
+REF_R = 70  # reference searches run on a much larger square than the table's own (rho/2 + margin)
 
 
 @pytest.fixture(scope="module")
@@ -20,14 +21,14 @@ def pset():
 
 @pytest.fixture(scope="module")
 def hlut(pset):
-    return build_hlut(pset, RHO)
+    return build_hlut(pset, RHO, margin=MARGIN)
 
 
 @pytest.fixture(scope="module")
 def refs(pset):
     """Unrestricted (R = 60) Dijkstra from the origin for a few start headings (not only class reps)."""
     out = {}
-    for sh, sv in ((0, 1), (5, 1), (10, 2), (3, 0), (14, 1)):
+    for sh, sv in ((5, 1), (10, 2), (3, 0)):
         out[(sh, sv)] = search(pset, REF_R, sh, sv)
     return out
 
@@ -42,7 +43,7 @@ def test_table_equals_reference_search(hlut, refs, pset):
     iz = pset.lattice.zero_velocity_index
     n_finite = 0
     for (sh, sv) in refs:
-        for _ in range(150):
+        for _ in range(250):
             gx, gy = rng.integers(-half, half + 1, 2)
             gh = int(rng.integers(0, 16))
             ref = _ref(refs, sh, sv, gx, gy, gh, iz)
@@ -82,7 +83,7 @@ def test_consistency_along_primitives(hlut, pset):
     assert checked > 1000
 
 
-def test_fallback_is_admissible_outside_the_table(hlut, pset):
+def test_fallback_is_admissible_outside_the_table(hlut, pset, refs):
     ratio = axle_speed_ratio(DEFAULT_PARAMS)
     b2 = np.linspace(-DEFAULT_PARAMS.beta_max, DEFAULT_PARAMS.beta_max, 801)
     al = np.linspace(-DEFAULT_PARAMS.alpha_max, DEFAULT_PARAMS.alpha_max, 401)
@@ -92,12 +93,12 @@ def test_fallback_is_admissible_outside_the_table(hlut, pset):
     assert sampled <= ratio + 1e-12 and sampled >= ratio - 1e-4
     assert ratio > 1.0  # the trailer axle can outrun the truck
     # outside the table: the fallback, admissible against the reference search
-    ref = search(pset, 40, 0, 1)
+    ref = refs[(5, 1)]
     iz = pset.lattice.zero_velocity_index
-    for gx, gy, gh in ((30, 5, 0), (-20, 25, 4), (35, -35, 2)):
-        h = hlut.h((0, 0, 0, 1), (gx, gy, gh, iz))
+    for gx, gy, gh in ((30, 5, 0), (-20, 25, 4), (35, -35, 2), (60, 12, 9)):
+        h = hlut.h((0, 0, 5, 1), (gx, gy, gh, iz))
         assert h == pytest.approx(hlut.fallback_scale * math.hypot(gx, gy))
-        assert h <= ref[gx + 40, gy + 40, gh, iz]
+        assert h <= ref[gx + REF_R, gy + REF_R, gh, iz]
 
 
 def test_save_load_round_trip(hlut, tmp_path, pset):
