@@ -69,6 +69,7 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("step2_status", "TEXT"),
     ("t1", "REAL"), ("t2", "REAL"), ("J1", "REAL"), ("J2", "REAL"),
     ("expansions", "INTEGER"),         # search expansions of step 1 (all low-level searches)
+    ("setup_time", "REAL"),            # part of t1 spent building the map's collision tables, s
     ("valid", "BOOLEAN"),              # ompl_mamp.validate of the best plan (NULL: no plan)
     ("valid1", "BOOLEAN"), ("valid2", "BOOLEAN"),
     ("message", "TEXT"),
@@ -77,7 +78,7 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 RUN_COLUMN_NAMES = tuple(c for c, _ in RUN_COLUMNS)
 #: Columns that depend on the machine's speed (left out when comparing two sweeps).
-TIMING_COLUMNS = ("time", "memory", "t1", "t2", "wall_time")
+TIMING_COLUMNS = ("time", "memory", "t1", "t2", "wall_time", "setup_time")
 
 
 @dataclass(frozen=True)

@@ -141,7 +141,8 @@ def table1(res: Results) -> str | None:
     head = ["Planner", "Free: cost", "Free: time [s]", "Free: solved", "Obst.: cost", "Obst.: time [s]",
             "Obst.: solved"]
     return ("**Table I.** Single-agent planners on every agent of every instance alone. Averages over the "
-            "single-agent problems both planners solved.\n\n" + _table(head, rows))
+            "single-agent problems both planners solved. Time: the search alone (the map's collision tables "
+            "are built once per instance, column setup_time).\n\n" + _table(head, rows))
 
 
 def table2(res: Results, multi: str = "pbs") -> str | None:
@@ -160,7 +161,8 @@ def table2(res: Results, multi: str = "pbs") -> str | None:
     head = ["Planner", "Agents", "Free: cost", "Free: T [s]", "Free: both", "Obst.: cost", "Obst.: T [s]",
             "Obst.: both"]
     return (f"**Table II.** SIPP-IP vs the lattice planner as single-agent planners of {multi.upper()}, on the "
-            "problems both solved (step 1); *both* = how many.\n\n" + _table(head, rows))
+            "problems both solved (step 1); *both* = how many. T is the whole step 1, including building the "
+            "map's collision tables (column setup_time).\n\n" + _table(head, rows))
 
 
 def table_cbs_pbs(res: Results, obstacles: bool, single: str = "lattice") -> str | None:

@@ -72,7 +72,8 @@ def _run_multi(task: dict[str, Any], scenario) -> Row:
     s1 = sol.initial
     ok1 = s1 is not None and s1.status == "solved"
     row.update(step1_status=s1.status if s1 else "error", step1_success=ok1, t1=s1.time_s if s1 else None,
-               J1=s1.cost if ok1 else None, expansions=_expansions(s1))
+               J1=s1.cost if ok1 else None, expansions=_expansions(s1),
+               setup_time=s1.stats.get("setup_s") if s1 is not None else None)
     if s1 is not None and s1.message:
         messages.append(f"step 1: {s1.message}")
     if ok1:
@@ -154,11 +155,15 @@ def _run_single(task: dict[str, Any], scenario) -> list[Row]:
     from ompl_mamp.scenario import Scenario
     from ompl_mamp.solution import StepResult
 
+    from ompl_mamp.single import make_planner
+
     rows = []
-    planner = None
-    for spec in scenario.agents:
+    t0 = time.perf_counter()
+    planner = make_planner(task["single"], scenario.map)  # once per map, shared by its agents
+    setup = time.perf_counter() - t0
+    for i, spec in enumerate(scenario.agents):
         row = base_row(task)
-        row.update(agent=spec.name, agents=1)
+        row.update(agent=spec.name, agents=1, setup_time=setup if i == 0 else 0.0)
         try:
             res, planner = plan_alone(scenario.map, spec.start, spec.goal, task["single"], task["time_limit"],
                                       planner, spec.name)
