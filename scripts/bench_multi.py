@@ -29,6 +29,25 @@ PAPER = {("free", "cbs"): {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 
          ("obstacles", "pbs"): {2: (75, 4.21), 3: (49, 6.48), 4: (32, 6.13), 5: (13, 16.86)}}
 
 
+def cbs_variants() -> dict:
+    """Named CBS configurations: the paper's, the improved one, and the improved one with one
+    improvement switched off at a time (the ablation of the note)."""
+    from dataclasses import replace
+
+    from ompl_mamp.multi import CBSOptions
+
+    imp = CBSOptions.improved()
+    return {"paper": CBSOptions.paper(), "sound": CBSOptions.sound(), "improved": imp,
+            "no-avoid": replace(imp, avoid=False, focal_w=1.0), "w1.2": replace(imp, focal_w=1.2),
+            "no-window": replace(imp, window=0), "no-bypass": replace(imp, bypass=False),
+            "no-equivalent": replace(imp, equivalent=False, window_mode="move"),
+            "prioritize": replace(imp, prioritize=True)}
+
+
+CONFIGS = ("paper", "sound", "improved", "no-avoid", "w1.2", "no-window", "no-bypass",
+           "no-equivalent", "prioritize")
+
+
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -56,7 +75,10 @@ def run(args: argparse.Namespace) -> None:
                     if single not in planners:
                         planners[single] = make_planner(single, sc)
                     for conf in args.configs:
-                        step = solve_multi(sc, multi, single, args.time_limit, conf, planner=planners[single])
+                        if multi == "pbs" and conf != args.configs[0]:
+                            continue  # PBS has no switchable improvements: every configuration is the same
+                        opt = cbs_variants()[conf] if multi == "cbs" else "paper"
+                        step = solve_multi(sc, multi, single, args.time_limit, opt, planner=planners[single])
                         valid = None
                         if step.status == "solved":
                             rep = validate(sc, step)
@@ -121,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 3, 4, 5])
     ap.add_argument("--maps", nargs="+", default=["free", "obstacles"], choices=["free", "obstacles"])
     ap.add_argument("--planners", nargs="+", default=["cbs-lattice", "pbs-lattice", "cbs-sipp-ip", "pbs-sipp-ip"])
-    ap.add_argument("--configs", nargs="+", default=["paper", "improved"], choices=["paper", "improved"])
+    ap.add_argument("--configs", nargs="+", default=["paper", "improved"], choices=CONFIGS,
+                    help="CBS configurations (cbs_variants: paper, improved, and ablations of improved)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="append one JSON line per run here")
     ap.add_argument("--table", default=None, metavar="JSONL", help="only print the table of a finished run")

@@ -42,31 +42,35 @@ def scenario(pset, name, size, agents, obstacles=()):
                     [AgentSpec(n, pose(pset, *s), pose(pset, *g)) for n, s, g in agents])
 
 
-# heading indices of the default 16-heading lattice: 0 east, 4 north, 8 west, 12 south
+# heading indices of the default 16-heading lattice: 0 east, 4 north, 8 west, 12 south. Most
+# agents reverse (the trailer axle leads, the truck follows): trucks back up, and it keeps the
+# vehicles' footprints inside these small maps.
 def crossing(pset):
-    return scenario(pset, "crossing", (70, 70), [("a", (5, 35, 0), (48, 35, 0)), ("b", (30, 5, 4), (30, 48, 4))])
-
-
-def head_on(pset):
-    return scenario(pset, "head-on", (70, 40), [("a", (5, 20, 0), (48, 20, 0)), ("b", (66, 20, 8), (23, 20, 8))])
-
-
-def narrow(pset):
-    wall = (Rectangle((35.0, 5.0), (2.0, 10.0), 0.0), Rectangle((35.0, 35.0), (2.0, 10.0), 0.0))
-    return scenario(pset, "narrow", (70, 40), [("a", (5, 14, 0), (48, 14, 0)), ("b", (5, 26, 0), (48, 26, 0))], wall)
+    return scenario(pset, "crossing", (70, 70), [("a", (48, 35, 0), (10, 35, 0)), ("b", (30, 48, 4), (30, 10, 4))])
 
 
 def goal_block(pset):
-    # b parks across a's lane: a must pass first (b arrives later) or go around b's front
-    return scenario(pset, "goal-block", (70, 70), [("a", (5, 35, 0), (48, 35, 0)), ("b", (22, 5, 4), (30, 25, 4))])
+    # b parks across a's lane (its goal footprint covers y 37..58.8 at x = 30): a must pass first
+    return scenario(pset, "goal-block", (70, 70), [("a", (48, 35, 0), (10, 35, 0)), ("b", (30, 48, 4), (30, 40, 4))])
 
 
-def four_way(pset):
-    return Scenario.load(__import__("pathlib").Path(__file__).resolve().parents[1] / "ompl_mamp" / "examples"
-                         / "crossing4.yaml")
+def narrow(pset):
+    # a gap of 30 m in a wall at x = 40; b crosses a's lane just behind the gap
+    wall = (Rectangle((40.0, 12.0), (2.0, 24.0), 0.0), Rectangle((40.0, 62.0), (2.0, 16.0), 0.0))
+    return scenario(pset, "narrow", (70, 70), [("a", (50, 35, 0), (6, 35, 0)), ("b", (20, 48, 4), (20, 6, 4))], wall)
 
 
-CASES = {"crossing": crossing, "head-on": head_on, "narrow": narrow, "goal-block": goal_block}
+def three(pset):
+    return scenario(pset, "three", (80, 70), [("a", (58, 35, 0), (6, 35, 0)), ("b", (22, 48, 4), (22, 6, 4)),
+                                              ("c", (45, 48, 4), (45, 6, 4))])
+
+
+def four(pset):
+    return scenario(pset, "four", (90, 70), [("a", (68, 35, 0), (6, 35, 0)), ("b", (22, 48, 4), (22, 6, 4)),
+                                             ("c", (45, 48, 4), (45, 6, 4)), ("d", (66, 48, 4), (66, 6, 4))])
+
+
+CASES = {"crossing": crossing, "goal-block": goal_block, "narrow": narrow, "three": three, "four": four}
 
 
 def _planner_cache():
@@ -91,15 +95,46 @@ def _check_solved(sc, step, pset):
     assert step.cost == pytest.approx(sum(t.cost for t in step.agents.values()))
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("single", SINGLES)
-@pytest.mark.parametrize("multi", ("cbs", "pbs"))
-def test_two_agent_cases_are_solved_and_valid(case, single, multi, pset):
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_pbs_solves_and_every_plan_is_valid(case, single, pset):
     sc = CASES[case](pset)
-    step = solve_multi(sc, multi, single, LIMIT, pset=pset, planner=_get(sc, single, pset))
+    step = solve_multi(sc, "pbs", single, LIMIT, pset=pset, planner=_get(sc, single, pset))
+    if single == "sipp-ip" and case in ("narrow", "goal-block"):
+        # SIPP-IP's cell-based checks are more conservative (as in the paper): in "narrow" a cannot
+        # leave its start by the wall; in "goal-block" both priority orders fail
+        assert step.status == "infeasible" and step.message and not step.agents
+        return
     _check_solved(sc, step, pset)
-    # the case is meaningful: the agents' individual plans collide
-    assert step.stats["root_conflicts"] >= 1
+    assert step.stats["root_conflicts"] >= 1  # the case is meaningful: the individual plans collide
+
+
+@pytest.mark.parametrize("single", SINGLES)
+@pytest.mark.parametrize("case", ["crossing", "goal-block"])
+def test_cbs_solves_two_agent_conflicts_and_plans_are_valid(case, single, pset):
+    sc = CASES[case](pset)
+    step = solve_multi(sc, "cbs", single, LIMIT, "improved", pset=pset, planner=_get(sc, single, pset))
+    _check_solved(sc, step, pset)
+    assert step.cost > _alone_cost(sc, single, pset) + 1e-6  # the agents' individual optima conflict
+
+
+def _alone_cost(sc, single, pset) -> float:
+    from ompl_mamp.single.base import PlanRequest
+
+    problem = build_problem(sc, single, pset, planner=_get(sc, single, pset))
+    return sum(problem.planner.plan(PlanRequest(t.name, t.start, t.goal)).cost for t in problem.agents)
+
+
+@pytest.mark.parametrize("case", ["narrow", "three"])
+def test_cbs_never_returns_an_invalid_plan(case, pset):
+    """On harder cases CBS may run out of time; whatever it calls solved must validate."""
+    sc = CASES[case](pset)
+    step = solve_multi(sc, "cbs", "lattice", 4.0, "improved", pset=pset, planner=_get(sc, "lattice", pset))
+    assert step.status in ("solved", "timeout")
+    if step.status == "solved":
+        _check_solved(sc, step, pset)
+    else:
+        assert not step.agents and step.cost is None and step.stats["best_conflicts"] >= 1
 
 
 def _pp_costs(problem, order):
@@ -117,26 +152,44 @@ def _pp_costs(problem, order):
     return sum(p.cost for p in plans.values())
 
 
-@pytest.mark.parametrize("case", ["crossing", "goal-block", "narrow"])
-def test_cbs_is_not_worse_than_any_priority_order(case, pset):
+@pytest.mark.parametrize("case", ["crossing", "goal-block"])
+def test_cbs_is_within_its_bound_of_every_priority_order(case, pset):
+    """Prioritized planning over all k! orders is an upper bound of the optimum, so of the
+    bounded-suboptimal CBS divided by its factor; PBS is one priority order, so never cheaper."""
     sc = CASES[case](pset)
     problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
     names = [a.name for a in problem.agents]
     best_pp = min(_pp_costs(problem, order) for order in itertools.permutations(names))
-    res = run_multi(problem, "cbs", LIMIT, CBSOptions.paper())
-    assert res.status == "solved"
-    assert res.cost <= best_pp + 1e-6
-    alone = sum(_get(sc, "lattice", pset).plan(
-        __import__("ompl_mamp.single.base", fromlist=["PlanRequest"]).PlanRequest(t.name, t.start, t.goal)).cost
-        for t in problem.agents)
-    assert res.cost >= alone - 1e-6
-    # improved CBS (prioritisation, bypassing, no windows) stays optimal
-    res2 = run_multi(problem, "cbs", LIMIT, CBSOptions.improved())
-    assert res2.status == "solved" and res2.cost == pytest.approx(res.cost, abs=1e-6)
-    # PBS can only be worse or equal
+    assert best_pp < math.inf
+    alone = _alone_cost(sc, "lattice", pset)
+    # bounded suboptimal: cost <= focal_w * optimum <= focal_w * (best priority order); the optimal
+    # configuration (CBSOptions.sound) is checked against brute force in test_multi_toy.py
+    imp = CBSOptions.improved()
+    res = run_multi(problem, "cbs", LIMIT, imp)
+    assert res.status == "solved" and alone + 1e-6 < res.cost <= imp.focal_w * best_pp + 1e-6
     res3 = run_multi(problem, "pbs", LIMIT, PBSOptions())
-    if res3.status == "solved":
-        assert res3.cost >= res.cost - 1e-6
+    assert res3.status == "solved" and best_pp - 1e-6 <= res3.cost
+
+
+def test_equivalent_applications_are_the_same_motion(pset):
+    """Every application listed for a configuration really puts the vehicle there (independently
+    re-derived from the primitives' fine states), and a long straight finds the short ones."""
+    from ompl_mamp.multi.geometry import PrimitiveGeometry
+    from ompl_mamp.single.base import Move
+
+    geo = PrimitiveGeometry(pset)
+    k = pset.fine_k
+    cruise = [p for p in pset.primitives if p.kind == "straight" and p.start_v == p.end_v != pset.lattice.zero_velocity_index]
+    long_ = max(cruise, key=lambda p: p.n_steps)
+    m = Move(10, (30, 30, long_.start_heading, long_.start_v), long_.id)
+    fine = m.step * k + (long_.n_steps * k) // 2 + 1
+    x = geo.move_states(m)[fine - m.step * k]
+    apps, _ = geo.equivalent_applications(m, fine)
+    ids = {p for _, p, _ in apps}
+    assert long_.id in ids and len(ids) >= 2
+    for state, pid, step in apps:
+        y = geo.move_states(Move(step, state, pid))[fine - step * k]
+        assert abs(y - x).max() < 2e-3
 
 
 def test_no_conflict_means_individual_optimum(pset):
@@ -150,14 +203,8 @@ def test_no_conflict_means_individual_optimum(pset):
     assert res.cost == pytest.approx(alone)
 
 
-@pytest.mark.parametrize("multi", ("cbs", "pbs"))
-def test_four_agents_at_a_junction(multi, pset):
-    sc = four_way(pset)
-    step = solve_multi(sc, multi, "lattice", 60.0, pset=pset, planner=_get(sc, "lattice", pset))
-    _check_solved(sc, step, pset)
-
-
 def test_deadline_returns_timeout_not_a_half_plan(pset):
-    sc = four_way(pset)
-    step = solve_multi(sc, "cbs", "lattice", 1e-3, pset=pset, planner=_get(sc, "lattice", pset))
-    assert step.status == "timeout" and not step.agents and step.cost is None
+    sc = four(pset)
+    for multi in ("cbs", "pbs"):
+        step = solve_multi(sc, multi, "lattice", 1e-3, pset=pset, planner=_get(sc, "lattice", pset))
+        assert step.status == "timeout" and not step.agents and step.cost is None

@@ -32,8 +32,7 @@ def pset():
 
 Z = 1  # velocity index of v = 0 in the default lattice (-1, 0, 1)
 FREE = MapSpec(80.0, 60.0)
-BLOCK = MapSpec(80.0, 60.0, (Circle((26.0, 33.0), 2.0),))  # on the free-space plan of (10,10,2)->(45,40,2)
-# Problems use diagonal headings (2, 6): the preliminary primitive set has no forward start at heading 0.
+BLOCK = MapSpec(80.0, 60.0, (Circle((26.0, 33.0), 2.0),))  # near the free-space plan of (10,10,2)->(45,40,2)
 KINDS = ("lattice", "sipp-ip")
 
 
@@ -42,7 +41,9 @@ def planners(pset):
     from primitives.hlut import load_hlut
 
     hlut = load_hlut(pset, rho=60)  # a small table is enough on these maps (cached after the first build)
-    return {(k, m): make_planner(k, mp, pset, hlut) for k in KINDS for m, mp in (("free", FREE), ("block", BLOCK))}
+    out = {(k, m): make_planner(k, mp, pset, hlut) for k in KINDS for m, mp in (("free", FREE), ("block", BLOCK))}
+    out["hlut"] = hlut
+    return out
 
 
 def _scenario(map_spec, pset, *agents) -> Scenario:
@@ -107,12 +108,17 @@ def test_lattice_is_optimal_and_sipp_not_better(planners, pset):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_plan_around_static_obstacle(kind, planners, pset):
+    """A circle dropped on the free-space plan (at its middle sample, derived, not hand-placed)
+    forces a valid detour that costs more."""
     start, goal = (10, 10, 2, Z), (45, 40, 2, Z)
-    r = planners[(kind, "block")].plan(PlanRequest("a", start, goal))
-    assert r.status == "solved"
-    _check(BLOCK, pset, {"a": (start, goal, r)})
     free = planners[(kind, "free")].plan(PlanRequest("a", start, goal))
-    assert free.status == "solved" and r.cost > free.cost  # the straight diagonal is blocked
+    assert free.status == "solved"
+    x = np.asarray(free.trajectory.x)[len(free.trajectory.t) // 2]
+    blocked = MapSpec(80.0, 60.0, (Circle((float(x[0]), float(x[1])), 2.0),))
+    r = make_planner(kind, blocked, pset, planners["hlut"]).plan(PlanRequest("a", start, goal))
+    assert r.status == "solved"
+    _check(blocked, pset, {"a": (start, goal, r)})
+    assert r.cost > free.cost + 1e-6
 
 
 def _dyn(name, res, goal):

@@ -1,5 +1,7 @@
 """Planner configurations of a sweep, named like ``cbs-lattice``, ``pbs-sipp-ip+improve`` or
-``single-lattice`` (each agent alone: the paper's Table I)."""
+``single-lattice`` (each agent alone: the paper's Table I). A ``@paper`` suffix on the
+multi-agent part (``cbs@paper-lattice``) runs the paper-faithful options instead of the
+improved ones (ompl_mamp.multi.solve.make_options)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from ompl_mamp.errors import Problem, UserError
 MULTI = ("cbs", "pbs")
 SINGLE = ("lattice", "sipp-ip")
 IMPROVE_SUFFIX = "+improve"
+OPTION_SETS = ("improved", "paper")
 
 #: The paper's protocol: Table I, step 1 of all four pairs, step 2 on the lattice planners.
 PAPER_PLANNERS = ("single-lattice", "single-sipp-ip", "cbs-lattice+improve", "pbs-lattice+improve",
@@ -23,16 +26,19 @@ class PlannerConfig:
     multi: str | None
     single: str
     improve: bool = False
+    options: str = "improved"  # one of OPTION_SETS
 
     @property
     def name(self) -> str:
-        base = f"single-{self.single}" if self.multi is None else f"{self.multi}-{self.single}"
+        multi = self.multi if self.options == "improved" else f"{self.multi}@{self.options}"
+        base = f"single-{self.single}" if self.multi is None else f"{multi}-{self.single}"
         return base + (IMPROVE_SUFFIX if self.improve else "")
 
     @property
     def settings(self) -> str:
         """OMPL's plannerConfigs.settings: one 'key = value' per line, ';'-joined."""
-        return f"multi = {self.multi or 'none'};single = {self.single};improve = {int(self.improve)};"
+        return (f"multi = {self.multi or 'none'};single = {self.single};improve = {int(self.improve)};"
+                f"options = {self.options};")
 
     @classmethod
     def parse(cls, text: str, where: str = "--planners") -> "PlannerConfig":
@@ -41,16 +47,22 @@ class PlannerConfig:
         if improve:
             name = name[: -len(IMPROVE_SUFFIX)]
         multi, _, single = name.partition("-")
+        multi, _, options = multi.partition("@")
+        options = options or "improved"
         if multi == "single":
             multi = None
-        if multi not in (None, *MULTI) or single not in SINGLE:
+        if multi not in (None, *MULTI) or single not in SINGLE or options not in OPTION_SETS:
             raise UserError(Problem("", where, f"unknown planner {text!r}",
-                                    "use MULTI-SINGLE[+improve] with MULTI in cbs, pbs and SINGLE in "
-                                    "lattice, sipp-ip (e.g. pbs-lattice+improve), or single-lattice, single-sipp-ip"))
+                                    "use MULTI[@paper]-SINGLE[+improve] with MULTI in cbs, pbs and SINGLE in "
+                                    "lattice, sipp-ip (e.g. pbs-lattice+improve, cbs@paper-lattice), or "
+                                    "single-lattice, single-sipp-ip"))
+        if multi is None and options != "improved":
+            raise UserError(Problem("", where, f"{text!r}: @{options} needs a multi-agent planner",
+                                    "e.g. cbs@paper-lattice"))
         if improve and multi is None:
             raise UserError(Problem("", where, f"{text!r}: +improve needs a multi-agent planner",
                                     "e.g. cbs-lattice+improve"))
-        return cls(multi, single, improve)
+        return cls(multi, single, improve, options)
 
 
 def parse_planners(text: str) -> list[PlannerConfig]:
@@ -66,7 +78,7 @@ def parse_planners(text: str) -> list[PlannerConfig]:
             continue
         c = PlannerConfig.parse(t)
         if improve_all and c.multi is not None:
-            c = PlannerConfig(c.multi, c.single, True)
+            c = PlannerConfig(c.multi, c.single, True, c.options)
         if c not in configs:
             configs.append(c)
     if not configs:

@@ -225,7 +225,10 @@ def _solved_counts(res: Results, runs: dict[tuple, Run], obstacles: bool, step: 
 
 
 def _axes_style(ax, res: Results, title: str) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     ns = res.agent_counts()
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xticks(ns)
     ax.set_xlabel("number of agents")
     ax.set_ylabel("problems solved")

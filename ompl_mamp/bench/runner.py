@@ -66,7 +66,8 @@ def _run_multi(task: dict[str, Any], scenario) -> Row:
     from ompl_mamp.api import plan
 
     sol = plan(scenario, multi=task["multi"], single=task["single"], improve=task["improve"],
-               time_limit=task["time_limit"], improve_time_limit=task["improve_time_limit"])
+               time_limit=task["time_limit"], improve_time_limit=task["improve_time_limit"],
+               options=task.get("options", "improved"))
     row = base_row(task)
     messages = []
     s1 = sol.initial

@@ -80,7 +80,7 @@ def make_task(path: Path, planner: PlannerConfig, time_limit: float, improve_tim
     """Everything a worker needs, JSON-serialisable (it crosses process and machine borders)."""
     sc = _load(str(path.resolve()))
     return {"instance": sc.name, "path": str(path.resolve()), "planner": planner.name, "multi": planner.multi,
-            "single": planner.single, "improve": planner.improve, "agents": len(sc.agents),
+            "single": planner.single, "improve": planner.improve, "options": planner.options, "agents": len(sc.agents),
             "obstacles": bool(sc.map.obstacles), "time_limit": float(time_limit),
             "improve_time_limit": float(improve_time_limit), "grace": float(grace), "runner": runner}
 

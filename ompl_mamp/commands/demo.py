@@ -1,8 +1,11 @@
-"""`ompl-mamp demo [--out DIR]`: the shipped crossing4 example, drawn into DIR/plan.png."""
+"""`ompl-mamp demo [--out DIR]`: plan the shipped four-agent example with CBS over the lattice
+A* (step 1), improve it with the multi-phase OCP (step 2), check both with the exact validator
+and draw them (dashed step 1, solid step 2) into DIR/plan.png."""
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 
 from ompl_mamp.errors import Problem, UserError
@@ -15,27 +18,64 @@ def example_path(name: str = DEFAULT_EXAMPLE) -> Path:
     return Path(__file__).resolve().parent.parent / "examples" / name
 
 
-def draw(out_dir: str | Path, scenario=None, solution=None) -> Path:
-    """Write out_dir/plan.png of the scenario (default: the shipped example) and solution."""
-    from ompl_mamp import viz
-    from ompl_mamp.scenario import Scenario
-
+def _out_dir(out_dir: str | Path) -> Path:
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UserError(Problem(str(out_dir), "", f"cannot create the output folder: {err.strerror or err}")) from None
+    return out_dir
+
+
+def draw(out_dir: str | Path, scenario=None, solution=None) -> Path:
+    """Write out_dir/plan.png of the scenario (default: the shipped example) and solution."""
+    from ompl_mamp import viz
+    from ompl_mamp.scenario import Scenario
+
+    out_dir = _out_dir(out_dir)
     scenario = scenario if scenario is not None else Scenario.load(example_path())
     return viz.plot(scenario, solution, out_dir / "plan.png")
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="plan a shipped example and draw it",
-                              description="Loads the shipped crossing4 example and writes DIR/plan.png.")
+    p = subparsers.add_parser("demo", help="plan a shipped example (CBS + OCP improvement) and draw it",
+                              description="Plans the shipped crossing4 example (four agents) with CBS over the "
+                                          "lattice A*, improves it with the multi-phase OCP, validates both "
+                                          "steps exactly and writes DIR/plan.png and DIR/solution.json.")
     p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default: ./demo-out)")
+    p.add_argument("--multi", choices=("cbs", "pbs"), default="cbs", help="multi-agent planner (default: cbs)")
+    p.add_argument("--single", choices=("lattice", "sipp-ip"), default="lattice",
+                   help="single-agent planner (default: lattice)")
+    p.add_argument("--no-improve", action="store_true", help="step 1 only")
+    p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="time limit of each step")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    print(f"wrote {draw(args.out)}")
-    return 0
+    from ompl_mamp import viz
+    from ompl_mamp.api import plan
+    from ompl_mamp.scenario import Scenario
+    from ompl_mamp.validate import validate
+
+    if not (args.time_limit > 0):
+        raise UserError(Problem("", "--time-limit", f"must be positive, got {args.time_limit}"))
+    out_dir = _out_dir(args.out)
+    scenario = Scenario.load(example_path())
+    t0 = time.monotonic()
+    sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
+               time_limit=args.time_limit)
+    for name in ("initial", "improved"):
+        step = getattr(sol, name)
+        if step is None:
+            continue
+        line = f"step {name}: {step.status} in {step.time_s:.2f} s"
+        if step.cost is not None:
+            line += f", cost {step.cost:.2f}, exact validation: {validate(scenario, step).summary()}"
+        elif step.message:
+            line += f" ({step.message})"
+        print(line)
+    sol.save(out_dir / "solution.json")
+    png = viz.plot(scenario, sol if sol.status != "failed" else None, out_dir / "plan.png")
+    print(f"{scenario.name}: {sol.status} in {time.monotonic() - t0:.1f} s; wrote {png} and {out_dir / 'solution.json'}")
+    return 0 if sol.status in ("initial", "improved") else 1
+

@@ -1,7 +1,8 @@
-"""`ompl-mamp solve SCENARIO`: plan every agent; step 1 only (status 'initial').
+"""`ompl-mamp solve SCENARIO`: plan every agent (step 1) and improve the plan (step 2, unless
+``--no-improve``).
 
 One agent: the chosen single-agent planner (lattice A* or SIPP-IP) directly. Several agents:
-delegated to ``ompl_mamp.multi.solve_multi`` (CBS/PBS) when it is available.
+CBS or PBS (``ompl_mamp.multi.solve_multi``). Both through ``ompl_mamp.api.plan``.
 """
 
 from __future__ import annotations
@@ -66,36 +67,39 @@ def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, pa
 
 
 def run(args: argparse.Namespace) -> int:
+    from ompl_mamp.api import plan
     from ompl_mamp.scenario import Scenario
 
-    if not (args.time_limit > 0):
-        raise UserError(Problem("", "--time-limit", f"must be positive, got {args.time_limit}"))
+    for flag, value in (("--time-limit", args.time_limit), ("--improve-time-limit", args.improve_time_limit)):
+        if value is not None and not (value > 0):
+            raise UserError(Problem("", flag, f"must be positive, got {value}"))
     scenario = Scenario.load(args.scenario)
-    if len(scenario.agents) == 1:
-        sol = plan_single(scenario, args.single, args.time_limit)
-    else:
-        try:
-            from ompl_mamp.api import plan
-        except ImportError:
-            raise UserError(Problem(args.scenario, "agents", f"{len(scenario.agents)} agents need the multi-agent "
-                                    "planner, which is not available in this installation",
-                                    "plan one agent at a time")) from None
-        sol = plan(scenario, multi=args.multi, single=args.single, improve=False, time_limit=args.time_limit)
+    sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
+               time_limit=args.time_limit, improve_time_limit=args.improve_time_limit)
     try:
         sol.save(args.out)
     except OSError as err:
         raise UserError(Problem(args.out, "", f"cannot write the solution: {err.strerror or err}")) from None
     step = sol.initial
-    print(f"{args.scenario}: {step.status} in {step.time_s:.3f} s" +
-          (f", cost {step.cost:.2f}" if step.cost is not None else "") + f"; wrote {args.out}")
+    line = f"{args.scenario}: step 1 {step.status} in {step.time_s:.3f} s"
+    line += f", cost {step.cost:.2f}" if step.cost is not None else f" ({step.message})" if step.message else ""
+    imp = sol.improved
+    if imp is not None:
+        line += f"; step 2 {imp.status} in {imp.time_s:.3f} s"
+        if sol.status == "improved":
+            line += f", cost {imp.cost:.2f}"
+        else:
+            line += f", kept step 1 ({imp.message})" if imp.message else ", kept step 1"
+    print(line + f"; wrote {args.out}")
+    best = sol.best()
     if args.plot:
         from ompl_mamp import viz
 
-        viz.plot(scenario, sol if step.status == "solved" else None, args.plot)
+        viz.plot(scenario, sol if best is not None else None, args.plot)
         print(f"wrote {args.plot}")
-    if args.animate and step.status == "solved":
+    if args.animate and best is not None:
         from ompl_mamp import viz
 
-        viz.animate(scenario, step, args.animate)
+        viz.animate(scenario, best, args.animate)
         print(f"wrote {args.animate}")
     return 0 if step.status == "solved" else 1

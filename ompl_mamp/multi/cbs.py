@@ -17,6 +17,12 @@ scripts/bench_multi.py:
   are the same motion; without this CBS wades through a plateau of equal-cost decompositions).
 - ``tiebreak_conflicts``: among equal costs, expand the node with fewer conflicting pairs first.
 - ``focal_w > 1``: focal search on the high level (bounded suboptimal, ECBS-style).
+- ``avoid`` (with ``focal_w > 1``): the ECBS-style low level. A replanned agent whose optimal
+  constrained plan still conflicts is planned once more around every other agent's current plan
+  (as dynamic obstacles, as PBS does); that plan is kept when the node then costs at most
+  ``focal_w`` times its lower bound. Nodes keep the constrained optima as lower bounds (``lb``),
+  so a solution costs at most ``focal_w`` times the optimal sum of costs. Why: on a lattice with near-continuous costs,
+  the plans cheaper than "wait for the other truck" are countless, and plain CBS splits on each.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ class CBSOptions:
     equivalent: bool = False  # forbid every primitive application through the conflicting configuration
     tiebreak_conflicts: bool = False
     focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
+    avoid: bool = False  # ECBS-style low level (needs focal_w > 1): plan around the others within the bound
+    avoid_budget_s: float = 2.0  # time budget of one avoiding low-level call (on top of the optimal one)
     node_limit: int = 1_000_000
 
     @classmethod
@@ -59,10 +67,13 @@ class CBSOptions:
 
     @classmethod
     def improved(cls) -> "CBSOptions":
-        """The fastest measured configuration: configuration-class constraints with aggressive time
-        windows (as long as the other agent's plan still collides, up to 100 s), bypassing and
-        conflict tie-breaking. Not guaranteed optimal or complete (the windows)."""
-        return cls(bypass=True, window=200, window_mode="plan", equivalent=True, tiebreak_conflicts=True)
+        """The fastest measured configuration: bounded-suboptimal (w = 2) focal search with the
+        avoiding low level, configuration-class constraints with aggressive time windows (as long
+        as the other agent's plan still collides, up to 100 s), bypassing and conflict
+        tie-breaking. Cost at most 2 x the optimum over the lattice; the windows may lose
+        completeness."""
+        return cls(bypass=True, window=200, window_mode="plan", equivalent=True, tiebreak_conflicts=True,
+                   focal_w=2.0, avoid=True)
 
 
 class _Link:
@@ -88,15 +99,21 @@ class _Node:
     cost: float
     conflicts: dict[tuple[str, str], Conflict]
     depth: int
+    lbs: dict[str, float]  # per agent: its optimal cost under the node's constraints
+
+    @property
+    def lb(self) -> float:
+        return float(sum(self.lbs.values()))
 
     def key(self, tiebreak: bool, serial: int) -> tuple:
-        return (round(self.cost, 9), len(self.conflicts) if tiebreak else 0, serial)
+        return (round(self.lb, 9), len(self.conflicts) if tiebreak else 0, serial)
 
 
 class _Open:
-    """Best-first open list on (cost, [conflicts], serial); with ``w > 1`` a focal list (ECBS's
-    high level): among the nodes costing at most w times the lowest cost, the one with the
-    fewest conflicting pairs is expanded (the solution costs at most w times the optimum)."""
+    """Best-first open list on (lower bound, [conflicts], serial); with ``w > 1`` a focal list
+    (ECBS's high level): among the nodes costing at most w times the lowest lower bound, the one
+    with the fewest conflicting pairs is expanded (the solution costs at most w times the optimum).
+    Without ``avoid`` a node's lower bound is its cost."""
 
     def __init__(self, w: float, tiebreak: bool):
         self.w = float(w)
@@ -127,18 +144,21 @@ class _Open:
         if self.w <= 1.0:
             key, node = heapq.heappop(self.open)
             return node
-        bound = self.open[0][1].cost * self.w
+        bound = self.open[0][1].lb * self.w
         if bound > self.bound + _EPS:
             old = self.bound
             for key, node in self.open:  # nodes newly under the bound join the focal list
                 if key[2] not in self.done and old + _EPS < node.cost <= bound + _EPS:
                     heapq.heappush(self.focal, ((len(node.conflicts), key), node))
             self.bound = bound
-        while True:
+        while self.focal:
             (_, key), node = heapq.heappop(self.focal)
             if key[2] not in self.done:
                 self.done.add(key[2])
                 return node
+        key, node = heapq.heappop(self.open)  # cannot happen while cost <= w * lb; kept safe
+        self.done.add(key[2])
+        return node
 
 
 def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | None = None) -> MultiResult:
@@ -151,13 +171,13 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
     best: _Node | None = None
     counter = itertools.count()
     try:
-        plans = {}
+        plans, lbs = {}, {}
         for n in order:
-            rec = ctx.plan(n)
+            rec, lb = _plan(ctx, n, [], plans, lbs, opt)
             if rec is None:
                 return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
-            plans[n] = rec
-        root = _Node(plans, {n: None for n in order}, _sum(plans, order), ctx.conflicts(plans), 0)
+            plans[n], lbs[n] = rec, lb
+        root = _Node(plans, {n: None for n in order}, _sum(plans, order), ctx.conflicts(plans), 0, lbs)
         st["root_cost"] = root.cost
         st["root_conflicts"] = len(root.conflicts)
         open_ = _Open(opt.focal_w, opt.tiebreak_conflicts)
@@ -188,29 +208,53 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], rec: PlanRecord) -> _Node:
+def _child(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], rec: PlanRecord,
+           lb: float) -> _Node:
     plans = dict(node.plans)
     plans[agent] = rec
     cons = dict(node.cons)
     cons[agent] = _Link(c, node.cons[agent])
     return _Node(plans, cons, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, [agent]),
-                 node.depth + 1)
+                 node.depth + 1, {**node.lbs, agent: lb})
 
 
-def _replan(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...]) -> PlanRecord | None:
+def _plan(ctx: SearchContext, agent: str, cons: list[Constraint], others: dict[str, PlanRecord],
+          other_lbs: dict[str, float], opt: CBSOptions) -> tuple[PlanRecord | None, float]:
+    """(plan, its lower bound): the optimal plan under ``cons``; with ``opt.avoid``, when that one
+    conflicts, a plan around the ``others`` instead if the node still costs at most ``focal_w``
+    times its lower bound (the flexible bound of FECBS: one agent may wait for all the others)."""
+    rec = ctx.plan(agent, cons)
+    if rec is None:
+        return None, float("inf")
+    lb = rec.cost
+    rivals = {n: o for n, o in others.items() if n != agent}
+    if opt.avoid and opt.focal_w > 1.0 and rivals:
+        if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
+            ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
+            alt = ctx.plan(agent, cons, [o.obstacle() for o in rivals.values()], budget_s=opt.avoid_budget_s)
+            fixed = sum(o.cost for o in rivals.values())
+            bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
+            if alt is not None and fixed + alt.cost <= bound + _EPS:
+                ctx.stats["avoid_used"] = ctx.stats.get("avoid_used", 0) + 1
+                rec = alt
+    return rec, lb
+
+
+def _replan(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], opt: CBSOptions
+            ) -> tuple[PlanRecord | None, float]:
     # oldest first: the order constraints were added
     cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
-    return ctx.plan(agent, cons)
+    return _plan(ctx, agent, cons, node.plans, node.lbs, opt)
 
 
 def _split(ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
-           ) -> list[tuple[str, tuple[Constraint, ...], PlanRecord | None]]:
+           ) -> list[tuple[str, tuple[Constraint, ...], tuple[PlanRecord | None, float]]]:
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
     for i, agent in enumerate(conflict.agents):
         c = constraints_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry, opt.window, opt.window_mode,
                             opt.equivalent)
-        out.append((agent, c, _replan(ctx, node, agent, c)))
+        out.append((agent, c, _replan(ctx, node, agent, c, opt)))
     return out
 
 
@@ -225,7 +269,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
         best_rank = -1
         for conf in ranked[:opt.max_classify]:
             s = _split(ctx, node, conf, opt)
-            rises = sum(1 for a, _, r in s if r is None or r.cost > node.plans[a].cost + _EPS)
+            rises = sum(1 for a, _, (r, lb) in s if r is None or lb > node.lbs[a] + _EPS)
             if rises > best_rank:
                 best_rank, chosen, split = rises, conf, s
             if rises == 2:
@@ -234,13 +278,14 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
     if split is None:
         split = _split(ctx, node, chosen, opt)
     children = []
-    for agent, c, rec in split:
+    for agent, c, (rec, lb) in split:
         if rec is None:
             continue
-        child = _child(ctx, node, agent, c, rec)
-        if (opt.bypass and child.cost <= node.cost + _EPS and len(child.conflicts) < len(node.conflicts)):
+        child = _child(ctx, node, agent, c, rec, lb)
+        if (opt.bypass and child.cost <= node.cost + _EPS and lb <= node.lbs[agent] + _EPS
+                and len(child.conflicts) < len(node.conflicts)):
             # adopt the child's plan: the node's constraints are a subset of the child's
             st["bypasses"] += 1
-            return [_Node(child.plans, node.cons, child.cost, child.conflicts, node.depth)]
+            return [_Node(child.plans, node.cons, child.cost, child.conflicts, node.depth, node.lbs)]
         children.append(child)
     return children

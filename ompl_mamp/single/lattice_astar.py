@@ -26,8 +26,9 @@ FOUND, EMPTY_OPEN, FULL, BUDGET = 1, 2, 3, 0
 
 @njit(cache=True)
 def _run(st, budget, n_key, n_state, n_step, n_g, n_h, n_par, n_prim, hk, hv, hf, hg, hid,
-         nx, ny, nh, nv, scale, res, start_offsets, dx, dy, end_h, end_v, n_steps, cost,
-         foot_off, foot_gx, foot_gy, foot_r, clear, cache,
+         nx, ny, nh, nv, res, start_offsets, dx, dy, end_h, end_v, n_steps, cost, cache,
+         scale, lat_clear, reach, step_bgx, step_bgy, step_br_s, step_foot_off, foot_gx, foot_gy, foot_r,
+         n_steps_s, margin, clear, cnt,
          k, disc_centers, disc_radius, step_bc, step_br, ob_c, ob_r, ob_off, ob_bc, ob_br, ob_end, gap,
          sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, t_cap,
          goal_key, goal_ok, gx, gy, gh, hl, R, h_cls, h_sym, sym_head, sym_mat, fallback, max_succ):
@@ -73,8 +74,12 @@ def _run(st, budget, n_key, n_state, n_step, n_g, n_h, n_par, n_prim, hk, hv, hf
             v = K.hash_get(hk, hv, key2)
             if v != K.EMPTY and n_g[v] <= g2 + 1e-12:
                 continue
-            if not K.static_free_cached(p, ix, iy, ny, P, scale, foot_off, foot_gx, foot_gy, foot_r, clear, cache):
+            cnt[0] += 1
+            if not K.static_free_cached(p, ix, iy, ny, P, cache, scale, lat_clear, reach, step_bgx, step_bgy,
+                                        step_br_s, step_foot_off, foot_gx, foot_gy, foot_r, n_steps_s, margin,
+                                        clear, cnt):
                 continue
+            cnt[6] += 1
             if not K.dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_bc, step_br,
                                   ob_c, ob_r, ob_off, ob_bc, ob_br, ob_end, gap):
                 continue
@@ -148,6 +153,8 @@ class LatticeAStar:
         self.tables = tables
         self.heur = heur
         self.chunk_seconds = chunk_seconds
+        #: Instrumentation, summed over plan() calls (slots: _kernels.C_*).
+        self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
 
     @property
     def pset(self):
@@ -186,10 +193,9 @@ class LatticeAStar:
             c0 = time.monotonic()
             code = _run(search.st, budget, search.n_key, search.n_state, search.n_step, search.n_g, search.n_h,
                         search.n_par, search.n_prim, search.hk, search.hv, search.hf, search.hg, search.hid,
-                        tb.nx, tb.ny, tb.n_h, tb.n_v, tb.scale, res, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
-                        tb.end_v, tb.n_steps, tb.cost, tb.foot_off, tb.foot_gx, tb.foot_gy, tb.foot_r,
-                        tb.clearance.grid, tb.static_cache, tb.k, tb.disc_centers, tb.disc_radius, tb.step_bc,
-                        tb.step_br, obs.centers, obs.radius, obs.agent_off, obs.step_bc, obs.step_br, obs.end, gap,
+                        tb.nx, tb.ny, tb.n_h, tb.n_v, res, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
+                        tb.end_v, tb.n_steps, tb.cost, tb.static_cache, *tb.static_args(), self.counters, tb.k, tb.disc_centers,
+                        tb.disc_radius, tb.step_bc, tb.step_br, obs.centers, obs.radius, obs.agent_off, obs.step_bc, obs.step_br, obs.end, gap,
                         cons.sc_key, cons.sc_lo, cons.sc_hi, cons.pc_key, cons.pc_lo, cons.pc_hi, t_cap,
                         tb.state_key(goal), ok, goal[0], goal[1], goal[2], *self.heur.args(), max_succ)
             dt = time.monotonic() - c0

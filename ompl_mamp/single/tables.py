@@ -48,16 +48,20 @@ class MapTables:
     end_v: np.ndarray
     n_steps: np.ndarray
     cost: np.ndarray
-    foot_off: np.ndarray  # (P+1,) CSR into foot_*
-    foot_gx: np.ndarray  # int64 clearance-cell offsets from the start cell's clearance cell
-    foot_gy: np.ndarray
-    foot_r: np.ndarray  # float32 radius + margin
+    foot: "PrimitiveFootprints"  # static-check tables (map independent, memoised)
+    lat_clear: np.ndarray  # (nx, ny) exact clearance of every lattice point (early accept)
     disc_centers: np.ndarray  # (P, max_fine, D, 2)
     disc_radius: np.ndarray  # (D,)
     step_bc: np.ndarray  # (P, max_steps, 2) bounding circle centre of samples (j k, (j+1) k]
     step_br: np.ndarray  # (P, max_steps)
     wait_id: np.ndarray  # (n_h,) id of the wait primitive from (h, v=0), -1 if none
     static_cache: np.ndarray  # (nx * ny * P,) int8: 0 unknown, 1 free, 2 blocked
+
+    def static_args(self):
+        """The static-check arguments of ``_kernels.static_free`` after (p, ix, iy), in order."""
+        f = self.foot
+        return (self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br, f.step_foot_off,
+                f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, self.margin, self.clearance.grid)
 
     @property
     def n_prims(self) -> int:
@@ -76,6 +80,100 @@ class MapTables:
         return ((ix * self.ny + iy) * self.n_h + ih) * self.n_v + iv
 
 
+@dataclass(frozen=True)
+class PrimitiveFootprints:
+    """Map-independent static-check tables of one primitive set on a clearance grid of side ``h``.
+
+    Three levels, cheapest first (why: in open space a check is then one lookup):
+    ``reach[p]``: max over p's samples and discs of |centre - start point| + radius + margin; if the
+    exact clearance of the start lattice point is >= reach[p], p is free. Per step j, a bounding
+    circle (``step_bc``, ``step_br`` incl. disc radii) of the samples (j k, (j+1) k]: one clearance
+    lookup at its centre may accept the whole step. Otherwise one lookup per clearance cell met by
+    an inflated disc of that step (``foot_*``, CSR by ``step_foot_off[p, j]``, largest radius per cell).
+    """
+
+    h: float
+    margin: float
+    reach: np.ndarray  # (P,)
+    step_bc: np.ndarray  # (P, max_steps, 2)
+    step_br: np.ndarray  # (P, max_steps)
+    step_bgx: np.ndarray  # (P, max_steps) int64 clearance cell of step_bc
+    step_bgy: np.ndarray
+    step_foot_off: np.ndarray  # (P, max_steps + 1) into foot_*; entries of step j: [off[p, j], off[p, j+1])
+    foot_gx: np.ndarray
+    foot_gy: np.ndarray
+    foot_r: np.ndarray  # float32 radius + margin
+
+
+_FOOTPRINTS: dict = {}
+
+
+def primitive_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
+    """Built once per (primitive set, h, margin) and memoised (building takes ~1 s)."""
+    key = (id(pset), pset.key(), float(h), float(margin))
+    fp = _FOOTPRINTS.get(key)
+    if fp is None:
+        fp = _build_footprints(pset, h, margin)
+        _FOOTPRINTS.clear()  # one set at a time is the common case; keeps memory bounded
+        _FOOTPRINTS[key] = fp
+    return fp
+
+
+def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
+    pk = pset.packed
+    P = len(pk.dx)
+    k = int(pset.fine_k)
+    r = np.asarray(pk.disc_radius, float)
+    D = len(r)
+    max_steps = int(pk.n_steps.max())
+    reach = np.zeros(P)
+    step_bc = np.zeros((P, max_steps, 2))
+    step_br = np.zeros((P, max_steps))
+    off = np.zeros((P, max_steps + 1), np.int64)
+    gxs, gys, rs = [], [], []
+    total = 0
+    for p in range(P):
+        n = int(pk.n_steps[p])
+        c = pk.disc_centers[p, 1: n * k + 1]  # (n k, D, 2); sample 0 = the start state, checked before
+        reach[p] = float((np.linalg.norm(pk.disc_centers[p, : n * k + 1], axis=-1) + r).max()) + margin
+        s = c.reshape(n, k * D, 2)
+        lo, hi = s.min(axis=1), s.max(axis=1)
+        cc = (lo + hi) / 2
+        step_bc[p, :n] = cc
+        rad = np.tile(r, k)
+        step_br[p, :n] = (np.linalg.norm(s - cc[:, None, :], axis=-1) + rad).max(axis=1)
+        gx = np.floor(s[..., 0] / h + 1e-9).astype(np.int64).ravel()
+        gy = np.floor(s[..., 1] / h + 1e-9).astype(np.int64).ravel()
+        rr = np.broadcast_to(rad + margin, (n, k * D)).ravel()
+        step = np.repeat(np.arange(n), k * D)
+        span = int(gy.max() - gy.min() + 1)
+        lin = (step * int(gx.max() - gx.min() + 1) + (gx - gx.min())) * span + (gy - gy.min())
+        order = np.lexsort((-rr, lin))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = lin[order][1:] != lin[order][:-1]
+        keep = order[first]  # sorted by step, one entry per (step, cell) with the largest radius
+        gxs.append(gx[keep]); gys.append(gy[keep]); rs.append(rr[keep])
+        st = step[keep]
+        off[p, : n + 1] = total + np.searchsorted(st, np.arange(n + 1))
+        off[p, n + 1:] = off[p, n]
+        total += len(keep)
+    bgx = np.floor(step_bc[..., 0] / h + 1e-9).astype(np.int64)
+    bgy = np.floor(step_bc[..., 1] / h + 1e-9).astype(np.int64)
+    return PrimitiveFootprints(float(h), float(margin), reach, step_bc, step_br, bgx, bgy, off,
+                               np.concatenate(gxs), np.concatenate(gys), np.concatenate(rs).astype(np.float32))
+
+
+def lattice_point_clearance(map_spec, nx: int, ny: int, res: float) -> np.ndarray:
+    """(nx, ny) exact signed distance of every lattice point to the obstacles and the map border."""
+    from ompl_mamp.collision.clearance import signed_distance
+
+    px, py = np.meshgrid(np.arange(nx) * res, np.arange(ny) * res, indexing="ij")
+    d = np.minimum(np.minimum(px, map_spec.width - px), np.minimum(py, map_spec.height - py))
+    for ob in map_spec.obstacles:
+        d = np.minimum(d, signed_distance(ob, px, py))
+    return np.ascontiguousarray(d, dtype=np.float64)
+
+
 def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, clearance_h: float = 0.25,
                      cache_limit_bytes: int = 400_000_000) -> MapTables:
     lat = pset.lattice
@@ -88,32 +186,7 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
         disp = float(np.linalg.norm(np.diff(pk.disc_centers, axis=1), axis=-1).max())
     margin = disp / 2 + MARGIN_EXTRA
     P = len(pk.dx)
-    k = int(pset.fine_k)
-    r = pk.disc_radius
-    offs = [0]
-    gxs, gys, rs = [], [], []
-    max_steps = int(pk.n_steps.max())
-    step_bc = np.zeros((P, max_steps, 2))
-    step_br = np.zeros((P, max_steps))
-    for p in range(P):
-        c = pk.disc_centers[p, 1: pk.n_fine[p]]  # sample 0 = the start state, checked before
-        gx = np.floor(c[..., 0] / grid.h + 1e-9).astype(np.int64).ravel()
-        gy = np.floor(c[..., 1] / grid.h + 1e-9).astype(np.int64).ravel()
-        rr = np.broadcast_to(r + margin, c.shape[:2]).ravel()
-        lin = (gx - gx.min()) * (gy.max() - gy.min() + 1) + (gy - gy.min())
-        order = np.lexsort((-rr, lin))
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = lin[order][1:] != lin[order][:-1]
-        keep = order[first]  # one entry per cell, the largest radius
-        gxs.append(gx[keep]); gys.append(gy[keep]); rs.append(rr[keep])
-        offs.append(offs[-1] + len(keep))
-        for j in range(int(pk.n_steps[p])):
-            s = pk.disc_centers[p, j * k + 1: (j + 1) * k + 1].reshape(-1, 2)
-            rad = np.tile(r, k)
-            lo, hi = s.min(axis=0), s.max(axis=0)
-            cc = (lo + hi) / 2
-            step_bc[p, j] = cc
-            step_br[p, j] = float((np.linalg.norm(s - cc, axis=1) + rad).max())
+    fp = primitive_footprints(pset, grid.h, margin)
     nx = int(math.floor(map_spec.width / res + 1e-9)) + 1
     ny = int(math.floor(map_spec.height / res + 1e-9)) + 1
     wait_id = np.full(lat.n_headings, -1, dtype=np.int64)
@@ -127,10 +200,10 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
     return MapTables(
         pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),
         scale=scale, margin=margin, start_offsets=pk.start_offsets, dx=pk.dx, dy=pk.dy, end_h=pk.end_heading,
-        end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot_off=np.array(offs, dtype=np.int64),
-        foot_gx=np.concatenate(gxs), foot_gy=np.concatenate(gys), foot_r=np.concatenate(rs).astype(np.float32),
-        disc_centers=pk.disc_centers, disc_radius=np.asarray(r, float), step_bc=step_bc, step_br=step_br,
-        wait_id=wait_id, static_cache=cache)
+        end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot=fp,
+        lat_clear=lattice_point_clearance(map_spec, nx, ny, res),
+        disc_centers=pk.disc_centers, disc_radius=np.asarray(pk.disc_radius, float), step_bc=fp.step_bc,
+        step_br=fp.step_br, wait_id=wait_id, static_cache=cache)
 
 
 # -- per request -----------------------------------------------------------------
