@@ -195,3 +195,32 @@ def test_benchmark_log_with_rrt_and_custom_metric(tmp_path):
     assert all(float(r["time"]) < 1.0 for r in ours)
     rrt_runs = next(v for k, v in parsed.items() if "RRT" in k)
     assert len(rrt_runs) == 2
+
+
+def test_real_lattice_astar_inside_benchmark_with_rrt(tmp_path):
+    """The real lattice A* (shipped primitives, HLUT) as an OMPL planner: in a Benchmark next to
+    oc.RRT it solves exactly, and its PathControl re-simulates to itself and validates exactly."""
+    pytest.importorskip("primitives.store")
+    from ompl_mamp.single import make_planner
+
+    scen = Scenario("east", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (30.0, 15.0, 0.0))])
+    setup, planner = _setup(scen, make_planner("lattice", scen))
+    assert setup.ss.solve(10.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    path = setup.ss.getSolutionPath()
+    assert osp.path_residual(path, T_S) < 1e-6
+    traj = setup.trajectory()
+    rep = validate(scen, StepResult("solved", 0.0, agents={"a": traj}))
+    assert rep.ok, rep.summary()
+    assert planner.runs[-1].cost == pytest.approx(rep.costs["a"], rel=1e-6)
+    bench = ot.Benchmark(setup.ss, "real_lattice_vs_rrt")
+    bench.addPlanner(planner)
+    rrt = oc.RRT(setup.si)
+    osp.keep_alive(rrt)
+    bench.addPlanner(rrt)
+    bench.benchmark(ot.Request(2.0, 1024.0, 1, 0.05, False, False, False))
+    log = tmp_path / "bench.log"
+    bench.saveResultsToFile(str(log))
+    parsed = _parse_log(log.read_text())
+    ours = next(v for k, v in parsed.items() if planner.getName() in k)
+    assert len(ours) == 1 and ours[0]["solved"] == "1"
+    assert any("RRT" in k for k in parsed)
