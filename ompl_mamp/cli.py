@@ -17,6 +17,8 @@ def build_parser() -> argparse.ArgumentParser:
     import ompl_mamp.commands as commands
 
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):  # helpers shared by the commands
+            continue
         importlib.import_module(f"ompl_mamp.commands.{info.name}").register(sub)
     return parser
 

@@ -21,31 +21,11 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_mamp import viz
-    from ompl_mamp.scenario import Scenario
-    from ompl_mamp.solution import load_solution
-    from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+    from ompl_mamp.commands._inputs import load_inputs
 
-    problems: list[Problem] = []
-    scenario = solution = None
-    try:
-        scenario = Scenario.load(args.scenario)
-    except UserError as err:
-        problems.extend(err.problems)
-    if args.solution:
-        try:
-            solution = load_solution(args.solution)
-        except UserError as err:
-            problems.extend(err.problems)
-    elif args.animate:
-        problems.append(Problem("", "", "--animate needs a SOLUTION", "pass the solution file after the scenario"))
-    if problems:
-        raise UserError(problems)
-    params = DEFAULT_PARAMS
-    if solution is not None and solution.vehicle:
-        try:
-            params = VehicleParams.from_dict(solution.vehicle)
-        except (TypeError, ValueError) as err:
-            raise UserError(Problem(args.solution, "vehicle", f"bad vehicle parameters: {err}")) from None
+    extra = [] if args.solution or not args.animate else [
+        Problem("", "", "--animate needs a SOLUTION", "pass the solution file after the scenario")]
+    scenario, solution, params = load_inputs(args.scenario, args.solution, extra)
     try:
         out = viz.plot(scenario, solution, args.out, params, truck=args.truck)
         print(f"wrote {out}")

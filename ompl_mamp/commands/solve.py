@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from ompl_mamp.errors import Problem, UserError
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams

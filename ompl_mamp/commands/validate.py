@@ -20,33 +20,15 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ompl_mamp.commands._inputs import load_inputs
     from ompl_mamp.scenario import Scenario
-    from ompl_mamp.solution import load_solution
     from ompl_mamp.validate import validate
-    from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+    from statespaces.tractor_trailer import DEFAULT_PARAMS
 
-    problems: list[Problem] = []
-    scenario = solution = None
-    try:
-        scenario = Scenario.load(args.scenario)
-    except UserError as err:
-        problems.extend(err.problems)
-    try:
-        solution = load_solution(args.solution)
-    except UserError as err:
-        problems.extend(err.problems)
-    if problems:
-        raise UserError(problems)
-    assert scenario is not None and solution is not None
-    params = DEFAULT_PARAMS
-    if solution.vehicle:
-        try:
-            params = VehicleParams.from_dict(solution.vehicle)
-        except (TypeError, ValueError) as err:
-            raise UserError(Problem(args.solution, "vehicle", f"bad vehicle parameters: {err}")) from None
-        if params != DEFAULT_PARAMS:
-            print("note: checking with the solution's own vehicle parameters (they differ from the defaults)",
-                  file=sys.stderr)
+    scenario, solution, params = load_inputs(args.scenario, args.solution)
+    if params != DEFAULT_PARAMS:
+        print("note: checking with the solution's own vehicle parameters (they differ from the defaults)",
+              file=sys.stderr)
     if solution.scenario:
         mine = {k: v for k, v in scenario.to_dict().items() if k != "name"}
         try:
@@ -61,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     step = getattr(solution, name, None) if name in ("initial", "improved") else None
     if step is None:
         if name == "failed" and args.step is None:
-            print(f"INVALID: the solution's status is 'failed'; no plan to check", file=sys.stdout)
+            print("INVALID: the solution's status is 'failed'; no plan to check", file=sys.stdout)
             return 1
         raise UserError(Problem(args.solution, name, f"the solution has no {name!r} step",
                                 "choose --step " + " or ".join(s for s in ("initial", "improved")

@@ -6,7 +6,6 @@ Everything works on flat arrays so the A* loop runs compiled (NOTES.md: ~20x ove
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit

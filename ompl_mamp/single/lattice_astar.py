@@ -19,7 +19,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import (MapTables, build_constraints, build_obstacles, goal_ok_step)
-from ompl_mamp.single.trajectory import moves_to_trajectory
+from ompl_mamp.single.trajectory import finished, next_budget
 
 FOUND, EMPTY_OPEN, FULL, BUDGET = 1, 2, 3, 0
 
@@ -208,17 +208,10 @@ class LatticeAStar:
             if code == FULL:
                 search.grow(max_succ * 64)
                 continue
-            if dt < self.chunk_seconds / 2:
-                budget = min(budget * 2, 1 << 20)
-            elif dt > self.chunk_seconds * 2 and budget > 64:
-                budget //= 2
-        expansions = int(search.st[2])
-        if status != "solved":
-            return PlanResult(status, expansions=expansions, time_s=time.monotonic() - t0)
-        moves = self._moves(search, int(search.st[4]), start)
-        end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves)
-        traj = moves_to_trajectory(moves, self.pset, start=start)
-        return PlanResult("solved", moves, traj, traj.cost, end_step, expansions, time.monotonic() - t0)
+            budget = next_budget(budget, dt, self.chunk_seconds, 64, 1 << 20)
+        moves = self._moves(search, int(search.st[4]), start) if status == "solved" else None
+        end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves) if moves else 0
+        return finished(status, moves, self.pset, start, end_step, int(search.st[2]), t0)
 
     def _inside(self, s) -> bool:
         tb = self.tables

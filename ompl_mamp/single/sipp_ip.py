@@ -30,7 +30,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.trajectory import moves_to_trajectory
+from ompl_mamp.single.trajectory import finished, next_budget
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
 
 INF = np.int64(1 << 40)
@@ -390,17 +390,10 @@ class SippIP:
             if code == 3:
                 A.grow(max_new * 16)
                 continue
-            if dt < self.chunk_seconds / 2:
-                budget = min(budget * 2, 1 << 18)
-            elif dt > self.chunk_seconds * 2 and budget > 16:
-                budget //= 2
-        expansions = int(A.st[2])
-        if status != "solved":
-            return PlanResult(status, expansions=expansions, time_s=time.monotonic() - t0)
-        moves = self._moves(A, int(A.st[4]), start)
-        end_step = int(A.nd_tl[int(A.st[4])])
-        traj = moves_to_trajectory(moves, self.pset, start=start)
-        return PlanResult("solved", moves, traj, traj.cost, end_step, expansions, time.monotonic() - t0)
+            budget = next_budget(budget, dt, self.chunk_seconds, 16, 1 << 18)
+        moves = self._moves(A, int(A.st[4]), start) if status == "solved" else None
+        end_step = int(A.nd_tl[int(A.st[4])]) if status == "solved" else 0
+        return finished(status, moves, self.pset, start, end_step, int(A.st[2]), t0)
 
     def _goal_ok(self, goal, cons, dyn_off, dyn_lo, dyn_hi) -> int:
         """First step from which the vehicle may stay parked at the goal forever; -1 never."""

@@ -6,7 +6,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ompl_mamp.single.base import LatticeState, Move
+import time
+
+from ompl_mamp.single.base import LatticeState, Move, PlanResult
 from ompl_mamp.solution import AgentTrajectory
 from statespaces.tractor_trailer import IX, NU
 
@@ -62,3 +64,22 @@ def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None
     x = np.concatenate(xs)
     u = np.concatenate(us) if us else np.zeros((0, NU))
     return AgentTrajectory(np.arange(step + 1) * t_s, x, u, cost)
+
+
+def next_budget(budget: int, dt: float, chunk_seconds: float, lo: int, hi: int) -> int:
+    """Expansions for the next search chunk: aim at ``chunk_seconds`` per chunk, so a deadline
+    is checked often without paying Python overhead on every expansion."""
+    if dt < chunk_seconds / 2:
+        return min(budget * 2, hi)
+    if dt > chunk_seconds * 2 and budget > lo:
+        return budget // 2
+    return budget
+
+
+def finished(status: str, moves: Sequence[Move] | None, pset, start: LatticeState, end_step: int,
+             expansions: int, t0: float) -> PlanResult:
+    """A planner's result: the trajectory of ``moves`` when solved, else just the status."""
+    if status != "solved":
+        return PlanResult(status, expansions=expansions, time_s=time.monotonic() - t0)
+    traj = moves_to_trajectory(moves, pset, start=start)
+    return PlanResult("solved", list(moves), traj, traj.cost, end_step, expansions, time.monotonic() - t0)
