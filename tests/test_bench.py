@@ -93,6 +93,14 @@ def test_report_tables_match_the_database(local_db, work):
     if both:
         assert float(cells[4]) == pytest.approx(sum(cbs[i] for i in both) / len(both), abs=0.006)
     assert "**Table I.**" in md and "**Table II.**" in md and "**Table IV.**" in md
+    # success table: the cbs-lattice column of the obstacle-free N = 2 row counts the DB's valid solutions
+    succ = md.split("**Step-1 success.**")[1].split("**Table II.**")[0]
+    head = next(line for line in succ.splitlines() if line.startswith("| Map |"))
+    col = [c.strip() for c in head.strip("|").split("|")].index("cbs-lattice")
+    row = next(line for line in succ.splitlines() if line.startswith("| Obstacle-free | 2 |"))
+    total = conn.execute("""SELECT COUNT(*) FROM runs r JOIN plannerConfigs p ON p.id = r.plannerid
+                            WHERE p.name = 'cbs-lattice' AND r.obstacles = 0""").fetchone()[0]
+    assert [c.strip() for c in row.strip("|").split("|")][col].startswith(f"{len(cbs)}/{total},")
     import matplotlib.image as mpimg
 
     for png in ("solved_step1.png", "solved_cbs_pbs.png", "cost_time_boxplots.png"):

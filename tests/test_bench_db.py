@@ -88,7 +88,11 @@ def test_planner_names():
     for name in PAPER_PLANNERS:
         assert PlannerConfig.parse(name).name == name
     assert parse_planners("cbs-lattice,CBS-lattice") == [PlannerConfig("cbs", "lattice")]
-    for bad in ("rrt-lattice", "cbs-rrt", "single-lattice+improve", "+improve", ""):
+    paper = PlannerConfig.parse("cbs@paper-sipp-ip+improve")
+    assert (paper.multi, paper.single, paper.improve, paper.options) == ("cbs", "sipp-ip", True, "paper")
+    assert PlannerConfig.parse(paper.name) == paper and "options = paper" in paper.settings
+    for bad in ("rrt-lattice", "cbs-rrt", "single-lattice+improve", "+improve", "", "cbs@fast-lattice",
+                "single@paper-lattice"):
         with pytest.raises(UserError):
             parse_planners(bad)
 

@@ -190,6 +190,41 @@ def table_cbs_pbs(res: Results, obstacles: bool, single: str = "lattice") -> str
             + _table(["N", "Planner", "t1", "t2", "J1", "J2", "r1", "r2"], rows))
 
 
+#: The paper's step-1 success counts out of 100 (Tables III/IV; CBS and PBS solve the same
+#: problems there) and CBS's mean times, per map (obstacles?) and number of agents.
+PAPER_SOLVED = {False: {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 3.49)},
+                True: {2: (75, 1.68), 3: (49, 1.57), 4: (32, 3.98), 5: (13, 11.77)}}
+
+
+def table_success(res: Results) -> str | None:
+    """Step-1 success of every multi-agent configuration per map and agent count, as a share of
+    the instances (the paper's count out of 100 beside it), with the mean step-1 time of the
+    solved runs."""
+    cfgs = sorted({r.planner for r in res.runs if r.planner.multi is not None and not r.planner.improve},
+                  key=lambda c: c.name)
+    if not cfgs:
+        cfgs = sorted({r.planner for r in res.runs if r.planner.multi is not None}, key=lambda c: c.name)
+    if not cfgs:
+        return None
+    rows = []
+    for obst, map_label in MAPS:
+        for n in res.agent_counts():
+            total = len(res.instances.get((obst, n), ()))
+            if not total:
+                continue
+            paper = PAPER_SOLVED[obst].get(n)
+            row = [map_label, str(n), f"{paper[0]}/100, {_f(paper[1], -1)} s" if paper else "-"]
+            for c in cfgs:
+                runs = [r for r in res.by_planner[c.name].values() if r.obstacles == obst and r.agents == n]
+                ok = [r for r in runs if r.ok1]
+                row.append(f"{len(ok)}/{len(runs)}, {_f(_avg(r.t1 for r in ok), -1)} s" if runs else "-")
+            rows.append(row)
+    return ("**Step-1 success.** Solved/instances and the mean step-1 time of the solved runs, per "
+            "configuration (`@paper`: the paper-faithful CBS options; otherwise the improved ones); the paper's "
+            "CBS count out of 100 and its mean time beside them.\n\n"
+            + _table(["Map", "N", "Paper (CBS)", *[c.name for c in cfgs]], rows))
+
+
 def summary_table(res: Results) -> str:
     """Every planner configuration on every instance set: counts of outcomes."""
     groups: dict[tuple, list[Run]] = defaultdict(list)
@@ -356,7 +391,7 @@ def write_report(db_path: str | Path, out: str | Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     res = Results(load_runs(db_path))
     parts = [f"# Benchmark report\n\nDatabase: `{Path(db_path).name}`, {len(res.runs)} run rows.\n"]
-    for t in (table1(res), table2(res), table_cbs_pbs(res, False), table_cbs_pbs(res, True)):
+    for t in (table1(res), table_success(res), table2(res), table_cbs_pbs(res, False), table_cbs_pbs(res, True)):
         if t:
             parts.append(t + "\n")
     figures = (("solved_step1.png", figure_step1, "Problems solved by step 1"),
