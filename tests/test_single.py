@@ -219,3 +219,14 @@ def test_infeasible_and_deadline(kind, planners, pset):
         r = W.plan(PlanRequest("a", start, goal, deadline=t0 + limit))
         assert time.monotonic() - t0 <= limit * 1.1 + 0.01
         assert r.status in ("infeasible", "timeout")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_expansion_budget_is_exact_and_deterministic(kind, planners):
+    start, goal = (10, 10, 2, Z), (45, 40, 2, Z)
+    full = planners[(kind, "block")].plan(PlanRequest("a", start, goal))
+    assert full.status == "solved" and full.expansions > 3
+    cut = planners[(kind, "block")].plan(PlanRequest("a", start, goal, max_expansions=full.expansions // 2))
+    assert cut.status == "timeout" and cut.expansions == full.expansions // 2
+    same = planners[(kind, "block")].plan(PlanRequest("a", start, goal, max_expansions=full.expansions + 1))
+    assert same.status == "solved" and same.moves == full.moves

@@ -51,7 +51,7 @@ class CBSOptions:
     tiebreak_conflicts: bool = False
     focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
     avoid: bool = False  # ECBS-style low level (needs focal_w > 1): plan around the others within the bound
-    avoid_budget_s: float = 2.0  # time budget of one avoiding low-level call (on top of the optimal one)
+    avoid_expansions: int = 20_000  # budget of one avoiding low-level call (deterministic, unlike time)
     node_limit: int = 1_000_000
 
     @classmethod
@@ -231,7 +231,7 @@ def _plan(ctx: SearchContext, agent: str, cons: list[Constraint], others: dict[s
     if opt.avoid and opt.focal_w > 1.0 and rivals:
         if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
             ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
-            alt = ctx.plan(agent, cons, [o.obstacle() for o in rivals.values()], budget_s=opt.avoid_budget_s)
+            alt = ctx.plan(agent, cons, [o.obstacle() for o in rivals.values()], max_expansions=opt.avoid_expansions)
             fixed = sum(o.cost for o in rivals.values())
             bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
             if alt is not None and fixed + alt.cost <= bound + _EPS:

@@ -117,20 +117,20 @@ class SearchContext:
 
     # -- low level ------------------------------------------------------------
     def plan(self, agent: str, constraints: Sequence[Constraint] = (),
-             obstacles: Sequence[DynamicObstacle] = (), budget_s: float | None = None) -> PlanRecord | None:
-        """A new plan for ``agent``; None when infeasible (or over its own ``budget_s``); Timeout
-        when out of overall time."""
+             obstacles: Sequence[DynamicObstacle] = (), max_expansions: int | None = None) -> PlanRecord | None:
+        """A new plan for ``agent``; None when infeasible (or over its own expansion budget);
+        Timeout when out of overall time."""
         self.check_time()
         task = self.tasks[agent]
+        req = PlanRequest(agent, task.start, task.goal, list(constraints), list(obstacles), self.deadline,
+                          max_expansions)
         t = time.monotonic()
-        deadline = self.deadline if budget_s is None else min(self.deadline, t + budget_s)
-        req = PlanRequest(agent, task.start, task.goal, list(constraints), list(obstacles), deadline)
         res = self.problem.planner.plan(req)
         self.stats["low_level_calls"] += 1
         self.stats["low_level_expansions"] += int(res.expansions)
         self.stats["low_level_time_s"] += time.monotonic() - t
         if res.status == "timeout":
-            if deadline < self.deadline:
+            if max_expansions is not None and time.monotonic() < self.deadline:
                 self.stats["low_level_budget_out"] = self.stats.get("low_level_budget_out", 0) + 1
                 return None
             raise Timeout("deadline")

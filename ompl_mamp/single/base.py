@@ -80,6 +80,9 @@ class PlanRequest:
     constraints: Sequence[Constraint] = ()
     obstacles: Sequence[DynamicObstacle] = ()
     deadline: float | None = None  # time.monotonic() value; None = no deadline
+    #: node-expansion budget (None: unlimited); reaching it ends the search with status 'timeout'.
+    #: Unlike a deadline it is deterministic, so callers can bound a call without timing noise.
+    max_expansions: int | None = None
 
 
 @dataclass

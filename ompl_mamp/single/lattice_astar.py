@@ -19,7 +19,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import (MapTables, build_constraints, build_obstacles, goal_ok_step)
-from ompl_mamp.single.trajectory import finished, next_budget
+from ompl_mamp.single.trajectory import expansion_chunk, finished, next_budget
 
 FOUND, EMPTY_OPEN, FULL, BUDGET = 1, 2, 3, 0
 
@@ -190,8 +190,12 @@ class LatticeAStar:
             if request.deadline is not None and time.monotonic() >= request.deadline:
                 status = "timeout"
                 break
+            chunk = expansion_chunk(budget, request.max_expansions, int(search.st[2]))
+            if chunk <= 0:
+                status = "timeout"
+                break
             c0 = time.monotonic()
-            code = _run(search.st, budget, search.n_key, search.n_state, search.n_step, search.n_g, search.n_h,
+            code = _run(search.st, chunk, search.n_key, search.n_state, search.n_step, search.n_g, search.n_h,
                         search.n_par, search.n_prim, search.hk, search.hv, search.hf, search.hg, search.hid,
                         tb.nx, tb.ny, tb.n_h, tb.n_v, res, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
                         tb.end_v, tb.n_steps, tb.cost, tb.static_cache, *tb.static_args(), self.counters, tb.k, tb.disc_centers,

@@ -30,7 +30,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.trajectory import finished, next_budget
+from ompl_mamp.single.trajectory import expansion_chunk, finished, next_budget
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
 
 INF = np.int64(1 << 40)
@@ -371,8 +371,12 @@ class SippIP:
             if request.deadline is not None and time.monotonic() >= request.deadline:
                 status = "timeout"
                 break
+            chunk = expansion_chunk(budget, request.max_expansions, int(A.st[2]))
+            if chunk <= 0:
+                status = "timeout"
+                break
             c0 = time.monotonic()
-            code = _run(A.st, budget, A.nd_state, A.nd_tl, A.nd_tu, A.nd_bhi, A.nd_g, A.nd_base, A.nd_h,
+            code = _run(A.st, chunk, A.nd_state, A.nd_tl, A.nd_tu, A.nd_bhi, A.nd_g, A.nd_base, A.nd_h,
                         A.nd_par, A.nd_prim, A.ex_lo, A.ex_hi, A.ex_base, A.ex_next, A.hk, A.hv, A.hf, A.hg, A.hid,
                         tb.nx, tb.ny, tb.n_h, tb.n_v, z, res, ts, w, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
                         tb.end_v, tb.n_steps, tb.cost, pk.cell_offsets, self.cell_lin, self.cell_t,

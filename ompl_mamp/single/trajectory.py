@@ -76,6 +76,11 @@ def next_budget(budget: int, dt: float, chunk_seconds: float, lo: int, hi: int) 
     return budget
 
 
+def expansion_chunk(budget: int, max_expansions: int | None, done: int) -> int:
+    """Expansions allowed in the next chunk: ``budget``, cut so the total never passes the cap."""
+    return budget if max_expansions is None else min(budget, max_expansions - done)
+
+
 def finished(status: str, moves: Sequence[Move] | None, pset, start: LatticeState, end_step: int,
              expansions: int, t0: float) -> PlanResult:
     """A planner's result: the trajectory of ``moves`` when solved, else just the status."""
