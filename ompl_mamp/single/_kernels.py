@@ -198,6 +198,12 @@ def dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_
                 for d in range(D):
                     px = disc_centers[p, f, d, 0] + ox
                     py = disc_centers[p, f, d, 1] + oy
+                    # one disc against the other vehicle's bounding circle of this step first
+                    bx = px - ob_bc[s, a, 0]
+                    by = py - ob_bc[s, a, 1]
+                    qb = disc_radius[d] + ob_br[s, a] + gap
+                    if bx * bx + by * by >= qb * qb:
+                        continue
                     for m in range(ob_off[a], ob_off[a + 1]):
                         ex = px - ob_c[g, m, 0]
                         ey = py - ob_c[g, m, 1]
