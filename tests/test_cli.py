@@ -116,8 +116,13 @@ def test_plot_and_demo_write_pictures(tmp_path, capsys):
     code, out, err = run(["plot", sf, pf, "--out", png, "--animate", gif, "--truck"], capsys)
     assert code == 0, err
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and gif.read_bytes()[:6] == b"GIF89a"
-    code, out, err = run(["demo", "--out", tmp_path / "demo"], capsys)
+    # the demo's step 2 is exercised by test_solve_two_agents_improves_by_default (it takes ~90 s here)
+    code, out, err = run(["demo", "--out", tmp_path / "demo", "--no-improve"], capsys)
     assert code == 0 and (tmp_path / "demo" / "plan.png").stat().st_size > 10_000
+    from ompl_mamp.commands.demo import example_path
+
+    code, out, err = run(["validate", example_path(), tmp_path / "demo" / "solution.json"], capsys)
+    assert code == 0, out + err
     code, out, err = run(["plot", sf, "--out", png, "--animate", gif], capsys)
     assert code == 2 and "--animate needs a SOLUTION" in err
 

@@ -1,4 +1,5 @@
-"""`ompl-mamp solve` for one agent: a valid Solution with status 'initial'; bad input exits 2."""
+"""`ompl-mamp solve`: one agent (a valid Solution with status 'initial'), two agents with CBS/PBS
+(step 2 by default, validated by the CLI's own validate); bad input exits 2."""
 
 from __future__ import annotations
 
@@ -52,3 +53,34 @@ def test_solve_rejects_non_lattice_pose(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "not a lattice pose" in err and "nearest lattice pose is [10.0, 10.0" in err
     assert not (tmp_path / "s.json").exists()
+
+
+TWO = """
+name: two
+map:
+  size: [70, 70]
+agents:
+  - name: a
+    start: [5, 35, 0.0]
+    goal: [48, 35, 0.0]
+  - name: b
+    start: [30, 5, %r]
+    goal: [30, 48, %r]
+""" % (math.pi / 2, math.pi / 2)
+
+
+@pytest.mark.parametrize("multi", ["cbs", "pbs"])
+def test_solve_two_agents_improves_by_default(tmp_path, capsys, multi):
+    path, out = tmp_path / "two.yaml", tmp_path / "sol.json"
+    path.write_text(TWO)
+    assert main(["solve", str(path), "--multi", multi, "--time-limit", "30", "--out", str(out)]) == 0
+    sol = Solution.load(out)
+    assert sol.config["multi"] == multi and sol.initial.status == "solved" and sol.improved is not None
+    assert sol.status in ("improved", "initial")
+    if sol.status == "improved":
+        assert sol.improved.cost <= sol.initial.cost + 1e-6
+    for step in ("initial", sol.status):
+        assert main(["validate", str(path), str(out), "--step", step]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(path), "--multi", multi, "--no-improve", "--out", str(out)]) == 0
+    assert Solution.load(out).improved is None and "step 2" not in capsys.readouterr().out
