@@ -24,7 +24,7 @@ from ompl_mamp.improve.phases import PhasePlan, make_phases, resample
 from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
 from ompl_mamp.solution import AgentTrajectory, Solution, StepResult
 from statespaces import geometry
-from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rest_state, simulate
+from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rest_state, rk4_step, simulate
 
 
 @dataclass
@@ -136,8 +136,8 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
         X.append(xs)
         U.append(us[:K])
     T = np.maximum(plan.durations, 1e-2)
-    window = int(math.ceil(cfg.pair_window_s / max(float(np.min(plan.durations / np.asarray(plan.intervals))), 1e-3)))
-    rows = select_rows(X, plan, model, W, H, p, cfg.prefilter, cfg, window)
+    rows = select_rows(X, plan, model, W, H, p, cfg.prefilter, cfg, cfg.pair_window_s, times, cfg.pair_prefilter)
+    warm = (X, U, T)  # step 1 on the phase grid: feasible for every row
     normals = None
     t_build = t_solve = 0.0
     iters = 0
@@ -154,7 +154,7 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
         if time.perf_counter() >= deadline:
             raise _Fail("timeout", f"deadline reached while building the OCP ({t_build:.2f} s)")
         w0, lbx, ubx = _vectors(built, X, U, T, starts, goals, rows, model, p, cfg, normals)
-        lbg, ubg = _g_bounds(built, W, H)
+        lbg, ubg = _g_bounds(built, W, H, p, cfg)
         pv = _params(built, model)
         built.deadline.deadline = deadline
         t0 = time.perf_counter()
@@ -177,11 +177,17 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
         U = [w[lay.u(i, np.arange(plan.last_node(i)))] for i in range(M)]
         T = w[lay.t0:lay.t0 + M]
         normals = {k: w[idx] for k, idx in _normal_map(built, rows).items()}
-        more = select_rows(X, plan, model, W, H, p, cfg.prefilter / 2, cfg)
+        more = select_rows(X, plan, model, W, H, p, cfg.prefilter / 2, cfg, pair_threshold=cfg.pair_prefilter / 2)
         added = _merge(rows, more)
         if not added:
             break
         stats["added_rows"] = stats.get("added_rows", 0) + added
+        # a solution that went through something it had no row for is a bad warm start
+        # (deep in the new rows' infeasible side): restart from step 1, which satisfies all
+        if _count(select_rows(X, plan, model, W, H, p, -1e-4, cfg, pair_threshold=-1e-4)):
+            X, U, T = warm
+            normals = None
+            stats["restarts"] = stats.get("restarts", 0) + 1
     else:
         raise _Fail("infeasible", f"the OCP solution kept needing new collision rows after {cfg.max_rounds} rounds")
     if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
@@ -216,24 +222,31 @@ def _validate(scenario, step, p):
 
 # -- constraint rows --------------------------------------------------------------------
 def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: float, H: float,
-                p: VehicleParams, threshold: float, cfg: OcpConfig, window: int = 0) -> dict:
-    """Rows whose disc gap at the given node states is below ``threshold`` metres.
+                p: VehicleParams, threshold: float, cfg: OcpConfig, window_s: float = 0.0,
+                times: np.ndarray | None = None, pair_threshold: float | None = None) -> dict:
+    """Rows whose disc gap at the given node states is below ``threshold`` metres (agent
+    pairs: ``pair_threshold``, default the same) plus the constraint's margin.
 
-    Agent pairs look ``window`` nodes either way in time: the OCP re-times the plan, so two
-    agents that pass the same place at different times in step 1 may meet in the optimum.
+    Agent pairs look ``window_s`` seconds either way in time (node ``times``): the OCP
+    re-times the plan, so two agents that pass the same place at slightly different times
+    in step 1 may meet in the optimum. (A window in seconds, not nodes: tied arrivals give
+    zero-length phases, whose node spacing must not blow a node window up to everything.)
     Nodes where every state involved is fixed (the starts, parked agents) get no rows."""
     cover = geometry.disc_cover(p)
     r = cover.radius
     M = plan.n_phases
     C = [cover.centers(x, p) for x in X]  # (N, D, 2)
     nodes = np.arange(len(X[0]))
+    if times is None or window_s <= 0:
+        times, window_s = nodes.astype(float), 0.0
     last = [plan.last_node(i) for i in range(M)]
     moving = [(nodes > 0) & (nodes < last[i]) for i in range(M)]
     out: dict = {"pairs": set(), "circles": set(), "polys": {}, "border": set()}
+    pthr = threshold if pair_threshold is None else pair_threshold
     for i in range(M):
         for j in range(i + 1, M):
             var = moving[i] | moving[j]
-            for n, a, b in _near_pairs(C[i], C[j], r, threshold + cfg.pair_margin, window):
+            for n, a, b in _near_pairs(C[i], C[j], r, pthr + cfg.pair_margin, times, window_s):
                 if var[n]:
                     out["pairs"].add((int(n), i, j, int(a), int(b)))
     for i in range(M):
@@ -252,15 +265,15 @@ def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: f
     return out
 
 
-def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, window: int):
+def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float):
     """(n, a, b): disc a of i at node n and disc b of j come within thr at nodes n, n' with
-    |n - n'| <= window (either agent's node n gets the row)."""
+    |t_n - t_n'| <= window_s (either agent's node n gets the row)."""
     ci, cj = Ci.mean(axis=1), Cj.mean(axis=1)  # vehicle centres and covering radii
     rad_i = np.max(np.linalg.norm(Ci - ci[:, None], axis=-1) + r, axis=1)
     rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + r, axis=1)
     dist = np.linalg.norm(ci[:, None] - cj[None], axis=-1)  # (N, N): i at n, j at m
-    idx = np.arange(len(Ci))
-    coarse = (dist < rad_i[:, None] + rad_j[None] + thr) & (np.abs(idx[:, None] - idx[None]) <= window)
+    t = np.asarray(times, float)
+    coarse = (dist < rad_i[:, None] + rad_j[None] + thr) & (np.abs(t[:, None] - t[None]) <= window_s + 1e-9)
     n, m = np.nonzero(coarse)
     found = set()
     for s in range(0, len(n), 4096):  # bounded memory
@@ -283,6 +296,10 @@ def _merge(rows: dict, more: dict) -> int:
         rows["polys"].setdefault(nv, set()).update(new)
         added += len(new)
     return added
+
+
+def _count(rows: dict) -> int:
+    return sum(len(rows[k]) for k in ("pairs", "circles", "border")) + sum(len(s) for s in rows["polys"].values())
 
 
 def _row_counts(rows: dict) -> dict:
@@ -327,7 +344,7 @@ def _vectors(built, X, U, T, starts, goals, rows, model, p, cfg, normals):
         K = plan.last_node(i)
         ix = lay.x(i, np.arange(K + 1))
         w0[ix] = X[i][:K + 1]
-        lbx[ix] = np.where(np.isfinite(slo), slo, -BIG)
+        lbx[ix] = np.where(np.isfinite(slo), slo, -BIG)  # (the hull rows in _g_bounds use the same)
         ubx[ix] = np.where(np.isfinite(shi), shi, BIG)
         lbx[ix[0]] = ubx[ix[0]] = starts[i]
         lbx[ix[K]] = ubx[ix[K]] = goals[i]
@@ -354,7 +371,7 @@ def _vectors(built, X, U, T, starts, goals, rows, model, p, cfg, normals):
     return w0, lbx, ubx
 
 
-def _g_bounds(built, W: float, H: float):
+def _g_bounds(built, W: float, H: float, p: VehicleParams, cfg: OcpConfig):
     lbg = np.zeros(built.ng)
     ubg = np.full(built.ng, BIG)
     # dynamics rows are equalities: they come first in g (added first), 9 per interval
@@ -367,6 +384,13 @@ def _g_bounds(built, W: float, H: float):
         lim = np.tile([W, H], len(built.border_radius))
         lbg[s] = rr
         ubg[s] = lim - rr
+    s = built.hull_rows
+    if s.stop > s.start:
+        slo, shi = p.state_bounds()
+        cols = [IX["alpha"], IX["v1"]]
+        n = (s.stop - s.start) // 2
+        lbg[s] = np.tile(slo[cols] * cfg.bound_shrink, n)
+        ubg[s] = np.tile(shi[cols] * cfg.bound_shrink, n)
     return lbg, ubg
 
 
@@ -377,7 +401,13 @@ def _params(built, model: ObstacleModel) -> np.ndarray:
 
 # -- output --------------------------------------------------------------------------------
 def _output(plan: PhasePlan, X, U, T, starts, p: VehicleParams, cfg: OcpConfig) -> StepResult:
-    """Controls at the OCP nodes, re-simulated from the exact start (same RK4 as the OCP)."""
+    """Controls at the OCP nodes, re-simulated from the exact start (same RK4 as the OCP).
+
+    Reversing tractor-trailers are open-loop unstable: over a long reverse the solver's
+    1e-9 defects grow into metres. Wherever the re-simulation drifts more than
+    ``RESET_TOL`` from the OCP's node, it restarts from that node, so every stored
+    interval is still reproduced by its own control (to RESET_TOL, far below the
+    validator's tolerance) and the plan ends at the exact goal."""
     times = plan.node_times(np.maximum(T, 0.0))
     clo, chi = p.control_bounds()
     agents = {}
@@ -385,9 +415,27 @@ def _output(plan: PhasePlan, X, U, T, starts, p: VehicleParams, cfg: OcpConfig) 
         K = plan.last_node(i)
         t = times[:K + 1]
         dt = np.diff(t)
-        keep = dt > 1e-6  # zero-length (tied) phases carry no motion
+        keep = np.flatnonzero(dt > 1e-6)  # zero-length (tied) phases carry no motion
         u = np.clip(U[i][:K][keep], clo, chi)
         dts = dt[keep]
-        xs, cost = simulate(starts[i], u, dts, p, cfg.substeps)
+        nodes = X[i][keep + 1]  # the OCP's state at the end of each kept interval
+        if len(keep):
+            xs = np.empty((len(keep) + 1, NX))
+            xs[0] = starts[i]
+            costs = np.empty(len(keep))
+            for k in range(len(keep)):
+                x1, c = rk4_step(xs[k], u[k], dts[k], p, cfg.substeps)
+                x1 = np.asarray(x1, float).ravel()
+                if np.max(np.abs(x1 - nodes[k])) > RESET_TOL:
+                    x1 = nodes[k].copy()  # restart from the OCP node (see above)
+                xs[k + 1], costs[k] = x1, float(c)
+            cost = float(costs.sum())
+        else:
+            xs, cost = starts[i][None].copy(), 0.0
         agents[name] = AgentTrajectory(np.concatenate([[0.0], np.cumsum(dts)]), xs, u, cost)
     return StepResult("solved", 0.0, agents=agents)
+
+
+#: Largest drift (any state component) of the re-simulation from the OCP node before it restarts there.
+RESET_TOL = 1e-7
+

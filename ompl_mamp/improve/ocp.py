@@ -14,9 +14,13 @@ Constraints, each a small block (``blocks.py``):
 - agent pairs: |c_a - c_b|^2 >= (r_a + r_b + margin)^2 for covering discs a, b of two agents;
 - circles: |c_a - o|^2 >= (r_a + R + margin)^2;
 - convex polygons: separating unit vector n per (disc, piece, node), see ``shapes.py``;
-- border: every disc centre in [r + margin, W - r - margin] x [r + margin, H - r - margin].
+- border: every disc centre in [r + margin, W - r - margin] x [r + margin, H - r - margin];
+- hull: alpha and v1 are exact quadratics of time on an interval (alpha'' = u_omega,
+  v1'' = u_a), so with the node bounds, bounding the middle Bezier control point
+  x_k + x'_k h / 2 keeps them inside their bounds *between* the nodes too.
 Pair/obstacle/border rows are prefiltered: only (node, disc, other) whose warm start comes
-within ``prefilter`` metres; the solution is then checked at every node and missing rows
+within ``pair_prefilter`` / ``prefilter`` metres (agent pairs also across ``pair_window_s``
+of re-timing); the solution is then checked at every node and missing rows
 are added and the problem re-solved (``improve.py``).
 """
 
@@ -33,7 +37,7 @@ from ompl_mamp.improve.blocks import BlockNLP, BlockType
 from ompl_mamp.improve.phases import PhasePlan
 from ompl_mamp.improve.shapes import ObstacleModel
 from statespaces import geometry
-from statespaces.tractor_trailer import NU, NX, VehicleParams, rk4_step
+from statespaces.tractor_trailer import IX, NU, NX, VehicleParams, rk4_step
 
 BIG = 1e20
 
@@ -49,8 +53,9 @@ class OcpConfig:
     pair_margin: float = 0.15  # m added to r_a + r_b: covers the dip between nodes
     obstacle_margin: float = 0.1
     border_margin: float = 0.02
-    prefilter: float = 3.0  # m: disc gap below which a row is built
-    pair_window_s: float = 20.0  # s: agent pairs also compare states this far apart in time
+    prefilter: float = 3.0  # m: disc gap to obstacles / border below which a row is built
+    pair_prefilter: float = 1.0  # m: the same for two agents' discs (these rows dominate the NLP's size)
+    pair_window_s: float = 10.0  # s: agent pairs also compare states this far apart in time
     bound_shrink: float = 0.995  # node bounds of joint angles, steering, rates, speed, acceleration
     max_rounds: int = 4  # solve, add missing rows, re-solve
     tol: float = 1e-6
@@ -155,11 +160,16 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
     def border(z, q, d):
         return ca.vertcat(*_onehot_center(z, d[:D], p)), None
 
+    def hull(z, q, d):  # z: alpha, omega, v1, a1 at node k and T of its phase; d: 1 / N_m
+        half = 0.5 * z[4] * d[0]
+        return ca.vertcat(z[0] + z[1] * half, z[2] + z[3] * half), None
+
     out = {
         "dyn": BlockType.create("dyn", 2 * NX + NU + 1, 0, 1, dyn),
         "pair": BlockType.create("pair", 2 * NX, 0, 2 * D + 1, pair),
         "circle": BlockType.create("circle", NX, 3, D + 1, circle),
         "border": BlockType.create("border", NX, 0, D, border),
+        "hull": BlockType.create("hull", 5, 0, 1, hull),
     }
     _BLOCKS[key] = out
     return out
@@ -230,6 +240,7 @@ class BuiltOcp:
     poly_normal_idx: list  # per poly group: (R, 2) variable indices of n
     build_s: float
     deadline: "Deadline"
+    hull_rows: slice = field(default_factory=lambda: slice(0, 0))  # pairs (alpha, v1) per interval
     p_circles: slice = field(default_factory=lambda: slice(0, 0))
     p_polys: list = field(default_factory=list)  # per piece: slice into p
 
@@ -267,6 +278,18 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
         phase = np.searchsorted(plan.node_offsets, k, side="right") - 1
         z = np.concatenate([lay.x(i, k), lay.u(i, k), lay.x(i, k + 1), (lay.t0 + phase)[:, None]], axis=1)
         nlp.add(bt["dyn"], z, data=1.0 / np.asarray(plan.intervals)[phase][:, None])
+    # Bezier hull of alpha and v1 on every interval (bounds in the driver's lbg/ubg)
+    hull_parts = []
+    for i in range(plan.n_phases):
+        K = plan.last_node(i)
+        k = np.arange(K)
+        phase = np.searchsorted(plan.node_offsets, k, side="right") - 1
+        xi = lay.x(i, k)
+        hull_parts.append((np.concatenate([xi[:, [IX["alpha"], IX["omega"], IX["v1"], IX["a1"]]],
+                                           (lay.t0 + phase)[:, None]], axis=1),
+                           1.0 / np.asarray(plan.intervals)[phase][:, None]))
+    hull_rows = nlp.add(bt["hull"], np.concatenate([z for z, _ in hull_parts]),
+                        data=np.concatenate([d for _, d in hull_parts]))
     # agent pairs
     pr = rows(shape.pairs, 5)
     if len(pr):
@@ -304,7 +327,7 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     opts.update({f"ipopt.{k}": v for k, v in cfg.ipopt})
     solver, _ = nlp.build(opts, jit=cfg.jit)
     built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, cover.radius[br[:, 2]] + bd_m if len(br) else np.zeros(0),
-                     normal_idx, time.perf_counter() - t0, deadline, slice(0, 3 * shape.n_circles), p_polys)
+                     normal_idx, time.perf_counter() - t0, deadline, hull_rows, slice(0, 3 * shape.n_circles), p_polys)
     _CACHE[shape] = built
     while len(_CACHE) > CACHE_SIZE:
         _CACHE.popitem(last=False)

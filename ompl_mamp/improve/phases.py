@@ -91,8 +91,27 @@ def control_at(t: np.ndarray, u: np.ndarray, tau: float) -> np.ndarray:
 
 def resample(t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams
              ) -> tuple[np.ndarray, np.ndarray]:
-    """States at ``times`` and the control held at each interval's midpoint."""
+    """States at ``times`` and, per interval, the time average of the step-1 control over it.
+
+    The average (not the control at the midpoint) matters when the OCP grid is not aligned
+    with the step-1 samples: for the integrator chains (omega' = u_omega, a1' = u_a) it
+    makes the warm start's dynamics defects vanish, for alpha and v1 it leaves second-order
+    ones, instead of defects as large as a whole control jump times the interval."""
     xs = np.array([state_at(t, x, u, float(tau), p) for tau in times]).reshape(-1, NX)
-    mids = 0.5 * (times[:-1] + times[1:])
-    us = np.array([control_at(t, u, float(tau)) for tau in mids]).reshape(-1, NU)
-    return xs, us
+    a, b = times[:-1], times[1:]
+    avg = (_control_integral(t, u, b) - _control_integral(t, u, a)) / np.maximum(b - a, 1e-12)[:, None]
+    mids = 0.5 * (a + b)
+    held = np.array([control_at(t, u, float(tau)) for tau in mids]).reshape(-1, NU)
+    us = np.where((b - a > 1e-9)[:, None], avg, held)  # zero-length intervals: the held control
+    return xs, us.reshape(-1, NU)
+
+
+def _control_integral(t: np.ndarray, u: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Integral of the held step-1 control from 0 to each tau (no control after the end)."""
+    if len(u) == 0:
+        return np.zeros((len(tau), NU))
+    t = np.asarray(t, float)
+    c = np.concatenate([np.zeros((1, NU)), np.cumsum(u * np.diff(t)[:, None], axis=0)])
+    tc = np.clip(np.asarray(tau, float), t[0], t[-1])
+    k = np.clip(np.searchsorted(t, tc, side="right") - 1, 0, len(u) - 1)
+    return c[k] + u[k] * (tc - t[k])[:, None]
