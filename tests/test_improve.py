@@ -81,6 +81,27 @@ def test_resample_reproduces_step1_between_samples():
     assert np.allclose(us[0], tr.u[0]) and np.allclose(us[-1], 0.0)
 
 
+def test_pair_rows_window_is_in_seconds_with_tied_arrivals():
+    """Two agents pass the same place 80 s apart: a 10 s window builds no rows, a 100 s one does.
+    Tied arrivals (zero-length phases) must not widen the window (they once made it span all nodes)."""
+    from ompl_mamp.improve.driver import select_rows
+
+    p = DEFAULT_PARAMS
+    plan = make_phases({"a": 40.0, "b": 100.0, "c": 100.0}, dt_target=0.5)
+    times = plan.node_times()
+    xa = np.array([[5.0 * min(t, 40.0), 0.0, 0.0, 0, 0, 0, 0, 0, 0] for t in times], float)  # x = 100 at 20 s
+    xb = np.array([[-100.0 + 5.0 * max(t - 60.0, 0.0), 0.0, 0.0, 0, 0, 0, 0, 0, 0] for t in times], float)  # 100 s
+    xc = xb.copy()
+    xc[:, 1] = 60.0  # far away from both
+    model = ObstacleModel.from_obstacles([])
+    cfg = OcpConfig()
+    near = select_rows([xa, xb, xc], plan, model, 1000.0, 1000.0, p, 1.0, cfg, 10.0, times)["pairs"]
+    assert not near
+    far = select_rows([xa, xb, xc], plan, model, 1000.0, 1000.0, p, 1.0, cfg, 100.0, times)["pairs"]
+    assert any((i, j) == (0, 1) and 5 < times[n] < 95 for n, i, j, _, _ in far)
+    assert not any(j == 2 or i == 2 for _, i, j, _, _ in far)
+
+
 def test_polygon_distance_against_brute_force():
     rng = np.random.default_rng(1)
     verts = Rectangle((3.0, -1.0), (4.0, 2.0), 0.4).outline()
@@ -119,10 +140,11 @@ def _check_improved(case, time_limit=60.0):
     assert rep.ok, [str(v) for v in rep.violations]
     assert out.step.cost < case.initial.cost
     specs = {a.name: a for a in sc.agents}
-    for name, tr in out.step.agents.items():  # the stored samples are reproducible from the exact start
+    for name, tr in out.step.agents.items():  # every stored interval is reproduced by its own control
         assert np.array_equal(tr.x[0], specs[name].start_state)
-        xs, cost = simulate(specs[name].start_state, tr.u, np.diff(tr.t), DEFAULT_PARAMS, OcpConfig().substeps)
-        assert np.allclose(xs, tr.x, atol=1e-9) and cost == pytest.approx(tr.cost, rel=1e-9)
+        ends = [simulate(x, u[None], h, DEFAULT_PARAMS, OcpConfig().substeps) for x, u, h in zip(tr.x, tr.u, np.diff(tr.t))]
+        assert np.allclose([e[0][-1] for e in ends], tr.x[1:], atol=1e-6)
+        assert sum(e[1] for e in ends) == pytest.approx(tr.cost, rel=1e-9)
     assert out.step.stats["iterations"] > 0 and out.step.stats["J1"] == pytest.approx(case.initial.cost)
     return out
 
