@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -295,9 +294,9 @@ def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = 
 
 
 def cache_dir() -> Path:
-    base = os.environ.get("OMPL_MAMP_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "ompl-mamp")
-    return Path(base)
+    from statespaces.cache import cache_dir as user_cache
+
+    return user_cache()
 
 
 def shipped_path(rho: int = SHIPPED_RHO) -> Path:

@@ -5,7 +5,7 @@ OMPL calls these once per state from C++, so numpy's per-operation overhead domi
 (~300 us for one numpy RK4 step of a 9-vector here, ~90 us for a CasADi Function call).
 This module generates C from the *same* CasADi expressions (``tractor_trailer``,
 ``geometry``), compiles it once with the system C compiler into a cache directory
-(``$OMPL_MAMP_CACHE`` or ``~/.cache/ompl-mamp``), and calls it through ctypes (a few us).
+(``statespaces.cache.cache_dir()``), and calls it through ctypes (a few us).
 Without a compiler it falls back to the CasADi Function: results never depend on the
 toolchain beyond rounding.
 """
@@ -30,8 +30,9 @@ StepFn = Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]
 
 
 def _cache_dir() -> Path:
-    base = os.environ.get("OMPL_MAMP_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "ompl-mamp")
-    return Path(base) / "compiled"
+    from statespaces.cache import cache_dir
+
+    return cache_dir("compiled")
 
 
 class CompiledFunction:

@@ -24,9 +24,9 @@ FLAGS = ("-O2", "-shared", "-fPIC")
 
 
 def cache_dir() -> Path:
-    base = os.environ.get("OMPL_MAMP_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ompl-mamp")
-    return Path(base) / "casadi-jit"
+    from statespaces.cache import cache_dir as user_cache
+
+    return user_cache("casadi-jit")
 
 
 def compiler() -> str | None:
