@@ -333,5 +333,28 @@ def load_hlut(pset: PrimitiveSet | None = None, rho: int = DEFAULT_RHO, build: b
     return h
 
 
+def load_best_hlut(pset: PrimitiveSet | None = None) -> HLUT:
+    """The largest HLUT already at hand for ``pset`` (shipped or cached); built (rho =
+    DEFAULT_RHO) only when there is none. Why: a first plan on a fresh install should not wait
+    minutes for a table; ``ompl-mamp hlut build --rho 200`` makes the paper's table once."""
+    import re
+
+    from primitives.store import load_default
+
+    pset = pset or load_default()
+    key = pset.key()
+    found = []
+    for path in [*DATA_DIR.glob("hlut_rho*.npz"), *cache_dir().glob(f"hlut-{key}-rho*.npz")]:
+        m = re.search(r"rho(\d+)\.npz$", path.name)
+        if m:
+            found.append((int(m.group(1)), str(path)))
+    for rho, path in sorted(found, reverse=True):
+        try:
+            return HLUT.load(Path(path), key)
+        except UserError:
+            continue  # a table of another primitive set
+    return load_hlut(pset, DEFAULT_RHO)
+
+
 def digest(arr: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()[:16]

@@ -1,6 +1,7 @@
 """HLUT: equal to an unrestricted Dijkstra over the same primitives, admissible and consistent."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,3 +110,28 @@ def test_save_load_round_trip(hlut, tmp_path, pset):
 
     with pytest.raises(UserError, match="another primitive set"):
         HLUT.load(path, "0000")
+
+
+def test_planners_take_the_largest_table_at_hand_without_building(tmp_path, monkeypatch, pset):
+    """Fresh cache: the shipped table (no minutes-long build); a larger cached table of the same
+    primitive set wins; a cached table of another set is skipped."""
+    import shutil
+
+    import primitives.hlut as H
+
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))
+    monkeypatch.setattr(H, "build_hlut", lambda *a, **k: pytest.fail("must not build"))
+    loaded = []
+    real_load = H.HLUT.load.__func__
+
+    def spy(cls, path, key=None):
+        loaded.append(Path(path).name)
+        return real_load(cls, path, key)
+
+    monkeypatch.setattr(H.HLUT, "load", classmethod(spy))
+    shipped = H.shipped_path()
+    assert H.load_best_hlut(pset).rho == H.SHIPPED_RHO and loaded[-1] == shipped.name
+    shutil.copy(shipped, tmp_path / f"hlut-{pset.key()}-rho300.npz")
+    shutil.copy(shipped, tmp_path / "hlut-0000000000000000-rho400.npz")  # not this set: never even opened
+    H.load_best_hlut(pset)
+    assert loaded[-1] == f"hlut-{pset.key()}-rho300.npz" and "hlut-0000000000000000-rho400.npz" not in loaded

@@ -38,12 +38,13 @@ def fallback_only(pset, p: VehicleParams) -> HeuristicArrays:
 
 
 def from_hlut(pset, hlut, p: VehicleParams) -> HeuristicArrays:
-    """``hlut``: an HLUT, True (load/build the default one for ``pset``), or None/False (fallback only)."""
+    """``hlut``: an HLUT, True (the largest one at hand for ``pset``: primitives.hlut.load_best_hlut),
+    or None/False (fallback only)."""
     if hlut is None or hlut is False:
         return fallback_only(pset, p)
     if hlut is True:
-        from primitives.hlut import load_hlut
+        from primitives.hlut import load_best_hlut
 
-        hlut = load_hlut(pset)
+        hlut = load_best_hlut(pset)
     a = hlut.arrays()
     return HeuristicArrays(a.table, a.half, a.class_index, a.inv_mat, a.heading_map, a.zero_v, a.fallback_scale)
