@@ -171,7 +171,8 @@ def test_dask_cluster_gives_the_local_rows(local_db, work):
     from ompl_mamp.bench.sweep import run_sweep
 
     db = work / "dask.db"
-    planners = "pbs-lattice+improve,single-lattice"
+    # step-1 planners only: step 2 stops at its deadline, so its outcome depends on the machine's load
+    planners = "cbs-lattice,single-lattice"
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         run_sweep(db, [work / "free", work / "obst"], parse_planners(planners), float(TIME_LIMIT),
                   float(IMPROVE_TIME_LIMIT), dask=cluster.scheduler_address, progress=False)
