@@ -52,13 +52,17 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def run(args: argparse.Namespace) -> None:
+def _instances(args: argparse.Namespace):
+    """(map kind, agents, index, scenario, generation seconds): the given scenario files, or
+    instances generated as in the paper."""
     from ompl_mamp.bench.generate import GeneratorConfig, generate_instance, lattice_check
-    from ompl_mamp.multi import solve_multi
-    from ompl_mamp.single import make_planner
-    from ompl_mamp.validate import validate
+    from ompl_mamp.scenario import Scenario
 
-    out = open(args.out, "a") if args.out else None
+    if args.scenarios:
+        for i, path in enumerate(args.scenarios):
+            sc = Scenario.load(path)
+            yield ("obstacles" if sc.map.obstacles else "free"), len(sc.agents), i, sc, 0.0
+        return
     check = lattice_check(args.check_time_limit)
     for maps in args.maps:
         for n in args.agents:
@@ -67,36 +71,46 @@ def run(args: argparse.Namespace) -> None:
             for i in range(args.count):
                 t0 = time.monotonic()
                 inst = generate_instance(cfg, i, check)
-                gen_s = time.monotonic() - t0
-                sc = inst.scenario
-                planners = {}
-                for name in args.planners:
-                    multi, _, single = name.partition("-")
-                    if single not in planners:
-                        planners[single] = make_planner(single, sc)
-                    for conf in args.configs:
-                        if multi == "pbs" and conf != args.configs[0]:
-                            continue  # PBS has no switchable improvements: every configuration is the same
-                        opt = cbs_variants()[conf] if multi == "cbs" else "paper"
-                        step = solve_multi(sc, multi, single, args.time_limit, opt, planner=planners[single])
-                        valid = None
-                        if step.status == "solved":
-                            rep = validate(sc, step)
-                            valid = rep.ok
-                        s = step.stats
-                        row = {"maps": maps, "agents": n, "index": i, "name": sc.name, "planner": name,
-                               "config": conf, "status": step.status, "time_s": round(step.time_s, 4),
-                               "search_s": round(s.get("time_s", step.time_s), 4), "cost": step.cost,
-                               "valid": valid, "nodes": s.get("nodes_expanded"),
-                               "low_level_calls": s.get("low_level_calls"), "root_conflicts": s.get("root_conflicts"),
-                               "rss_mb": round(_rss_mb(), 1), "gen_s": round(gen_s, 2), "message": step.message}
-                        line = json.dumps(row)
-                        print(line, flush=True)
-                        if out:
-                            out.write(line + "\n")
-                            out.flush()
+                yield maps, n, i, inst.scenario, time.monotonic() - t0
+
+
+def run(args: argparse.Namespace) -> None:
+    from ompl_mamp.multi import solve_multi
+    from ompl_mamp.single import make_planner
+    from ompl_mamp.validate import validate
+
+    out = open(args.out, "a") if args.out else None
+    for maps, n, i, sc, gen_s in _instances(args):
+        planners = {}
+        for name in args.planners:
+            multi, _, single = name.partition("-")
+            if single not in planners:
+                planners[single] = make_planner(single, sc)
+            for conf in args.configs:
+                if multi == "pbs" and conf != args.configs[0]:
+                    continue  # PBS has no switchable improvements: every configuration is the same
+                opt = cbs_variants()[conf] if multi == "cbs" else "paper"
+                step = solve_multi(sc, multi, single, args.time_limit, opt, planner=planners[single])
+                valid = None
+                if step.status == "solved":
+                    rep = validate(sc, step)
+                    valid = rep.ok
+                s = step.stats
+                row = {"maps": maps, "agents": n, "index": i, "name": sc.name, "planner": name,
+                       "config": conf, "status": step.status, "time_s": round(step.time_s, 4),
+                       "search_s": round(s.get("time_s", step.time_s), 4), "cost": step.cost,
+                       "valid": valid, "nodes": s.get("nodes_expanded"),
+                       "low_level_calls": s.get("low_level_calls"), "root_conflicts": s.get("root_conflicts"),
+                       "rss_mb": round(_rss_mb(), 1), "gen_s": round(gen_s, 2), "message": step.message}
+                line = json.dumps(row)
+                print(line, flush=True)
+                if out:
+                    out.write(line + "\n")
+                    out.flush()
     if out:
         out.close()
+
+
 
 
 def table(rows: list[dict]) -> str:
@@ -146,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--configs", nargs="+", default=["paper", "improved"], choices=CONFIGS,
                     help="CBS configurations (cbs_variants: paper, improved, and ablations of improved)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", nargs="+", default=None, metavar="FILE",
+                    help="run these scenario files instead of generated instances")
     ap.add_argument("--out", default=None, help="append one JSON line per run here")
     ap.add_argument("--table", default=None, metavar="JSONL", help="only print the table of a finished run")
     args = ap.parse_args(argv)
