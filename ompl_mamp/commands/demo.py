@@ -27,16 +27,6 @@ def _out_dir(out_dir: str | Path) -> Path:
     return out_dir
 
 
-def draw(out_dir: str | Path, scenario=None, solution=None) -> Path:
-    """Write out_dir/plan.png of the scenario (default: the shipped example) and solution."""
-    from ompl_mamp import viz
-    from ompl_mamp.scenario import Scenario
-
-    out_dir = _out_dir(out_dir)
-    scenario = scenario if scenario is not None else Scenario.load(example_path())
-    return viz.plot(scenario, solution, out_dir / "plan.png")
-
-
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="plan a shipped example (CBS + OCP improvement) and draw it",
                               description="Plans the shipped crossing4 example (four agents) with CBS over the "
