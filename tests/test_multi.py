@@ -49,6 +49,12 @@ def crossing(pset):
     return scenario(pset, "crossing", (70, 70), [("a", (48, 35, 0), (10, 35, 0)), ("b", (30, 48, 4), (30, 10, 4))])
 
 
+def head_on(pset):
+    # opposite directions on two lanes 6 m apart, each ending in the other's lane: the lane
+    # changes cross head-on, so one truck must give way
+    return scenario(pset, "head-on", (90, 46), [("a", (5, 20, 0), (60, 26, 0)), ("b", (85, 26, 8), (30, 20, 8))])
+
+
 def goal_block(pset):
     # b parks across a's lane (its goal footprint covers y 37..58.8 at x = 30): a must pass first
     return scenario(pset, "goal-block", (70, 70), [("a", (48, 35, 0), (10, 35, 0)), ("b", (30, 48, 4), (30, 40, 4))])
@@ -70,7 +76,7 @@ def four(pset):
                                              ("c", (45, 48, 4), (45, 6, 4)), ("d", (66, 48, 4), (66, 6, 4))])
 
 
-CASES = {"crossing": crossing, "goal-block": goal_block, "narrow": narrow, "three": three, "four": four}
+CASES = {"crossing": crossing, "head-on": head_on, "goal-block": goal_block, "narrow": narrow, "three": three, "four": four}
 
 
 def _planner_cache():
@@ -110,7 +116,7 @@ def test_pbs_solves_and_every_plan_is_valid(case, single, pset):
 
 
 @pytest.mark.parametrize("single", SINGLES)
-@pytest.mark.parametrize("case", ["crossing", "goal-block"])
+@pytest.mark.parametrize("case", ["crossing", "head-on", "goal-block"])
 def test_cbs_solves_two_agent_conflicts_and_plans_are_valid(case, single, pset):
     sc = CASES[case](pset)
     step = solve_multi(sc, "cbs", single, LIMIT, "improved", pset=pset, planner=_get(sc, single, pset))
