@@ -347,10 +347,10 @@ def load_best_hlut(pset: PrimitiveSet | None = None) -> HLUT:
     for path in [*DATA_DIR.glob("hlut_rho*.npz"), *cache_dir().glob(f"hlut-{key}-rho*.npz")]:
         m = re.search(r"rho(\d+)\.npz$", path.name)
         if m:
-            found.append((int(m.group(1)), str(path)))
-    for rho, path in sorted(found, reverse=True):
+            found.append((int(m.group(1)), path))
+    for _, path in sorted(found, key=lambda f: (-f[0], str(f[1]))):
         try:
-            return HLUT.load(Path(path), key)
+            return HLUT.load(path, key)
         except UserError:
             continue  # a table of another primitive set
     return load_hlut(pset, DEFAULT_RHO)

@@ -44,8 +44,7 @@ def cbs_variants() -> dict:
             "prioritize": replace(imp, prioritize=True)}
 
 
-CONFIGS = ("paper", "sound", "improved", "no-avoid", "w1.2", "no-window", "no-bypass",
-           "no-equivalent", "prioritize")
+CONFIGS = tuple(cbs_variants())
 
 
 def _rss_mb() -> float:
@@ -79,6 +78,7 @@ def run(args: argparse.Namespace) -> None:
     from ompl_mamp.single import make_planner
     from ompl_mamp.validate import validate
 
+    variants = cbs_variants()
     out = open(args.out, "a") if args.out else None
     for maps, n, i, sc, gen_s in _instances(args):
         planners = {}
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> None:
             for conf in args.configs:
                 if multi == "pbs" and conf != args.configs[0]:
                     continue  # PBS has no switchable improvements: every configuration is the same
-                opt = cbs_variants()[conf] if multi == "cbs" else "paper"
+                opt = variants[conf] if multi == "cbs" else "paper"
                 step = solve_multi(sc, multi, single, args.time_limit, opt, planner=planners[single])
                 valid = None
                 if step.status == "solved":
@@ -109,8 +109,6 @@ def run(args: argparse.Namespace) -> None:
                     out.flush()
     if out:
         out.close()
-
-
 
 
 def table(rows: list[dict]) -> str:

@@ -74,12 +74,12 @@ def _run(st, budget, n_key, n_state, n_step, n_g, n_h, n_par, n_prim, hk, hv, hf
             v = K.hash_get(hk, hv, key2)
             if v != K.EMPTY and n_g[v] <= g2 + 1e-12:
                 continue
-            cnt[0] += 1
+            cnt[K.C_SUCC] += 1
             if not K.static_free_cached(p, ix, iy, ny, P, cache, scale, lat_clear, reach, step_bgx, step_bgy,
                                         step_br_s, step_foot_off, foot_gx, foot_gy, foot_r, n_steps_s, margin,
                                         clear, cnt):
                 continue
-            cnt[6] += 1
+            cnt[K.C_DYN] += 1
             if not K.dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_bc, step_br,
                                   ob_c, ob_r, ob_off, ob_bc, ob_br, ob_end, gap):
                 continue
@@ -198,8 +198,9 @@ class LatticeAStar:
             code = _run(search.st, chunk, search.n_key, search.n_state, search.n_step, search.n_g, search.n_h,
                         search.n_par, search.n_prim, search.hk, search.hv, search.hf, search.hg, search.hid,
                         tb.nx, tb.ny, tb.n_h, tb.n_v, res, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
-                        tb.end_v, tb.n_steps, tb.cost, tb.static_cache, *tb.static_args(), self.counters, tb.k, tb.disc_centers,
-                        tb.disc_radius, tb.step_bc, tb.step_br, obs.centers, obs.radius, obs.agent_off, obs.step_bc, obs.step_br, obs.end, gap,
+                        tb.end_v, tb.n_steps, tb.cost, tb.static_cache, *tb.static_args(), self.counters,
+                        tb.k, tb.disc_centers, tb.disc_radius, tb.step_bc, tb.step_br, obs.centers, obs.radius,
+                        obs.agent_off, obs.step_bc, obs.step_br, obs.end, gap,
                         cons.sc_key, cons.sc_lo, cons.sc_hi, cons.pc_key, cons.pc_lo, cons.pc_hi, t_cap,
                         tb.state_key(goal), ok, goal[0], goal[1], goal[2], *self.heur.args(), max_succ)
             dt = time.monotonic() - c0

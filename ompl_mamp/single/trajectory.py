@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+import time
 from typing import Sequence
 
 import numpy as np
-
-import time
 
 from ompl_mamp.single.base import LatticeState, Move, PlanResult
 from ompl_mamp.solution import AgentTrajectory
