@@ -1,5 +1,6 @@
 """Single-agent planners behind one interface (base.SingleAgentPlanner): the time-augmented
-lattice A* and extended SIPP-IP. Build one with ``make_planner``."""
+lattice A*, extended SIPP-IP, and lattice SIPP (safe intervals with exact disc checks). Build one
+with ``make_planner``."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from typing import Any
 
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
-PLANNER_KINDS = ("lattice", "sipp-ip")
+PLANNER_KINDS = ("lattice", "sipp-ip", "lattice-sipp")
 
 
 def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
@@ -32,6 +33,10 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
         from ompl_mamp.single.lattice_astar import LatticeAStar
 
         return LatticeAStar(tables, heur)
+    if kind == "lattice-sipp":
+        from ompl_mamp.single.lattice_sipp import LatticeSIPP
+
+        return LatticeSIPP(tables, heur)
     from ompl_mamp.single.sipp_ip import SippIP
 
     return SippIP(tables, heur, map_spec)

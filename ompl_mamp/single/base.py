@@ -9,7 +9,7 @@ A lattice state is (ix, iy, ih, iv): grid cell, heading index, velocity-level in
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence, Union
+from typing import Any, Protocol, Sequence, Union
 
 from ompl_mamp.solution import AgentTrajectory
 
@@ -64,12 +64,17 @@ class Move:
 @dataclass(frozen=True)
 class DynamicObstacle:
     """Another agent's plan, to be avoided: occupies its vehicle's footprint along ``moves`` and
-    stays parked at its last state forever after (it remains an obstacle)."""
+    stays parked at its last state forever after (it remains an obstacle).
+
+    ``centres`` (optional): the plan's covering-disc centres at every fine sample, (F, D, 2),
+    parked after the last one. When given, planners use them as they are (no recomputation from
+    the moves; and a plan that is not a sequence of lattice moves can be an obstacle too)."""
 
     name: str
     moves: tuple[Move, ...]
     final_state: LatticeState
     end_step: int
+    centres: Any = field(default=None, compare=False, repr=False)
 
 
 @dataclass
@@ -83,6 +88,12 @@ class PlanRequest:
     #: node-expansion budget (None: unlimited); reaching it ends the search with status 'timeout'.
     #: Unlike a deadline it is deterministic, so callers can bound a call without timing noise.
     max_expansions: int | None = None
+    #: heuristic inflation w >= 1 (weighted A*): the plan costs at most w times the optimum
+    #: (planners that support it: lattice-sipp); 1 is optimal.
+    suboptimality: float = 1.0
+    #: plan without any primitive in which the truck reverses (a driver's preference: wait
+    #: rather than back up); planners that support it: lattice-sipp.
+    forward_only: bool = False
 
 
 @dataclass

@@ -26,6 +26,14 @@ class HeuristicArrays:
         return (self.table, self.half, self.class_index, self.inv_mat, self.heading_map, self.zero_v,
                 float(self.fallback_scale))
 
+    def bundle(self):
+        """The arrays as the kernels' typed bundle (``primitives.hlut.HLUTArrays``)."""
+        from primitives.hlut import HLUTArrays
+
+        return HLUTArrays(table=self.table, half=int(self.half), class_index=self.class_index, inv_mat=self.inv_mat,
+                          heading_map=self.heading_map, zero_v=int(self.zero_v),
+                          fallback_scale=float(self.fallback_scale))
+
 
 def fallback_only(pset, p: VehicleParams) -> HeuristicArrays:
     from primitives.hlut import axle_speed_ratio

@@ -20,7 +20,9 @@ import numpy as np
 from ompl_mamp.collision.clearance import ClearanceGrid
 from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
 from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
-from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
+                                          StaticArrays)
+from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 #: Extra inflation (m) on top of half the largest fine displacement: body corners lie on their
 #: discs' rims and swing slightly more than the disc centres when the body yaws.
@@ -56,6 +58,22 @@ class MapTables:
     step_br: np.ndarray  # (P, max_steps)
     wait_id: np.ndarray  # (n_h,) id of the wait primitive from (h, v=0), -1 if none
     static_cache: np.ndarray  # (nx * ny * P,) int8: 0 unknown, 1 free, 2 blocked
+    reverses: np.ndarray  # (P,) bool: the truck drives backwards somewhere in the primitive
+
+    def dims(self) -> LatticeDims:
+        return LatticeDims(self.nx, self.ny, self.n_h, self.n_v, self.zero_v, float(self.pset.lattice.resolution))
+
+    def prims(self) -> PrimitiveArrays:
+        f = self.foot
+        return PrimitiveArrays(self.start_offsets, self.dx, self.dy, self.end_h, self.end_v, self.n_steps, self.cost,
+                               self.wait_id, self.reverses, self.k, self.disc_centers, self.disc_radius,
+                               self.step_bc, self.step_br, f.whole_c, f.whole_r, f.body_c, f.body_r, f.body_off)
+
+    def static(self) -> StaticArrays:
+        f = self.foot
+        return StaticArrays(self.static_cache, self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br,
+                            f.step_foot_off, f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, float(self.margin),
+                            self.clearance.grid)
 
     def static_args(self):
         """The static-check arguments of ``_kernels.static_free`` after (p, ix, iy), in order."""
@@ -103,6 +121,11 @@ class PrimitiveFootprints:
     foot_gx: np.ndarray
     foot_gy: np.ndarray
     foot_r: np.ndarray  # float32 radius + margin
+    whole_c: np.ndarray  # (P, 2) bounding circle of the discs over the whole primitive (prefilter)
+    whole_r: np.ndarray  # (P,)
+    body_c: np.ndarray  # (P, max_fine, B, 2) bounding circle of each body's discs at every fine sample
+    body_r: np.ndarray  # (P, max_fine, B)
+    body_off: np.ndarray  # (B + 1,) discs of body b: body_off[b]:body_off[b+1]
 
 
 _FOOTPRINTS: dict = {}
@@ -127,6 +150,8 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
     D = len(r)
     max_steps = int(pk.n_steps.max())
     reach = np.zeros(P)
+    whole_c = np.zeros((P, 2))
+    whole_r = np.zeros(P)
     step_bc = np.zeros((P, max_steps, 2))
     step_br = np.zeros((P, max_steps))
     off = np.zeros((P, max_steps + 1), np.int64)
@@ -136,6 +161,7 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
         n = int(pk.n_steps[p])
         c = pk.disc_centers[p, 1: n * k + 1]  # (n k, D, 2); sample 0 = the start state, checked before
         reach[p] = float((np.linalg.norm(pk.disc_centers[p, : n * k + 1], axis=-1) + r).max()) + margin
+        whole_c[p], whole_r[p] = _circles(pk.disc_centers[p, : n * k + 1].reshape(-1, 2), np.tile(r, n * k + 1))
         s = c.reshape(n, k * D, 2)
         lo, hi = s.min(axis=1), s.max(axis=1)
         cc = (lo + hi) / 2
@@ -159,8 +185,25 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
         total += len(keep)
     bgx = np.floor(step_bc[..., 0] / h + 1e-9).astype(np.int64)
     bgy = np.floor(step_bc[..., 1] / h + 1e-9).astype(np.int64)
+    body_off = disc_body_offsets(pset.cover.body)
+    body_c, body_r = body_circles(pk.disc_centers, r, body_off)
     return PrimitiveFootprints(float(h), float(margin), reach, step_bc, step_br, bgx, bgy, off,
-                               np.concatenate(gxs), np.concatenate(gys), np.concatenate(rs).astype(np.float32))
+                               np.concatenate(gxs), np.concatenate(gys), np.concatenate(rs).astype(np.float32),
+                               whole_c, whole_r, body_c, body_r, body_off)
+
+
+def disc_body_offsets(body: np.ndarray) -> np.ndarray:
+    """(B + 1,) offsets of each body's discs; the disc cover lists them body by body."""
+    body = np.asarray(body)
+    if np.any(np.diff(body) < 0):
+        raise ValueError("the disc cover must list its discs body by body")
+    return np.searchsorted(body, np.arange(int(body.max()) + 2)).astype(np.int64)
+
+
+def body_circles(centres: np.ndarray, radius: np.ndarray, body_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding circles of each body's discs: centres (..., D, 2) -> (..., B, 2), (..., B)."""
+    parts = [_circles(centres[..., a:b, :], radius[a:b]) for a, b in zip(body_off[:-1], body_off[1:])]
+    return np.stack([c for c, _ in parts], axis=-2), np.stack([r for _, r in parts], axis=-1)
 
 
 def lattice_point_clearance(map_spec, nx: int, ny: int, res: float) -> np.ndarray:
@@ -197,16 +240,22 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
             wait_id[pk.start_heading[p]] = p
     size = nx * ny * P
     cache = np.zeros(size if size <= cache_limit_bytes else 1, dtype=np.int8)
+    v1 = IX["v1"]
+    reverses = np.array([bool((np.asarray(pr.fine_x)[:, v1] < -1e-9).any()) for pr in pset.primitives])
     return MapTables(
         pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),
         scale=scale, margin=margin, start_offsets=pk.start_offsets, dx=pk.dx, dy=pk.dy, end_h=pk.end_heading,
         end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot=fp,
         lat_clear=lattice_point_clearance(map_spec, nx, ny, res),
         disc_centers=pk.disc_centers, disc_radius=np.asarray(pk.disc_radius, float), step_bc=fp.step_bc,
-        step_br=fp.step_br, wait_id=wait_id, static_cache=cache)
+        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses)
 
 
 # -- per request -----------------------------------------------------------------
+#: Steps per coarse time block of the dynamic obstacles (one bounding circle per agent and block).
+OBSTACLE_BLOCK = 8
+
+
 @dataclass
 class Obstacles:
     """Other agents' discs at every fine sample up to their last end step (then parked)."""
@@ -217,13 +266,25 @@ class Obstacles:
     step_bc: np.ndarray  # (end+1, A, 2) bounding circle over fine samples [s k, (s+1) k] (clipped)
     step_br: np.ndarray  # (end+1, A)
     end: int  # last end step; from fine index end*k on everything is parked
+    blk_c: np.ndarray = None  # (end // OBSTACLE_BLOCK + 1, A, 2) bounding circle of a block of steps
+    blk_r: np.ndarray = None
+    body_c: np.ndarray = None  # (F, A, B, 2) bounding circle of each body's discs at every fine sample
+    body_r: np.ndarray = None  # (F, A, B)
+    agent_end: np.ndarray = None  # (A,) each agent's own end step (parked from then on)
 
     @property
     def count(self) -> int:
         return len(self.agent_off) - 1
 
+    def arrays(self, gap: float) -> DynamicArrays:
+        return DynamicArrays(self.centers, self.radius, self.agent_off, self.step_bc, self.step_br, self.blk_c,
+                             self.blk_r, OBSTACLE_BLOCK, int(self.end), float(gap), self.body_c, self.body_r,
+                             self.agent_end)
+
 
 def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> Obstacles:
+    """Every other agent's discs on one fine time grid, with per-step and per-block bounding circles.
+    An obstacle's ``centres`` (fine disc centres, parked after the last) are used as given when set."""
     pset, k = tables.pset, tables.k
     D = len(tables.disc_radius)
     A = len(obstacles)
@@ -231,23 +292,46 @@ def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> 
     F = end * k + 1
     centers = np.zeros((F, A * D, 2))
     for a, o in enumerate(obstacles):
-        if o.moves:
+        own = getattr(o, "centres", None)
+        if own is not None:
+            own = np.asarray(own, dtype=float)
+            n = min(len(own), F)
+            centers[:n, a * D:(a + 1) * D] = own[:n]
+            centers[n:, a * D:(a + 1) * D] = own[-1]
+        elif o.moves:
             centers[:, a * D:(a + 1) * D] = plan_disc_centers(list(o.moves), pset, int(o.end_step), end,
                                                               tuple(o.final_state), tables.params)
         else:
             centers[:, a * D:(a + 1) * D] = parked_centers(tuple(o.final_state), pset.lattice, tables.params)
     radius = np.tile(tables.disc_radius, A)
-    bc = np.zeros((end + 1, A, 2))
-    br = np.zeros((end + 1, A))
-    for s in range(end + 1):
-        lo_f, hi_f = s * k, min((s + 1) * k, F - 1)
-        for a in range(A):
-            pts = centers[lo_f: hi_f + 1, a * D:(a + 1) * D].reshape(-1, 2)
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            c = (lo + hi) / 2
-            bc[s, a] = c
-            br[s, a] = float((np.linalg.norm(pts - c, axis=1) + np.tile(tables.disc_radius, len(pts) // D)).max())
-    return Obstacles(centers, radius, np.arange(A + 1, dtype=np.int64) * D, bc, br, end)
+    nb = end // OBSTACLE_BLOCK + 1
+    B = len(tables.foot.body_off) - 1
+    if A == 0:
+        return Obstacles(centers, radius, np.zeros(1, np.int64), np.zeros((end + 1, 0, 2)), np.zeros((end + 1, 0)),
+                         end, np.zeros((nb, 0, 2)), np.zeros((nb, 0)), np.zeros((F, 0, B, 2)), np.zeros((F, 0, B)),
+                         np.zeros(0, np.int64))
+    # step s covers fine samples s k .. (s+1) k (clipped to the last one)
+    idx = np.minimum(np.arange(end + 1)[:, None] * k + np.arange(k + 1)[None, :], F - 1)
+    pts = centers[idx].reshape(end + 1, k + 1, A, D, 2).transpose(0, 2, 1, 3, 4).reshape(end + 1, A, -1, 2)
+    rad = np.tile(tables.disc_radius, k + 1)
+    bc, br = _circles(pts, rad)
+    pad = nb * OBSTACLE_BLOCK - (end + 1)
+    sc = np.concatenate([bc, np.repeat(bc[-1:], pad, axis=0)]).reshape(nb, OBSTACLE_BLOCK, A, 2)
+    sr = np.concatenate([br, np.repeat(br[-1:], pad, axis=0)]).reshape(nb, OBSTACLE_BLOCK, A)
+    lo, hi = (sc - sr[..., None]).min(axis=1), (sc + sr[..., None]).max(axis=1)
+    blk_c = (lo + hi) / 2
+    blk_r = (np.linalg.norm(sc - blk_c[:, None], axis=-1) + sr).max(axis=1)
+    body_c, body_r = body_circles(centers.reshape(F, A, D, 2), tables.disc_radius, tables.foot.body_off)
+    agent_end = np.array([int(o.end_step) for o in obstacles], dtype=np.int64)
+    return Obstacles(centers, radius, np.arange(A + 1, dtype=np.int64) * D, bc, br, end, blk_c, blk_r,
+                     np.ascontiguousarray(body_c), np.ascontiguousarray(body_r), agent_end)
+
+
+def _circles(pts: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding circles of disc sets ``pts`` (..., N, 2) with radii ``radius`` (N,): box middle, farthest rim."""
+    c = (pts.min(axis=-2) + pts.max(axis=-2)) / 2
+    r = (np.linalg.norm(pts - c[..., None, :], axis=-1) + radius).max(axis=-1)
+    return c, r
 
 
 @dataclass
@@ -261,6 +345,9 @@ class ConstraintTables:
     pc_lo: np.ndarray
     pc_hi: np.ndarray
     last_step: int  # -1 when there are none
+
+    def arrays(self) -> ConstraintArrays:
+        return ConstraintArrays(self.sc_key, self.sc_lo, self.sc_hi, self.pc_key, self.pc_lo, self.pc_hi)
 
 
 def build_constraints(constraints: Sequence[Constraint], tables: MapTables, agent: str | None = None
@@ -304,12 +391,13 @@ def goal_ok_step(goal: LatticeState, obstacles: Obstacles, cons: ConstraintTable
         if m.any():
             ok = max(ok, int(cons.pc_hi[m].max()) + 1)
     if obstacles.count:
-        mine = parked_centers(goal, tables.pset.lattice, tables.params)  # (D, 2)
-        d = np.linalg.norm(obstacles.centers[:, None, :, :] - mine[None, :, None, :], axis=-1)  # (F, D, M)
-        gap = tables.disc_radius[:, None] + obstacles.radius[None, :] + 2 * tables.margin
-        bad = np.flatnonzero(np.any(d < gap, axis=(1, 2)))
-        if len(bad):
-            if bad[-1] >= len(obstacles.centers) - 1:
-                return -1
-            ok = max(ok, int(bad[-1]) // k + 1)
+        from ompl_mamp.single._intervals import last_touch
+
+        res = float(tables.pset.lattice.resolution)
+        last = int(last_touch(tables.prims(), obstacles.arrays(2 * tables.margin), int(w), goal[0] * res,
+                              goal[1] * res))
+        if last >= INF_STEP:
+            return -1
+        if last >= 0:
+            ok = max(ok, last // k + 1)
     return ok
