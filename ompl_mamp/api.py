@@ -2,28 +2,27 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
+from ompl_mamp import budget
 from ompl_mamp.solution import Solution, StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
 def plan(scenario, multi: str = "cbs", single: str = "lattice", improve: bool = True, time_limit: float = 100.0,
          improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
-         pset=None, hlut=None) -> Solution:
+         pset=None, hlut=None, start: float | None = None) -> Solution:
     """Step 1 (CBS/PBS over lattice A* or SIPP-IP) and, with ``improve``, step 2 (the
     multi-phase OCP, when ompl_mamp.improve is installed). Status 'improved', 'initial' (step 1
-    only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'."""
-    from ompl_mamp.multi import solve_multi
+    only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'.
 
-    if len(scenario.agents) == 1:
-        from ompl_mamp.commands.solve import plan_single
-
-        sol = plan_single(scenario, single, time_limit, params, pset, hlut)
-        sol.config = {**sol.config, "multi": multi}
-        step = sol.initial
-    else:
-        step = solve_multi(scenario, multi, single, time_limit, options, pset=pset, hlut=hlut, params=params)
+    Step 1 ends ``time_limit`` seconds after ``start`` (a time.monotonic() value, default now:
+    the CLI passes its own start so that loading counts too), step 2 ``improve_time_limit``
+    after step 1; both also stop at the run budget's deadline and memory limit
+    (ompl_mamp.budget), with status 'timeout' or 'out_of_memory' and the best valid plan kept."""
+    t0 = time.monotonic() if start is None else start
+    step = _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0)
     config = {"multi": multi, "single": single, "improve": bool(improve), "time_limit": time_limit}
     if improve_time_limit is not None:
         config["improve_time_limit"] = improve_time_limit
@@ -39,5 +38,23 @@ def plan(scenario, multi: str = "cbs", single: str = "lattice", improve: bool = 
         sol.config = {**sol.config, **config}
     return sol
 
+
+def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float) -> StepResult:
+    from ompl_mamp.multi import solve_multi
+
+    with budget.run(time_limit=time_limit, start=t0, step="step 1") as b:
+        try:
+            remaining = max(0.0, t0 + time_limit - time.monotonic())
+            if len(scenario.agents) == 1:
+                from ompl_mamp.commands.solve import plan_single
+
+                return plan_single(scenario, single, remaining, params, pset, hlut).initial
+            return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params)
+        except (budget.BudgetExceeded, MemoryError) as err:
+            phase = b.state.get("phase")
+            status = err.status if isinstance(err, budget.BudgetExceeded) else "out_of_memory"
+            what = str(err) or f"out of memory ({type(err).__name__})"
+            return StepResult(status, time.monotonic() - t0, None, {},
+                              message=f"step 1 stopped{f' while {phase}' if phase else ''}: {what}")
 
 __all__ = ["plan", "Solution", "StepResult"]

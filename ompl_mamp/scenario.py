@@ -362,17 +362,38 @@ def _is_simple(v: np.ndarray) -> bool:
 
 
 # -- geometry -------------------------------------------------------------------
+def _close_pairs(states: list[np.ndarray], reach: float) -> list[tuple[int, int]]:
+    """Index pairs i < j whose trailer axles are within ``reach`` (only those can overlap):
+    sorted by x, so 1000 agents cost a sweep, not half a million FCL queries."""
+    if not states:
+        return []
+    xy = np.asarray(states, float)[:, :2]
+    order = np.argsort(xy[:, 0], kind="stable")
+    out = []
+    for a, i in enumerate(order):
+        for j in order[a + 1:]:
+            if xy[j, 0] - xy[i, 0] > reach:
+                break
+            if math.hypot(*(xy[j] - xy[i])) <= reach:
+                out.append((int(min(i, j)), int(max(i, j))))
+    return sorted(out)
+
+
 def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS) -> list[Problem]:
     """Exact bodies at rest (straight) at every start and goal: inside the map, clear of
     obstacles, and not overlapping another agent's start (resp. goal)."""
     from ompl_mamp import validate as exact
 
+    from ompl_mamp import budget
+
+    budget.progress(phase="checking the scenario")
     world = exact.World(scenario.map, params)
     src = scenario.source
     problems: list[Problem] = []
     for key in ("start", "goal"):
         states = [rest_state(*getattr(a, key)) for a in scenario.agents]
         for i, (a, x) in enumerate(zip(scenario.agents, states)):
+            budget.check()
             where = f"agents[{i}].{key}"
             out = world.outside(x[None])[0]
             if out > exact.GEOMETRY_TOL:
@@ -383,12 +404,12 @@ def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS
             for k, depth in world.obstacle_hits(x):
                 problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} hits "
                                         f"map.obstacles[{k}] (depth {depth:.3g} m)", "move the pose or the obstacle"))
-        for i in range(len(states)):
-            for j in range(i + 1, len(states)):
-                depth = world.vehicle_overlap(states[i], states[j])
-                if depth is not None:
-                    a, b = scenario.agents[i], scenario.agents[j]
-                    problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
-                                            f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
-                                            "move one of them apart"))
+        for i, j in _close_pairs(states, 2 * world.vehicle_radius):
+            budget.check()
+            depth = world.vehicle_overlap(states[i], states[j])
+            if depth is not None:
+                a, b = scenario.agents[i], scenario.agents[j]
+                problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
+                                        f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
+                                        "move one of them apart"))
     return problems

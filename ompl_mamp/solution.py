@@ -12,7 +12,9 @@ import numpy as np
 
 FORMAT = "ompl-mamp-solution/1"
 SOLUTION_STATUSES = ("improved", "initial", "failed")
-STEP_STATUSES = ("solved", "timeout", "infeasible", "error")
+#: 'infeasible' only when proven (e.g. one agent alone has no plan on the lattice); 'failed': an
+#: incomplete method gave up (the message says why); 'out_of_memory': the memory limit was reached.
+STEP_STATUSES = ("solved", "timeout", "infeasible", "failed", "out_of_memory", "error")
 
 
 @dataclass

@@ -201,4 +201,4 @@ def test_garbage_warm_start_falls_back():
 
 def test_warm_start_through_a_wall_falls_back():
     res = _fallback(synthetic.wall(), time_limit=4.0)
-    assert res.status in ("timeout", "infeasible")
+    assert res.status in ("timeout", "failed")

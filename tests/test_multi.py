@@ -109,7 +109,9 @@ def test_pbs_solves_and_every_plan_is_valid(case, single, pset):
     if single == "sipp-ip" and case in ("narrow", "goal-block"):
         # SIPP-IP's cell-based checks are more conservative (as in the paper): in "narrow" a cannot
         # leave its start by the wall; in "goal-block" both priority orders fail
-        assert step.status == "infeasible" and step.message and not step.agents
+        # narrow: proven for a alone; goal-block: PBS gave up, which proves nothing
+        assert step.status == ("infeasible" if case == "narrow" else "failed"), step.message
+        assert step.message and not step.agents
         return
     _check_solved(sc, step, pset)
     assert step.stats["root_conflicts"] >= 1  # the case is meaningful: the individual plans collide

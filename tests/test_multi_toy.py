@@ -134,7 +134,7 @@ def test_head_on_swap_in_corridor_with_pocket_is_optimal():
     assert r.status == "solved" and r.cost >= bf
     # PBS: either order leaves the lower agent no way out (it is incomplete)
     r = pbs(problem(planner, agents, geo), 20.0)
-    assert r.status == "infeasible" and "incomplete" in r.message
+    assert r.status == "failed" and "incomplete" in r.message  # not 'infeasible': nothing is proven
 
 
 @pytest.mark.parametrize("seed", list(range(20)) + list(range(100, 106)))
@@ -178,7 +178,9 @@ def test_deterministic_and_timeout_is_never_labelled_solved():
     planner = GridPlanner(5, 3, CORRIDOR, geo)
     agents = [AgentTask("a", (0, 1, 0, 0), (4, 1, 0, 0)), AgentTask("b", (4, 1, 0, 0), (0, 1, 0, 0))]
     r = cbs(problem(planner, agents, geo), 30.0, CBSOptions(node_limit=3))
-    assert r.status == "timeout" and not r.plans and r.best_plans and r.stats["best_conflicts"] >= 1
+    # giving up at a node limit proves nothing: 'failed', saying why
+    assert r.status == "failed" and "node limit" in r.message
+    assert not r.plans and r.best_plans and r.stats["best_conflicts"] >= 1
     r = cbs(problem(planner, agents, geo), 0.0)
     assert r.status == "timeout" and not r.plans
 

@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
-from ompl_mamp.collision.clearance import signed_distance
+from ompl_mamp.collision.clearance import distance_field
 
 #: "Forever" as an unsafe-interval end (seconds).
 FOREVER = 1e18
@@ -48,11 +48,7 @@ class CellGrid:
     def build(cls, map_spec, nx: int, ny: int, res: float, pad: int) -> "CellGrid":
         i = np.arange(-pad, nx + pad)
         j = np.arange(-pad, ny + pad)
-        px, py = np.meshgrid(i * res, j * res, indexing="ij")
-        W, H = map_spec.width, map_spec.height
-        d = np.minimum(np.minimum(px, W - px), np.minimum(py, H - py))
-        for ob in map_spec.obstacles:
-            d = np.minimum(d, signed_distance(ob, px, py))
+        d = distance_field(map_spec.width, map_spec.height, map_spec.obstacles, i * res, j * res, "the SIPP cell grid")
         blocked = d < res / math.sqrt(2) + 1e-9
         return cls(nx, ny, pad, res, blocked.ravel())
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ompl_mamp import budget
 from ompl_mamp.obstacles import Circle, Obstacle, Polygon, Rectangle
 
 
@@ -49,6 +50,21 @@ def signed_distance(obstacle: Obstacle, px: np.ndarray, py: np.ndarray) -> np.nd
     raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
 
 
+def distance_field(width: float, height: float, obstacles, xs: np.ndarray, ys: np.ndarray, what: str) -> np.ndarray:
+    """(len(xs), len(ys)) exact signed distance of every grid point (xs[i], ys[j]) to the nearest
+    obstacle or map border, under the run budget (ompl_mamp.budget): the memory is reserved
+    before it is allocated and the deadline is polled between obstacles, so a huge map or
+    100,000 obstacles end in a reported out_of_memory or timeout instead of a hang."""
+    xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+    budget.reserve(6 * 8 * len(xs) * len(ys), f"{what} ({len(xs)} x {len(ys)} points)")
+    px, py = np.meshgrid(xs, ys, indexing="ij")
+    d = np.minimum(np.minimum(px, width - px), np.minimum(py, height - py))
+    for ob in obstacles:
+        budget.check()
+        np.minimum(d, signed_distance(ob, px, py), out=d)
+    return d
+
+
 @dataclass
 class ClearanceGrid:
     """grid[i, j]: lower bound of the free distance of every point of cell [i h, (i+1) h) x [j h, (j+1) h)."""
@@ -62,12 +78,8 @@ class ClearanceGrid:
     def build(cls, width: float, height: float, obstacles: tuple[Obstacle, ...] | list = (),
               h: float = 0.25) -> "ClearanceGrid":
         nx, ny = int(math.ceil(width / h - 1e-9)), int(math.ceil(height / h - 1e-9))
-        xs = (np.arange(nx) + 0.5) * h
-        ys = (np.arange(ny) + 0.5) * h
-        px, py = np.meshgrid(xs, ys, indexing="ij")
-        d = np.minimum(np.minimum(px, width - px), np.minimum(py, height - py))
-        for ob in obstacles:
-            d = np.minimum(d, signed_distance(ob, px, py))
+        d = distance_field(width, height, obstacles, (np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h,
+                           "the clearance grid")
         return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
 
     @classmethod

@@ -50,7 +50,11 @@ def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, pa
     z = lat.zero_velocity_index
     start = (*lat.pose_index(*a.start), z)
     goal = (*lat.pose_index(*a.goal), z)
+    from ompl_mamp import budget
+
+    budget.progress(phase="searching")
     res = planner.plan(PlanRequest(a.name, start, goal, deadline=t0 + time_limit))
+    budget.progress(nodes=res.expansions, best_cost=res.cost if res.status == "solved" else None)
     elapsed = time.monotonic() - t0
     stats = {"expansions": res.expansions, "search_s": res.time_s}
     if res.status == "solved":

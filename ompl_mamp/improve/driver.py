@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ompl_mamp import budget
 from ompl_mamp.improve import ocp as ocpmod
 from ompl_mamp.improve.ocp import BIG, OcpConfig, Shape, pack
 from ompl_mamp.improve.phases import PhasePlan, make_phases, resample
@@ -49,13 +50,19 @@ def improve(scenario, initial: StepResult, params: VehicleParams = DEFAULT_PARAM
             config: OcpConfig = OcpConfig()) -> ImproveOutcome:
     """Improve ``initial`` for ``scenario`` within ``time_limit`` seconds (build + solve + check)."""
     t_start = time.perf_counter()
-    deadline = t_start + float(time_limit)
+    deadline = t_start + min(float(time_limit), budget.remaining())
     stats: dict[str, Any] = {"J1": _cost(initial)}
     try:
-        step, report = _improve(scenario, initial, params, deadline, config, stats)
+        with budget.run(time_limit=time_limit, step="step 2"):
+            step, report = _improve(scenario, initial, params, deadline, config, stats)
         step.time_s = time.perf_counter() - t_start
         step.stats = stats
         return ImproveOutcome(step, report)
+    except (budget.BudgetExceeded, MemoryError) as err:
+        status = err.status if isinstance(err, budget.BudgetExceeded) else "out_of_memory"
+        msg = f"step 2 stopped: {err or type(err).__name__}; kept step 1"
+        stats["reason"] = msg
+        return ImproveOutcome(StepResult(status, time.perf_counter() - t_start, message=msg, stats=stats))
     except _Fail as f:
         stats["reason"] = f.message
         return ImproveOutcome(StepResult(f.status, time.perf_counter() - t_start, message=f.message, stats=stats),
@@ -142,6 +149,7 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     t_build = t_solve = 0.0
     iters = 0
     for rnd in range(cfg.max_rounds):
+        budget.check()
         if time.perf_counter() >= deadline:
             raise _Fail("timeout", f"deadline reached before solve round {rnd + 1}")
         shape = _shape(plan, p, cfg, rows, model)
@@ -157,6 +165,7 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
         lbg, ubg = _g_bounds(built, W, H, p, cfg)
         pv = _params(built, model)
         built.deadline.deadline = deadline
+        built.deadline.stopped_by = None
         t0 = time.perf_counter()
         res = built.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv)
         t_solve += time.perf_counter() - t0
@@ -165,12 +174,14 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
         status = st.get("return_status", "?")
         stats.update(build_s=round(t_build, 3), solve_s=round(t_solve, 3), iterations=iters, rounds=rnd + 1,
                      ipopt_status=status, rows=_row_counts(rows))
+        if built.deadline.stopped_by is not None:
+            raise built.deadline.stopped_by
         if status == "User_Requested_Stop" or time.perf_counter() >= deadline:
             raise _Fail("timeout", f"deadline reached during the IPOPT solve after {iters} iterations "
                                    f"(build {t_build:.2f} s, solve {t_solve:.2f} s)")
         if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Error_In_Step_Computation",
                       "Invalid_Number_Detected", "Not_Enough_Degrees_Of_Freedom"):
-            raise _Fail("infeasible", f"IPOPT: {status} after {iters} iterations")
+            raise _Fail("failed", f"IPOPT: {status} after {iters} iterations")
         w = np.asarray(res["x"], float).ravel()
         lay = built.layout
         X = [w[lay.x(i, np.arange(len(times)))] for i in range(M)]
@@ -189,7 +200,7 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
             normals = None
             stats["restarts"] = stats.get("restarts", 0) + 1
     else:
-        raise _Fail("infeasible", f"the OCP solution kept needing new collision rows after {cfg.max_rounds} rounds")
+        raise _Fail("failed", f"the OCP solution kept needing new collision rows after {cfg.max_rounds} rounds")
     if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         stats["note"] = f"IPOPT returned {status}; kept only if the exact check passes"
     step = _output(plan, X, U, T, starts, p, cfg)
@@ -199,10 +210,10 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     stats["_report"] = report
     if report is not None and not report.ok:
         worst = "; ".join(str(v) for v in report.violations[:3])
-        raise _Fail("infeasible", f"the optimized plan fails the exact check ({len(report.violations)} "
+        raise _Fail("failed", f"the optimized plan fails the exact check ({len(report.violations)} "
                                   f"violation(s)): {worst}")
     if not step.cost < stats["J1"]:
-        raise _Fail("infeasible", f"no improvement: J2 = {step.cost:.3f} is not lower than J1 = {stats['J1']:.3f}")
+        raise _Fail("failed", f"no improvement: J2 = {step.cost:.3f} is not lower than J1 = {stats['J1']:.3f}")
     stats["validated"] = report is not None
     return step, report
 

@@ -192,7 +192,9 @@ def poly_block(p: VehicleParams, nv: int) -> BlockType:
 
 
 class Deadline(ca.Callback):
-    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter) has passed.
+    """IPOPT iteration callback that stops the solve once ``deadline`` (perf_counter) has passed
+    or the run budget (ompl_mamp.budget: memory limit, the run's deadline) is exceeded; it
+    also reports the iteration count as progress. ``stopped_by`` keeps the budget's exception.
 
     Options of a built nlpsol are fixed, so a per-solve wall-time limit lives here."""
 
@@ -200,6 +202,8 @@ class Deadline(ca.Callback):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.npar = nx, ng, npar
         self.deadline = float("inf")
+        self.iterations = 0
+        self.stopped_by: Exception | None = None
         self.construct("deadline", {})
 
     def get_n_in(self):
@@ -225,6 +229,15 @@ class Deadline(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
+        from ompl_mamp import budget
+
+        self.iterations += 1
+        budget.progress(iterations=self.iterations)
+        try:
+            budget.check()
+        except budget.BudgetExceeded as err:
+            self.stopped_by = err
+            return [1]
         return [1 if time.perf_counter() > self.deadline else 0]
 
 

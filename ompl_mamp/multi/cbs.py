@@ -34,7 +34,8 @@ from typing import Iterator
 
 from ompl_mamp.multi.conflicts import Conflict, earliest
 from ompl_mamp.multi.constraints import constraints_for
-from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, Timeout
+from ompl_mamp.budget import BudgetExceeded
+from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 from ompl_mamp.single.base import Constraint
 
 _EPS = 1e-9
@@ -53,6 +54,11 @@ class CBSOptions:
     avoid: bool = False  # ECBS-style low level (needs focal_w > 1): plan around the others within the bound
     avoid_expansions: int = 20_000  # budget of one avoiding low-level call (deterministic, unlike time)
     node_limit: int = 1_000_000
+
+    @property
+    def complete(self) -> bool:
+        """An exhausted open list proves that no plan exists (on the lattice): not with aggressive windows."""
+        return self.window == 0 or self.window_mode != "plan"
 
     @classmethod
     def paper(cls) -> "CBSOptions":
@@ -197,11 +203,16 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                 if len(child.conflicts) < len(best.conflicts):
                     best = child
                 open_.push(child, next(counter))
-        return ctx.finish("infeasible", None, "CBS open list exhausted: no conflict-free plan exists")
-    except Timeout as e:
+        if opt.complete:
+            return ctx.finish("infeasible", None, "CBS open list exhausted: no conflict-free plan exists on the lattice")
+        return ctx.finish("failed", None, f"CBS open list exhausted under aggressive time windows (window_mode "
+                                          f"'plan', which may lose completeness): no proof that no plan exists")
+    except (BudgetExceeded, MemoryError) as e:
+        open_ = None  # noqa: F841 - free the open list before the report is built
+        status, message = stopped("CBS", e)
         st["best_conflicts"] = len(best.conflicts) if best else None
         st["best_cost"] = best.cost if best else None
-        return ctx.finish("timeout", None, f"CBS stopped at the {e}", best.plans if best else None)
+        return ctx.finish(status, None, message, best.plans if best else None)
 
 
 def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:

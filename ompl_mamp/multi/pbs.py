@@ -5,8 +5,8 @@ its parent's partial order (a linked list of pairs, never copied). Lower-priorit
 around every higher-priority agent's trajectory (as DynamicObstacles, parked forever after
 their last move). After adding hi < lo, lo and every agent below it in the priority DAG that
 now conflicts with a higher-priority agent are replanned, in topological order; the cheaper
-child is expanded first. PBS is incomplete: an exhausted tree is reported as 'infeasible' with
-a message saying so.
+child is expanded first. PBS is incomplete: an exhausted tree is reported as 'failed' (not 'infeasible', which
+needs a proof) with a message saying so.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, Timeout
+from ompl_mamp.budget import BudgetExceeded
+from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 
 
 @dataclass(frozen=True)
@@ -141,11 +142,14 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
             # cheaper child on top of the stack (expanded first)
             for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
                 stack.append(child)
-        return ctx.finish("infeasible", None, "PBS priority tree exhausted (PBS is incomplete)")
-    except Timeout as e:
+        return ctx.finish("failed", None, "PBS priority tree exhausted: every priority order it tried conflicts "
+                                          "(PBS is incomplete: this does not prove that no plan exists)")
+    except (BudgetExceeded, MemoryError) as e:
+        stack = None  # noqa: F841 - free the tree before the report is built
+        status, message = stopped("PBS", e)
         st["best_conflicts"] = len(best.conflicts) if best else None
         st["best_cost"] = best.cost if best else None
-        return ctx.finish("timeout", None, f"PBS stopped at the {e}", best.plans if best else None)
+        return ctx.finish(status, None, message, best.plans if best else None)
 
 
 def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:

@@ -17,13 +17,16 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ompl_mamp import budget
+from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, ExactCheck, pair_conflict
 from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry, build_occupancy
 from ompl_mamp.single.base import (Constraint, DynamicObstacle, LatticeState, PlanRequest, PlanResult,
                                    SingleAgentPlanner)
 from ompl_mamp.solution import AgentTrajectory
 
-MULTI_STATUSES = ("solved", "timeout", "infeasible", "error")
+#: 'infeasible' only when proven (on the lattice); 'failed': an incomplete search gave up (why in the message).
+MULTI_STATUSES = ("solved", "timeout", "infeasible", "failed", "out_of_memory", "error")
 
 
 @dataclass(frozen=True)
@@ -63,8 +66,23 @@ class MultiResult:
     best_plans: dict[str, PlanResult] = field(default_factory=dict)
 
 
-class Timeout(Exception):
-    """The overall deadline (or the node limit) is reached."""
+class Timeout(BudgetExceeded):
+    """The overall deadline is reached."""
+
+
+class NodeLimit(BudgetExceeded):
+    """The node limit is reached: the search gives up without a proof."""
+
+    status = "failed"
+
+
+def stopped(search: str, err: BaseException) -> tuple[str, str]:
+    """(status, message) of a search ``search`` stopped by ``err`` (a budget, a MemoryError)."""
+    if isinstance(err, (Timeout, NodeLimit)):
+        return err.status, f"{search} stopped at the {err}"
+    if isinstance(err, BudgetExceeded):
+        return err.status, f"{search} stopped: {err}"
+    return "out_of_memory", f"{search} stopped: out of memory ({type(err).__name__})"
 
 
 @dataclass(eq=False)
@@ -92,8 +110,9 @@ class SearchContext:
 
     def __init__(self, problem: MultiProblem, time_limit: float, node_limit: int):
         self.problem = problem
+        budget.progress(phase="searching")
         self.t0 = time.monotonic()
-        self.deadline = self.t0 + time_limit
+        self.deadline = min(self.t0 + time_limit, budget.deadline())  # the run's own budget may end first
         self.node_limit = node_limit
         self.tasks = {a.name: a for a in problem.agents}
         self.order = [a.name for a in problem.agents]
@@ -110,10 +129,13 @@ class SearchContext:
         return time.monotonic() - self.t0
 
     def check_time(self) -> None:
+        """Timeout, NodeLimit, or the run budget's MemoryLimitReached; reports progress."""
         if time.monotonic() >= self.deadline:
             raise Timeout("deadline")
         if self.stats["nodes_expanded"] >= self.node_limit:
-            raise Timeout("node limit")
+            raise NodeLimit("node limit")
+        budget.progress(nodes=self.stats["nodes_expanded"], low_level_calls=self.stats["low_level_calls"])
+        budget.check()
 
     # -- low level ------------------------------------------------------------
     def plan(self, agent: str, constraints: Sequence[Constraint] = (),

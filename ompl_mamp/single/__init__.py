@@ -16,6 +16,7 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
     ``width``, ``height``, ``obstacles``). ``pset`` defaults to the shipped primitive set,
     ``hlut``: an HLUT, None (default: load or build the one for ``pset`` via primitives.hlut) or
     False (straight-line bound only)."""
+    from ompl_mamp import budget
     from ompl_mamp.single.heuristic import from_hlut
     from ompl_mamp.single.tables import build_map_tables
 
@@ -26,6 +27,7 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
         from primitives.store import load_default
 
         pset = load_default()
+    budget.progress(phase="building the collision tables")
     tables = build_map_tables(map_spec, pset, params, clearance_h)
     heur = from_hlut(pset, True if hlut is None else hlut, params)
     if kind == "lattice":

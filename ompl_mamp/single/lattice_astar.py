@@ -10,16 +10,18 @@ chunks, so that the deadline is checked between chunks.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 from numba import njit
 
+from ompl_mamp import budget as run_budget
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import (MapTables, build_constraints, build_obstacles, goal_ok_step)
-from ompl_mamp.single.trajectory import expansion_chunk, finished, next_budget
+from ompl_mamp.single.trajectory import arrays_nbytes, expansion_chunk, finished, next_budget
 
 FOUND, EMPTY_OPEN, FULL, BUDGET = 1, 2, 3, 0
 
@@ -114,6 +116,10 @@ class _Search:
         self.n_step = np.zeros(cap, np.int64); self.n_g = np.zeros(cap); self.n_h = np.zeros(cap)
         self.n_par = np.zeros(cap, np.int64); self.n_prim = np.zeros(cap, np.int64)
 
+    def nbytes(self) -> int:
+        """Bytes held by the search arrays (what a doubling adds, roughly)."""
+        return arrays_nbytes(self)
+
     def grow(self, need: int) -> None:
         n, hs, hc = int(self.st[0]), int(self.st[1]), int(self.st[3])
         if n + need > len(self.n_key):
@@ -185,11 +191,13 @@ class LatticeAStar:
         max_succ = int(np.diff(tb.start_offsets).max())
         gap = 2 * tb.margin
         budget = 512
+        deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
         status = None
         while True:
-            if request.deadline is not None and time.monotonic() >= request.deadline:
+            if time.monotonic() >= deadline:
                 status = "timeout"
                 break
+            run_budget.check()  # the run's memory limit (MemoryLimitReached propagates to the caller)
             chunk = expansion_chunk(budget, request.max_expansions, int(search.st[2]))
             if chunk <= 0:
                 status = "timeout"
@@ -211,6 +219,7 @@ class LatticeAStar:
                 status = "infeasible"
                 break
             if code == FULL:
+                run_budget.reserve(search.nbytes(), "the search's node arrays (doubling)")
                 search.grow(max_succ * 64)
                 continue
             budget = next_budget(budget, dt, self.chunk_seconds, 64, 1 << 20)

@@ -26,11 +26,12 @@ import time
 import numpy as np
 from numba import njit
 
+from ompl_mamp import budget as run_budget
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import HeuristicArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.trajectory import expansion_chunk, finished, next_budget
+from ompl_mamp.single.trajectory import arrays_nbytes, expansion_chunk, finished, next_budget
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
 
 INF = np.int64(1 << 40)
@@ -275,6 +276,10 @@ class _Arrays:
         self.hv = np.zeros(4 * cap, dtype=np.int64)
         self.hf = np.zeros(cap); self.hg = np.zeros(cap); self.hid = np.zeros(cap, dtype=np.int64)
 
+    def nbytes(self) -> int:
+        """Bytes held by the search arrays (what a doubling adds, roughly)."""
+        return arrays_nbytes(self)
+
     @staticmethod
     def _grown(a: np.ndarray, used: int, need: int) -> np.ndarray:
         b = np.zeros(2 * len(a) + need, dtype=a.dtype)
@@ -366,11 +371,13 @@ class SippIP:
         out_lo = np.zeros(self.scratch, np.int64); out_hi = np.zeros(self.scratch, np.int64)
         max_new = int(np.diff(tb.start_offsets).max()) * 8
         budget, status = 64, None
+        deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
         gkey = tb.state_key(goal)
         while True:
-            if request.deadline is not None and time.monotonic() >= request.deadline:
+            if time.monotonic() >= deadline:
                 status = "timeout"
                 break
+            run_budget.check()  # the run's memory limit (MemoryLimitReached propagates to the caller)
             chunk = expansion_chunk(budget, request.max_expansions, int(A.st[2]))
             if chunk <= 0:
                 status = "timeout"
@@ -392,6 +399,7 @@ class SippIP:
                 status = "infeasible"
                 break
             if code == 3:
+                run_budget.reserve(A.nbytes(), "the search's node arrays (doubling)")
                 A.grow(max_new * 16)
                 continue
             budget = next_budget(budget, dt, self.chunk_seconds, 16, 1 << 18)

@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ompl_mamp import budget
 from ompl_mamp.collision.clearance import ClearanceGrid
 from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
 from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
@@ -165,12 +166,10 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
 
 def lattice_point_clearance(map_spec, nx: int, ny: int, res: float) -> np.ndarray:
     """(nx, ny) exact signed distance of every lattice point to the obstacles and the map border."""
-    from ompl_mamp.collision.clearance import signed_distance
+    from ompl_mamp.collision.clearance import distance_field
 
-    px, py = np.meshgrid(np.arange(nx) * res, np.arange(ny) * res, indexing="ij")
-    d = np.minimum(np.minimum(px, map_spec.width - px), np.minimum(py, map_spec.height - py))
-    for ob in map_spec.obstacles:
-        d = np.minimum(d, signed_distance(ob, px, py))
+    d = distance_field(map_spec.width, map_spec.height, map_spec.obstacles, np.arange(nx) * res, np.arange(ny) * res,
+                       "the lattice clearance table")
     return np.ascontiguousarray(d, dtype=np.float64)
 
 
@@ -196,6 +195,8 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
                 and pk.end_heading[p] == pk.start_heading[p] and pk.n_steps[p] == 1:
             wait_id[pk.start_heading[p]] = p
     size = nx * ny * P
+    if size <= cache_limit_bytes:
+        budget.reserve(size, "the static-check cache")
     cache = np.zeros(size if size <= cache_limit_bytes else 1, dtype=np.int8)
     return MapTables(
         pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),

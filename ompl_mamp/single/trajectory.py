@@ -75,6 +75,11 @@ def next_budget(budget: int, dt: float, chunk_seconds: float, lo: int, hi: int) 
     return budget
 
 
+def arrays_nbytes(obj) -> int:
+    """Bytes of every numpy array attribute of ``obj`` (a search's growable arrays)."""
+    return int(sum(v.nbytes for v in vars(obj).values() if isinstance(v, np.ndarray)))
+
+
 def expansion_chunk(budget: int, max_expansions: int | None, done: int) -> int:
     """Expansions allowed in the next chunk: ``budget``, cut so the total never passes the cap."""
     return budget if max_expansions is None else min(budget, max_expansions - done)
