@@ -82,7 +82,7 @@ class Budget:
     def check(self) -> None:
         now = time.monotonic()
         if now >= self.deadline:
-            raise DeadlineReached(f"time limit reached after {now - self.started:.1f} s")
+            raise DeadlineReached(f"deadline (time limit) reached after {now - self.started:.1f} s")
         if self.memory_limit is not None and now >= self._next_mem:
             self._next_mem = now + MEMORY_POLL_EVERY
             rss = resident_bytes()
