@@ -1,18 +1,37 @@
 """The `ompl-mamp` command. Each subcommand lives in ompl_mamp/commands/<name>.py and
-exposes ``register(subparsers)``, which adds its parser and sets ``func(args) -> int``."""
+exposes ``register(subparsers)``, which adds its parser and sets ``func(args) -> int``.
+
+Global options: ``--version``, ``-v`` / ``--log-level`` (logging to stderr). Whatever goes
+wrong ends in plain lines on stderr, never a traceback: bad input (UserError) one line per
+problem and exit 2; a run stopped by its budget outside a planner (loading, checking) or out
+of memory one line and exit 1; Ctrl-C exit 130.
+"""
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import pkgutil
-import sys
+import time
 
-from ompl_mamp.errors import UserError
+#: When this process's run started (time.monotonic()): deadlines count loading and checking too.
+START = time.monotonic()
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import logging  # noqa: E402
+import pkgutil  # noqa: E402
+import sys  # noqa: E402
+
+from ompl_mamp.errors import UserError  # noqa: E402
+
+LOG_LEVELS = ("debug", "info", "warning", "error")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ompl_mamp import __version__
+
     parser = argparse.ArgumentParser(prog="ompl-mamp", description="Multi-agent motion planning for tractor-trailers.")
+    parser.add_argument("--version", action="version", version=f"ompl-mamp {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log lines on stderr (-v info, -vv debug)")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default=None, help="log level (default warning)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     import ompl_mamp.commands as commands
 
@@ -23,20 +42,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def setup_logging(args: argparse.Namespace) -> None:
+    """Log records as ``time level logger: message`` on stderr (messages carry key=value fields)."""
+    level = args.log_level.upper() if args.log_level else ("DEBUG" if args.verbose > 1 else
+                                                           "INFO" if args.verbose else "WARNING")
+    logging.basicConfig(level=level, stream=sys.stderr,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S")
+
+
 def main(argv: list[str] | None = None) -> int:
     import matplotlib
 
+    from ompl_mamp.budget import BudgetExceeded
+
     matplotlib.use("Agg")
     args = build_parser().parse_args(argv)
+    setup_logging(args)
+    prog = f"ompl-mamp {args.command}"
     try:
         return int(args.func(args) or 0)
     except UserError as err:
         for problem in err.problems:
-            print(f"ompl-mamp {args.command}: error: {str(problem).lstrip(': ')}", file=sys.stderr)
+            print(f"{prog}: error: {str(problem).lstrip(': ')}", file=sys.stderr)
         return 2
+    except (BudgetExceeded, MemoryError) as err:
+        status = getattr(err, "status", "out_of_memory")
+        print(f"{prog}: {status}: {err or 'out of memory'}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("ompl-mamp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `ompl-mamp ... | head`
+        return 1
 
 
 if __name__ == "__main__":

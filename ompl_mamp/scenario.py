@@ -9,7 +9,6 @@ syntax, keys, types, finiteness, sizes, and the exact geometry of the vehicles a
 from __future__ import annotations
 
 import difflib
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -119,41 +118,22 @@ def _fmt_pose(pose: Sequence[float]) -> str:
 
 
 # -- reading ------------------------------------------------------------------
-def read_document(path: Path) -> Any:
-    """Parse a YAML or JSON file into Python data; UserError with line and column on failure."""
-    src = str(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise UserError(Problem(src, "", "file not found")) from None
-    except IsADirectoryError:
-        raise UserError(Problem(src, "", "is a directory, not a file")) from None
-    except OSError as err:
-        raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}")) from None
-    if b"\x00" in raw:
-        raise UserError(Problem(src, "", "binary data, not a YAML or JSON text file"))
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise UserError(Problem(src, f"byte {err.start}", "not UTF-8 text (binary file?)")) from None
-    if path.suffix.lower() == ".json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as err:
-            raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
-    import yaml
+FORMAT = "ompl-mamp-scenario/1"
+#: Largest map side (m): the planners' tables grow with the area; beyond this a number is a typo.
+MAX_MAP_SIDE = 100_000.0
+#: Most vertices of one polygon (its simplicity check is quadratic).
+MAX_POLYGON_VERTICES = 1000
 
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
-        what = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise UserError(Problem(src, where, f"invalid YAML: {what}")) from None
+
+def read_document(path: Path) -> Any:
+    """Parse a YAML or JSON file into Python data (ompl_mamp.inputs: every hostile case is one line)."""
+    from ompl_mamp.inputs import read_document as read
+
+    return read(path, "scenario", "see the scenario format in README.md")
 
 
 # -- structure ----------------------------------------------------------------
-_TOP_KEYS = ("name", "map", "agents")
+_TOP_KEYS = ("format", "name", "map", "agents")
 _MAP_KEYS = ("size", "obstacles")
 _AGENT_KEYS = ("name", "start", "goal")
 _OBSTACLE_KINDS = {"circle": ("center", "radius"), "rectangle": ("center", "size", "yaw"), "polygon": ()}
@@ -188,7 +168,11 @@ class _Parser:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.bad(where, f"expected a number, got {_kind(v)}")
             return None
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:
+            self.bad(where, f"number too large ({len(str(v))} digits)")
+            return None
         if not math.isfinite(v):
             self.bad(where, f"must be a finite number, got {v}")
             return None
@@ -215,6 +199,12 @@ class _Parser:
         top = self.mapping(d, "", _TOP_KEYS, ("map", "agents"))
         if top is None:
             return None
+        if "format" in top:  # optional; a newer version is refused by name
+            from ompl_mamp.inputs import format_problem
+
+            p = format_problem(top["format"], FORMAT, self.source, "scenario")
+            if p is not None:
+                self.problems.append(p)
         name = top.get("name", default_name)
         if not isinstance(name, str) or not name:
             self.bad("name", f"expected a non-empty string, got {_kind(name)}")
@@ -229,6 +219,11 @@ class _Parser:
         if m is None:
             return None
         size = self.vector(m["size"], "map.size", 2, "[width, height]", positive=True) if "size" in m else None
+        for i, side in enumerate(size or ()):
+            if side > MAX_MAP_SIDE:
+                self.bad(f"map.size[{i}]", f"{side:g} m is larger than the largest supported map side "
+                         f"({MAX_MAP_SIDE:g} m)", "give the size in metres")
+                size = None
         obstacles: list[Obstacle] = []
         obs = m.get("obstacles", [])
         if obs is None:
@@ -278,6 +273,10 @@ class _Parser:
         if not isinstance(body, list) or len(body) < 3:
             self.bad(where, "expected a list of at least 3 vertices [x, y], got "
                      + (f"{len(body)} items" if isinstance(body, list) else _kind(body)))
+            return None
+        if len(body) > MAX_POLYGON_VERTICES:
+            self.bad(where, f"{len(body)} vertices; at most {MAX_POLYGON_VERTICES} are supported",
+                     "simplify the outline or split it into several polygons")
             return None
         verts = [self.vector(v, f"{where}[{i}]", 2, "a vertex [x, y]") for i, v in enumerate(body)]
         if any(v is None for v in verts):

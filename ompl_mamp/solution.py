@@ -74,9 +74,9 @@ class StepResult:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "StepResult":
-        return cls(status=d["status"], time_s=float(d["time_s"]), cost=d.get("cost"),
+        return cls(status=d["status"], time_s=float(d.get("time_s", 0.0)), cost=d.get("cost"),
                    agents={k: AgentTrajectory.from_dict(a) for k, a in d.get("agents", {}).items()},
-                   message=d.get("message"), stats=d.get("stats", {}))
+                   message=d.get("message"), stats=d.get("stats") or {})
 
 
 @dataclass
@@ -112,20 +112,21 @@ class Solution:
     def from_dict(cls, d: dict[str, Any]) -> "Solution":
         if d.get("format") != FORMAT:
             raise ValueError(f"not an {FORMAT} file (format is {d.get('format')!r})")
-        return cls(scenario=d["scenario"], vehicle=d["vehicle"], config=d.get("config", {}), status=d["status"],
+        return cls(scenario=d.get("scenario") or {}, vehicle=d.get("vehicle") or {}, config=d.get("config") or {},
+                   status=d["status"],
                    initial=StepResult.from_dict(d["initial"]) if d.get("initial") else None,
                    improved=StepResult.from_dict(d["improved"]) if d.get("improved") else None)
 
     def save(self, path: str | Path) -> None:
-        """Write atomically (temp file + rename), so a crash never leaves half a file."""
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), allow_nan=False, default=_jsonable))
-        tmp.replace(path)
+        """Write atomically (temp file + rename; non-regular targets such as ``-`` or a device
+        written in place), so a crash never leaves half a file; UserError when it cannot."""
+        from ompl_mamp.files import write_text
+
+        write_text(path, json.dumps(self.to_dict(), allow_nan=False, default=_jsonable), "solution")
 
     @classmethod
     def load(cls, path: str | Path) -> "Solution":
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        return load_solution(path)
 
     def plot(self, path: str | Path, truck: bool = False) -> Path:
         """Picture of the plan (both steps) over its own scenario; see ompl_mamp.viz."""
@@ -142,105 +143,149 @@ def _jsonable(o: Any) -> Any:
     raise TypeError(f"cannot store {type(o).__name__} in a solution file")
 
 
-def load_solution(path: str | Path) -> Solution:
-    """Solution.load for user input: every format problem becomes one line of a UserError."""
+def load_solution(path: str | Path, need_scenario: bool = True) -> Solution:
+    """Solution.load for user input: every problem becomes one line of a UserError, all at once.
+
+    ``need_scenario=False`` (a command that is given the SCENARIO file too): the embedded
+    scenario and vehicle may be missing."""
     from ompl_mamp.errors import Problem, UserError
+    from ompl_mamp.inputs import read_document
 
     src = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise UserError(Problem(src, "", "file not found")) from None
-    except OSError as err:
-        raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}")) from None
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise UserError(Problem(src, "", "not UTF-8 text (binary file?)", "pass an ompl-mamp solution JSON file")) from None
-    except json.JSONDecodeError as err:
-        raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
-    problems = [Problem(src, where, what, fix) for where, what, fix in _solution_problems(data)]
+    data = read_document(path, "solution", "pass a solution written by `ompl-mamp solve`", syntax="json")
+    problems = [Problem(src, where, what, fix) for where, what, fix in _solution_problems(data, need_scenario)]
     if problems:
         raise UserError(problems)
-    try:
-        return Solution.from_dict(data)
-    except (KeyError, TypeError, ValueError) as err:  # anything _solution_problems missed
-        raise UserError(Problem(src, "", f"bad solution file: {err}")) from None
+    return Solution.from_dict(data)
 
 
-def _solution_problems(d: Any) -> list[tuple[str, str, str | None]]:
+_TOP = ("format", "scenario", "vehicle", "config", "status", "initial", "improved")
+_STEP = ("status", "time_s", "cost", "agents", "message", "stats")
+
+
+def _solution_problems(d: Any, need_scenario: bool = True) -> list[tuple[str, str, str | None]]:
     """(where, what, fix) for everything wrong with a solution document."""
+    from ompl_mamp.inputs import format_problem
+
     out: list[tuple[str, str, str | None]] = []
     if not isinstance(d, dict):
-        return [("", f"expected a JSON object, got {type(d).__name__}", None)]
-    if d.get("format") != FORMAT:
-        out.append(("format", f"not an {FORMAT} file (format is {d.get('format')!r})", None))
+        return [("", f"expected a JSON object, got {_kind(d)}", "pass a solution written by `ompl-mamp solve`")]
+    fp = format_problem(d.get("format"), FORMAT, "", "solution")
+    if fp is not None:
+        out.append((fp.where, fp.what, fp.fix))
+        if "newer" in fp.what:
+            return out  # a newer file may legitimately hold anything else
+    for k in d:
+        if k not in _TOP:
+            out.append((str(k), f"unknown key {k!r}", f"allowed keys: {', '.join(_TOP)}"))
     for key in ("scenario", "vehicle"):
-        if key in d and not isinstance(d[key], dict):
-            out.append((key, "expected an object", None))
+        if key not in d:
+            if need_scenario:
+                out.append((key, f"missing key {key!r}", "pass the SCENARIO file as well, or keep the key"))
+        elif not isinstance(d[key], dict):
+            out.append((key, f"expected an object, got {_kind(d[key])}", None))
     if not isinstance(d.get("config", {}), dict):
-        out.append(("config", "expected an object", None))
-    if d.get("status") not in SOLUTION_STATUSES:
-        out.append(("status", f"must be one of {list(SOLUTION_STATUSES)}, got {d.get('status')!r}", None))
+        out.append(("config", f"expected an object, got {_kind(d['config'])}", None))
+    status = d.get("status")
+    if "status" not in d:
+        out.append(("status", "missing key 'status'", f"one of {', '.join(SOLUTION_STATUSES)}"))
+    elif status not in SOLUTION_STATUSES:
+        out.append(("status", f"must be one of {list(SOLUTION_STATUSES)}, got {status!r}", None))
     for key in ("initial", "improved"):
         step = d.get(key)
         if step is None:
             continue
         if not isinstance(step, dict):
-            out.append((key, "expected an object or null", None))
+            out.append((key, f"expected an object or null, got {_kind(step)}", None))
             continue
-        if step.get("status") not in STEP_STATUSES:
-            out.append((f"{key}.status", f"must be one of {list(STEP_STATUSES)}, got {step.get('status')!r}", None))
-        if not _is_number(step.get("time_s")):
-            out.append((f"{key}.time_s", "expected a number", None))
+        for k in step:
+            if k not in _STEP:
+                out.append((f"{key}.{k}", f"unknown key {k!r}", f"allowed keys: {', '.join(_STEP)}"))
+        if "status" not in step:
+            out.append((f"{key}.status", "missing key 'status'", f"one of {', '.join(STEP_STATUSES)}"))
+        elif step["status"] not in STEP_STATUSES:
+            out.append((f"{key}.status", f"must be one of {list(STEP_STATUSES)}, got {step['status']!r}", None))
+        if "time_s" in step and not _is_number(step["time_s"]):
+            out.append((f"{key}.time_s", f"expected a finite number, got {_kind(step['time_s'])}", None))
         if step.get("cost") is not None and not _is_number(step.get("cost")):
-            out.append((f"{key}.cost", "expected a number or null", None))
+            out.append((f"{key}.cost", f"expected a finite number or null, got {_kind(step['cost'])}", None))
+        if step.get("message") is not None and not isinstance(step["message"], str):
+            out.append((f"{key}.message", f"expected a string, got {_kind(step['message'])}", None))
+        if not isinstance(step.get("stats", {}), dict):
+            out.append((f"{key}.stats", f"expected an object, got {_kind(step['stats'])}", None))
         agents = step.get("agents", {})
         if not isinstance(agents, dict):
-            out.append((f"{key}.agents", "expected an object mapping agent names to trajectories", None))
+            out.append((f"{key}.agents", f"expected an object mapping agent names to trajectories, got "
+                        f"{_kind(agents)}", None))
             continue
         for name, a in agents.items():
             out.extend(_trajectory_problems(a, f"{key}.agents.{name}"))
-    if d.get("status") in ("improved", "initial") and not isinstance(d.get(d["status"]), dict):
-        out.append((d["status"], f"status is {d['status']!r} but that step is missing", None))
+    if status in ("improved", "initial") and not isinstance(d.get(status), dict):
+        out.append((status, f"status is {status!r} but that step is missing", f"add the {status!r} step or fix the status"))
     return out
 
 
+def _kind(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return f"a boolean ({v})"
+    if isinstance(v, str):
+        return f"a string ({v[:30]!r})"
+    if isinstance(v, (int, float)):
+        return f"the number {v!r}"
+    if isinstance(v, dict):
+        return "an object"
+    if isinstance(v, list):
+        return f"a list of {len(v)} items"
+    return type(v).__name__
+
+
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and _finite(v)
+
+
+def _finite(v: float) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int too large for a float
+        return False
 
 
 def _trajectory_problems(a: Any, where: str) -> list[tuple[str, str, str | None]]:
     if not isinstance(a, dict):
-        return [(where, "expected an object with keys t, x, u, cost", None)]
+        return [(where, f"expected an object with keys t, x, u, cost, got {_kind(a)}", None)]
     out: list[tuple[str, str, str | None]] = []
     for k in ("t", "x", "u", "cost"):
         if k not in a:
             out.append((f"{where}.{k}", f"missing key {k!r}", None))
-    if out:
+    if "cost" in a and not _is_number(a["cost"]):
+        out.append((f"{where}.cost", f"expected a finite number, got {_kind(a['cost'])}", None))
+    t = a.get("t")
+    if "t" not in a:
         return out
-    if not _is_number(a["cost"]):
-        out.append((f"{where}.cost", f"expected a finite number, got {a['cost']!r}", None))
-    t = a["t"]
     if not isinstance(t, list) or not t:
-        return out + [(f"{where}.t", "expected a non-empty list of times", None)]
+        return out + [(f"{where}.t", f"expected a non-empty list of times, got {_kind(t)}", None)]
     for i, v in enumerate(t):
         if not _is_number(v):
-            out.append((f"{where}.t[{i}]", f"expected a finite number, got {v!r}", None))
+            out.append((f"{where}.t[{i}]", f"expected a finite number, got {_kind(v)}", None))
             break
     for key, rows, width in (("x", len(t), 9), ("u", len(t) - 1, 2)):
+        if key not in a:
+            continue
         m = a[key]
         if not isinstance(m, list) or len(m) != rows:
-            n = len(m) if isinstance(m, list) else type(m).__name__
+            n = f"{len(m)}" if isinstance(m, list) else _kind(m)
             out.append((f"{where}.{key}", f"expected {rows} rows (one per {'time' if key == 'x' else 'interval'}), "
                         f"got {n}", None))
             continue
         for i, row in enumerate(m):
             if not isinstance(row, list) or len(row) != width:
-                out.append((f"{where}.{key}[{i}]", f"expected {width} numbers", None))
+                out.append((f"{where}.{key}[{i}]", f"expected {width} numbers, got {_kind(row)}", None))
                 break
             bad = [j for j, v in enumerate(row) if not _is_number(v)]
             if bad:
-                out.append((f"{where}.{key}[{i}][{bad[0]}]", f"expected a finite number, got {row[bad[0]]!r}", None))
+                out.append((f"{where}.{key}[{i}][{bad[0]}]", f"expected a finite number, got {_kind(row[bad[0]])}",
+                            None))
                 break
     return out

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ompl_mamp.files import output
 from statespaces.geometry import body_poses, rectangle_corners
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
 
@@ -141,14 +142,22 @@ def _legend(ax, steps: list[str]) -> None:
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.8)
 
 
+def _format(out: Path) -> str:
+    """The picture format from the target's suffix (png when it has none, e.g. ``-``)."""
+    return out.suffix.lstrip(".").lower() or "png"
+
+
 def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams = DEFAULT_PARAMS,
          truck: bool = False, dpi: int = 120) -> Path:
     """Write the scenario (and solution) picture to ``out`` (format from the suffix)."""
     plt = _pyplot()
     fig = figure(scenario, solution, p, truck)
     out = Path(out)
-    fig.savefig(out, dpi=dpi)
-    plt.close(fig)
+    try:
+        with output(out, "picture") as tmp:
+            fig.savefig(tmp, dpi=dpi, format=_format(out))
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -205,5 +214,6 @@ def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, 
         frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
     plt.close(fig)
     out = Path(out)
-    frames[0].save(out, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
+    with output(out, "animation") as tmp:
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
     return out

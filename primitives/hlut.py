@@ -138,34 +138,44 @@ class HLUT:
         return bool(np.all(np.abs(m) <= a.half))
 
     def save(self, path: str | Path) -> Path:
+        """Write atomically (ompl_mamp.files), with the table's SHA-256 in the metadata."""
+        from ompl_mamp.files import output
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise UserError(Problem(str(path.parent), "", f"cannot create the folder: {err.strerror or err}")) from None
+        table = np.ascontiguousarray(self.table)
         meta = dict(self.meta, format=FORMAT, rho=self.rho, key=self.key, lattice=self.lattice.to_dict(),
-                    fallback_scale=self.fallback_scale)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table=self.table)
-        tmp.replace(path)
+                    fallback_scale=self.fallback_scale, sha256=digest(table, full=True))
+        with output(path, "HLUT") as tmp:
+            np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table=table)
         return path
 
     @classmethod
     def load(cls, path: str | Path, key: str | None = None) -> "HLUT":
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                meta = json.loads(str(z["meta"]))
-                table = z["table"]
-        except FileNotFoundError:
-            raise UserError(Problem(str(path), "", "HLUT file not found", "build it with `ompl-mamp hlut build`")) from None
-        except (OSError, ValueError, KeyError) as err:
-            raise UserError(Problem(str(path), "", f"not an HLUT file ({err})", "rebuild it with `ompl-mamp hlut build`")) from None
-        if meta.get("format") != FORMAT:
-            raise UserError(Problem(str(path), "format", f"unknown format {meta.get('format')!r}",
-                                    "rebuild it with `ompl-mamp hlut build`"))
+        """Read and check an HLUT file (ompl_mamp.inputs.load_npz: every problem at once);
+        CorruptFile when its table does not match its checksum, UserError for anything else."""
+        from ompl_mamp.inputs import Schema, load_npz
+
+        fix = "rebuild it with `ompl-mamp hlut build`"
+        schema = Schema(FORMAT, {"rho": int, "key": str, "lattice": dict, "fallback_scale": float},
+                        optional={"sha256": str}, arrays={"table": 5})
+        meta, arrays = load_npz(path, "HLUT", schema, fix)
+        table = arrays["table"]
+        src = str(path)
+        if "sha256" in meta and digest(table, full=True) != meta["sha256"]:
+            from ompl_mamp.files import CorruptFile
+
+            raise CorruptFile(Problem(src, "table", "checksum mismatch: the file is damaged", fix))
         if key is not None and meta["key"] != key:
-            raise UserError(Problem(str(path), "key", "the HLUT was built for another primitive set",
-                                    "rebuild it with `ompl-mamp hlut build`"))
-        return cls(Lattice.from_dict(meta["lattice"]), int(meta["rho"]), table, meta["key"],
-                   float(meta["fallback_scale"]), meta)
+            raise UserError(Problem(src, "key", "the HLUT was built for another primitive set", fix))
+        try:
+            lattice = Lattice.from_dict(meta["lattice"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise UserError(Problem(src, "lattice", f"bad lattice ({err})", fix)) from None
+        return cls(lattice, int(meta["rho"]), table, meta["key"], float(meta["fallback_scale"]), meta)
 
 
 # -- Dijkstra -----------------------------------------------------------------
@@ -356,5 +366,7 @@ def load_best_hlut(pset: PrimitiveSet | None = None) -> HLUT:
     return load_hlut(pset, DEFAULT_RHO)
 
 
-def digest(arr: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()[:16]
+def digest(arr: np.ndarray, full: bool = False) -> str:
+    """SHA-256 of the array's bytes: 16 hex digits (a content key), or all 64 (a file checksum)."""
+    h = hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
+    return h if full else h[:16]

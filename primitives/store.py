@@ -391,9 +391,10 @@ def save(path: str | Path, lattice: Lattice, params: VehicleParams, recs: Sequen
         "cells": np.concatenate([r.swept_cells for r in recs]),
         "terminal": np.concatenate([r.terminal_cells for r in recs]).astype(np.int64),
     }
-    tmp = path.with_name(path.name + ".tmp.npz")
-    _write_npz_deterministic(tmp, arrays)
-    tmp.replace(path)
+    from ompl_mamp.files import output
+
+    with output(path, "primitive set") as tmp:  # atomic: a kill leaves the old file or the new one
+        _write_npz_deterministic(tmp, arrays)
     return path
 
 
@@ -411,32 +412,39 @@ def _write_npz_deterministic(path: Path, arrays: dict[str, np.ndarray]) -> None:
             zf.writestr(info, buf.getvalue())
 
 
+_FIX = "rebuild it with `ompl-mamp primitives build`"
+_SCHEMA_KEYS = {"vehicle": dict, "lattice": dict, "fine_k": int, "primitives": list}
+
+
+def _schema():
+    from ompl_mamp.inputs import Schema
+
+    return Schema(FORMAT, _SCHEMA_KEYS, arrays={"x": 2, "u": 2, "fine_x": 2, "cells": 2, "terminal": 2})
+
+
 def read_meta(path: str | Path) -> dict[str, Any]:
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            return json.loads(str(z["meta"]))
-    except FileNotFoundError:
-        raise UserError(Problem(str(path), "", "primitive-set file not found",
-                                "build one with `ompl-mamp primitives build --out PATH`")) from None
-    except (OSError, ValueError, KeyError) as err:
-        raise UserError(Problem(str(path), "", f"not a primitive-set file ({err})",
-                                "rebuild it with `ompl-mamp primitives build`")) from None
+    """The checked metadata of a primitive-set file (ompl_mamp.inputs.load_npz)."""
+    from ompl_mamp.inputs import load_npz
+
+    return load_npz(path, "primitive-set", _schema(), _FIX)[0]
 
 
 def load(path: str | Path = DEFAULT_PATH, params: VehicleParams | None = DEFAULT_PARAMS,
          lattice: Lattice | None = None) -> PrimitiveSet:
     """Load a primitive-set file made for ``params`` and ``lattice`` (None: accept the file's own).
 
-    A file for other vehicle parameters or another lattice raises UserError.
+    Every problem of the file is one line of a UserError (ompl_mamp.inputs); a file for other
+    vehicle parameters or another lattice raises UserError too.
     """
+    from ompl_mamp.inputs import load_npz
+
     path = Path(path)
-    meta = read_meta(path)
-    if meta.get("format") != FORMAT:
-        raise UserError(Problem(str(path), "format", f"unknown format {meta.get('format')!r}, expected {FORMAT!r}",
-                                "rebuild it with `ompl-mamp primitives build`"))
-    file_params = VehicleParams.from_dict(meta["vehicle"])
-    file_lattice = Lattice.from_dict(meta["lattice"])
+    meta, arrays = load_npz(path, "primitive-set", _schema(), _FIX)
+    try:
+        file_params = VehicleParams.from_dict(meta["vehicle"])
+        file_lattice = Lattice.from_dict(meta["lattice"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise UserError(Problem(str(path), "meta", f"bad vehicle or lattice ({err})", _FIX)) from None
     problems = []
     if params is not None and file_params != params:
         diff = sorted(k for k, v in params.to_dict().items() if meta["vehicle"].get(k) != v)
@@ -448,20 +456,30 @@ def load(path: str | Path = DEFAULT_PATH, params: VehicleParams | None = DEFAULT
                                 f"({meta['lattice']})", "rebuild them with `ompl-mamp primitives build`"))
     if problems:
         raise UserError(problems)
-    with np.load(path, allow_pickle=False) as z:
-        X, U, FX, C, T = (z[k] for k in ("x", "u", "fine_x", "cells", "terminal"))
+    X, U, FX, C, T = (arrays[k] for k in ("x", "u", "fine_x", "cells", "terminal"))
     k = int(meta["fine_k"])
+    try:
+        recs = _records(meta["primitives"], k, X, U, FX, C, T)
+        return PrimitiveSet(file_lattice, file_params, recs, k, meta)
+    except (KeyError, TypeError, ValueError, IndexError) as err:
+        raise UserError(Problem(str(path), "meta.primitives", f"inconsistent with the arrays ({type(err).__name__}: "
+                                f"{err})", _FIX)) from None
+
+
+def _records(items, k: int, X, U, FX, C, T) -> list[ClassPrimitive]:
     recs = []
     ox = ou = of = oc = ot = 0
-    for d in meta["primitives"]:
+    for d in items:
         n = int(d["n_steps"])
         r = ClassPrimitive(**{key: d[key] for key in _SCALARS}, x=X[ox: ox + n + 1], u=U[ou: ou + n])
         r.fine_x = FX[of: of + n * k + 1]
         r.swept_cells = C[oc: oc + d["n_cells"]]
         r.terminal_cells = T[ot: ot + d["n_terminal"]]
         ox, ou, of, oc, ot = ox + n + 1, ou + n, of + n * k + 1, oc + d["n_cells"], ot + d["n_terminal"]
+        if len(r.x) != n + 1 or len(r.u) != n or len(r.fine_x) != n * k + 1:
+            raise ValueError(f"primitive {len(recs)} runs past the end of the arrays")
         recs.append(r)
-    return PrimitiveSet(file_lattice, file_params, recs, k, meta)
+    return recs
 
 
 @lru_cache(maxsize=1)

@@ -208,6 +208,18 @@ def _cpuinfo() -> str:
     return platform.processor() or platform.machine()
 
 
+#: What a results database must hold for ``report`` (and for ``bench`` to add to it).
+REQUIRED_TABLES = {"experiments": ("id", "name", "setup"), "plannerConfigs": ("id", "name", "settings"),
+                   "runs": ("id", "experimentid", "plannerid", "status", "instance", "agents", "step1_success")}
+
+
+def check_db(path: str | Path, must_exist: bool = True) -> None:
+    """UserError (one line per problem) unless ``path`` is a results database (ompl_mamp.inputs)."""
+    from ompl_mamp.inputs import check_results_db
+
+    check_results_db(path, REQUIRED_TABLES, must_exist)
+
+
 def read_runs(path: str | Path) -> list[dict[str, Any]]:
     """Every run joined with its planner and experiment names, as dicts (for reports and tests)."""
     conn = sqlite3.connect(str(path))

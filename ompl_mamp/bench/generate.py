@@ -21,6 +21,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from ompl_mamp.files import write_text
 from ompl_mamp.obstacles import Circle, Obstacle, Rectangle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from primitives.lattice import Lattice
@@ -193,7 +194,7 @@ def write_set(cfg: GeneratorConfig, count: int, out: str | Path, check: Solvabil
     for i in tqdm(range(count), desc=f"generate {cfg.set_name}", disable=not progress, unit="inst"):
         inst = generate_instance(cfg, i, check, lattice)
         path = out / f"{inst.scenario.name}.yaml"
-        path.write_text(yaml.safe_dump(inst.scenario.to_dict(), sort_keys=False, default_flow_style=None))
+        write_text(path, yaml.safe_dump(inst.scenario.to_dict(), sort_keys=False, default_flow_style=None), "instance")
         Scenario.load(path)  # the scenario loader's own exact geometry check, independent of ours
         total.add(inst.rejections)
         entries.append({"index": i, "name": inst.scenario.name, "file": path.name,
@@ -203,7 +204,7 @@ def write_set(cfg: GeneratorConfig, count: int, out: str | Path, check: Solvabil
                 "agents": cfg.agents, "obstacles": cfg.obstacles, "size": [cfg.width, cfg.height],
                 "seed": cfg.seed, "rejected": asdict(total), "time_s": round(time.perf_counter() - t0, 3),
                 "instances": entries}
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n", "manifest")
     return manifest
 
 

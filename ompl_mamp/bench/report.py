@@ -17,6 +17,7 @@ from typing import Iterable, Sequence
 
 from ompl_mamp.bench.db import CRASH, TIMEOUT, read_runs
 from ompl_mamp.bench.planners import PlannerConfig
+from ompl_mamp.files import output, write_text
 
 MAPS = ((False, "Obstacle-free"), (True, "Obstacles"))
 LABEL = {"lattice": "Lattice-based", "sipp-ip": "SIPP-IP", "cbs": "CBS", "pbs": "PBS"}
@@ -301,7 +302,8 @@ def figure_step1(res: Results, path: Path) -> bool:
     _axes_style(ax, res, "Problems solved by step 1")
     _legend(ax, [(_COLORS[p], f"{LABEL[p[0]]} + {LABEL[p[1]]}") for p in pairs])
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with output(path, "figure") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
     return True
 
@@ -331,7 +333,8 @@ def figure_cbs_pbs(res: Results, path: Path, single: str = "lattice") -> bool:
     _legend(ax, [(_COLORS[(m, single)], LABEL[m]) for m in multis],
             [(mk, f"step {st}") for st, mk in ((1, "o"), (2, "s")) if st in steps_seen])
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with output(path, "figure") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
     return True
 
@@ -379,7 +382,8 @@ def figure_boxplots(res: Results, path: Path) -> bool:
                 ax.legend([h for h, _ in handles], [l for _, l in handles], fontsize=7)
     fig.suptitle("Step 1 on the problems each planner solved")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with output(path, "figure") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return True
 
@@ -402,5 +406,5 @@ def write_report(db_path: str | Path, out: str | Path) -> Path:
             parts.append(f"![{caption}]({name})\n")
     parts.append(summary_table(res) + "\n")
     md = out / "report.md"
-    md.write_text("\n".join(parts))
+    write_text(md, "\n".join(parts), "report")
     return md

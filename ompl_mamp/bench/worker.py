@@ -52,9 +52,9 @@ def main(argv: list[str]) -> int:
     mem_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
     for r in rows:
         r.setdefault("memory", mem_mb)
-    tmp = Path(out_path + ".tmp")
-    tmp.write_text(json.dumps(rows, default=_jsonable))
-    os.replace(tmp, out_path)
+    from ompl_mamp.files import write_text
+
+    write_text(out_path, json.dumps(rows, default=_jsonable), "run rows")
     return 0
 
 

@@ -20,7 +20,7 @@ def load_inputs(scenario_path: str, solution_path: str | None, extra: list[Probl
         problems.extend(err.problems)
     if solution_path:
         try:
-            solution = load_solution(solution_path)
+            solution = load_solution(solution_path, need_scenario=False)  # SCENARIO is given
         except UserError as err:
             problems.extend(err.problems)
     if problems:

@@ -22,9 +22,12 @@ def run(args: argparse.Namespace) -> int:
 
     from ompl_mamp.bench.report import write_report
 
+    from ompl_mamp.bench.db import check_db
+
     db = Path(args.db)
-    if not db.is_file():
+    if not db.exists():
         raise UserError(Problem(str(db), "", "file not found", "run `ompl-mamp bench ... --db FILE` first"))
+    check_db(db)
     try:
         md = write_report(db, args.out)
     except sqlite3.DatabaseError as err:

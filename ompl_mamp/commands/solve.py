@@ -23,10 +23,31 @@ def register(subparsers) -> None:
     p.add_argument("--no-improve", action="store_true", help="skip step 2 (the optimal-control improvement)")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="step-1 time limit in seconds")
     p.add_argument("--improve-time-limit", type=float, default=None, metavar="S", help="step-2 time limit")
-    p.add_argument("--out", default="solution.json", metavar="FILE", help="solution file to write")
+    p.add_argument("--out", default="solution.json", metavar="FILE", help="solution file to write ('-': stdout)")
     p.add_argument("--plot", default=None, metavar="FILE", help="also draw the plan (PNG, PDF, SVG)")
     p.add_argument("--animate", default=None, metavar="FILE", help="also write a GIF of the plan")
+    add_budget_arguments(p)
+    p.add_argument("--json", action="store_true", help="print the run's summary as JSON on stdout (lines go to stderr)")
     p.set_defaults(func=run)
+
+
+def add_budget_arguments(p) -> None:
+    p.add_argument("--memory-limit", default=None, metavar="SIZE",
+                   help="stop with status out_of_memory (keeping the best valid result) above this resident "
+                        "memory, e.g. 4G or 500M (default: 3/4 of what the machine has free)")
+
+
+def memory_limit(args) -> int:
+    """Bytes of the --memory-limit flag (default: ompl_mamp.budget.default_memory_limit())."""
+    from ompl_mamp import budget
+
+    if args.memory_limit is None:
+        return budget.default_memory_limit()
+    try:
+        return budget.parse_bytes(args.memory_limit)
+    except ValueError:
+        raise UserError(Problem("", "--memory-limit", f"not a size: {args.memory_limit!r}",
+                                "e.g. --memory-limit 4G or 500M")) from None
 
 
 def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, params: VehicleParams = DEFAULT_PARAMS,
@@ -70,19 +91,42 @@ def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, pa
 
 
 def run(args: argparse.Namespace) -> int:
+    import json
+    import sys
+
+    from ompl_mamp import budget
     from ompl_mamp.api import plan
+    from ompl_mamp.cli import START
+    from ompl_mamp.commands._progress import StatusLine
     from ompl_mamp.scenario import Scenario
 
     for flag, value in (("--time-limit", args.time_limit), ("--improve-time-limit", args.improve_time_limit)):
         if value is not None and not (value > 0):
             raise UserError(Problem("", flag, f"must be positive, got {value}"))
-    scenario = Scenario.load(args.scenario)
-    sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
-               time_limit=args.time_limit, improve_time_limit=args.improve_time_limit)
+    if args.json and args.out == "-":
+        raise UserError(Problem("", "--json", "--json and --out - both want stdout", "write the solution to a file"))
+    limit = memory_limit(args)
+    to_stderr = args.json or args.out == "-"
+
+    def say(line: str) -> None:
+        print(line, file=sys.stderr if to_stderr else sys.stdout)
+
+    t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
+    status = StatusLine()
+    budget.limit_address_space(limit)  # backstop for allocations no loop polls
     try:
-        sol.save(args.out)
-    except OSError as err:
-        raise UserError(Problem(args.out, "", f"cannot write the solution: {err.strerror or err}")) from None
+        with budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=START):
+            with budget.run(time_limit=args.time_limit, start=START, step="step 1", phase="loading"):
+                try:
+                    scenario = Scenario.load(args.scenario)
+                except budget.BudgetExceeded as err:
+                    raise type(err)(f"{args.scenario}: stopped while {budget.current().state.get('phase')}: "
+                                    f"{err}") from None
+            sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
+                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=START)
+    finally:
+        status.close()
+    sol.save(args.out)
     step = sol.initial
     line = f"{args.scenario}: step 1 {step.status} in {step.time_s:.3f} s"
     line += f", cost {step.cost:.2f}" if step.cost is not None else f" ({step.message})" if step.message else ""
@@ -93,16 +137,34 @@ def run(args: argparse.Namespace) -> int:
             line += f", cost {imp.cost:.2f}"
         else:
             line += f", kept step 1 ({imp.message})" if imp.message else ", kept step 1"
-    print(line + f"; wrote {args.out}")
+    say(line + f"; wrote {args.out}")
     best = sol.best()
+    written = [args.out]
     if args.plot:
         from ompl_mamp import viz
 
         viz.plot(scenario, sol if best is not None else None, args.plot)
-        print(f"wrote {args.plot}")
+        say(f"wrote {args.plot}")
+        written.append(args.plot)
     if args.animate and best is not None:
         from ompl_mamp import viz
 
         viz.animate(scenario, best, args.animate)
-        print(f"wrote {args.animate}")
+        say(f"wrote {args.animate}")
+        written.append(args.animate)
+    if args.json:
+        print(json.dumps(summary(args.scenario, sol, written, time.monotonic() - START, limit)))
     return 0 if step.status == "solved" else 1
+
+
+def summary(scenario_path: str, sol, written: list[str], elapsed: float, memory_limit: int) -> dict:
+    """The ``--json`` document: what a script needs to know about the run."""
+    import resource
+
+    def step(s):
+        return None if s is None else {"status": s.status, "time_s": s.time_s, "cost": s.cost, "message": s.message}
+
+    return {"scenario": scenario_path, "status": sol.status, "step1": step(sol.initial),
+            "step2": step(sol.improved), "files": written, "elapsed_s": round(elapsed, 3),
+            "peak_memory_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+            "memory_limit_mb": round(memory_limit / 2**20, 1)}

@@ -53,7 +53,7 @@ def improve(scenario, initial: StepResult, params: VehicleParams = DEFAULT_PARAM
     deadline = t_start + min(float(time_limit), budget.remaining())
     stats: dict[str, Any] = {"J1": _cost(initial)}
     try:
-        with budget.run(time_limit=time_limit, step="step 2"):
+        with budget.run(time_limit=time_limit, step="step 2", phase="optimizing", best_cost=stats["J1"]):
             step, report = _improve(scenario, initial, params, deadline, config, stats)
         step.time_s = time.perf_counter() - t_start
         step.stats = stats

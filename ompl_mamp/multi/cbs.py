@@ -34,6 +34,7 @@ from typing import Iterator
 
 from ompl_mamp.multi.conflicts import Conflict, earliest
 from ompl_mamp.multi.constraints import constraints_for
+from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 from ompl_mamp.single.base import Constraint
@@ -192,6 +193,7 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
         best = root
         while open_:
             node = open_.pop()
+            budget.progress(lower_bound=node.lb, conflicts=len(node.conflicts))
             if not node.conflicts:
                 st["solution_depth"] = node.depth
                 return ctx.finish("solved", node.plans)

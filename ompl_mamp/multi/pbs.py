@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from ompl_mamp.multi.conflicts import Conflict, earliest
+from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 
@@ -122,6 +123,7 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         stack = [root]
         while stack:
             node = stack.pop()
+            budget.progress(lower_bound=None, conflicts=len(node.conflicts))
             if not node.conflicts:
                 st["solution_depth"] = node.depth
                 return ctx.finish("solved", node.plans)
