@@ -27,6 +27,8 @@ from ompl_mamp.errors import Problem, UserError
 MAX_BYTES = 256 << 20
 #: Deepest nesting of lists and mappings accepted (documents nest 6 levels; parsers recurse).
 MAX_DEPTH = 100
+#: Largest YAML text read by libyaml's (uninterruptible, ~3x faster) loader; JSON is ~50x faster still.
+FAST_YAML_BYTES = 1 << 20
 #: Most values a YAML document may expand to through aliases (10^5 obstacles are ~7 * 10^5).
 MAX_VALUES = 5_000_000
 
@@ -79,7 +81,8 @@ def read_document(path: str | Path, what: str = "scenario", fix: str | None = No
     except RecursionError:
         raise UserError(Problem(src, "", f"nested more than {MAX_DEPTH} levels deep", fix)) from None
     except ValueError as err:  # e.g. an integer of more than 4300 digits
-        raise UserError(Problem(src, "", f"unreadable value: {err}", fix)) from None
+        what = "an integer with more than 4300 digits" if "digits" in str(err) else f"unreadable value: {err}"
+        raise UserError(Problem(src, "", what, "write numbers in floating point, e.g. 1e5")) from None
     depth = nesting_depth(data)
     if depth > MAX_DEPTH:
         raise UserError(Problem(src, "", f"nested {depth} levels deep; ompl-mamp files nest at most {MAX_DEPTH}", fix))
@@ -93,10 +96,34 @@ def _parse_json(text: str, src: str) -> Any:
         raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
 
 
+def _loader(text: str):
+    """libyaml's loader for small texts that cannot nest deeper than MAX_DEPTH (its composer
+    recurses in C and cannot be interrupted); else the pure-Python one, which polls the run
+    budget (ompl_mamp.budget) at every node and whose recursion ends in a RecursionError."""
+    import yaml
+
+    from ompl_mamp import budget
+
+    fast = getattr(yaml, "CSafeLoader", None)
+    small = fast is not None and len(text) <= FAST_YAML_BYTES and depth_bound(text) <= MAX_DEPTH
+    base = fast if small else yaml.SafeLoader
+
+    class Loader(base):  # type: ignore[valid-type, misc]
+        def compose_node(self, parent, index):
+            budget.check()
+            return super().compose_node(parent, index)
+
+        def construct_object(self, node, deep=False):
+            budget.check()
+            return super().construct_object(node, deep)
+
+    return Loader(text)
+
+
 def _parse_yaml(text: str, src: str) -> Any:
     import yaml
 
-    loader = yaml.SafeLoader(text)
+    loader = _loader(text)
     try:
         node = loader.get_single_node()
         if node is None:
@@ -113,6 +140,18 @@ def _parse_yaml(text: str, src: str) -> Any:
         raise UserError(Problem(src, where, f"invalid YAML: {what}")) from None
     finally:
         loader.dispose()
+
+
+def depth_bound(text: str) -> int:
+    """An upper bound of a YAML text's nesting depth: the deepest run of unclosed brackets
+    (quotes ignored: over-counting is safe) plus the widest line indent (dashes included)."""
+    import numpy as np
+
+    b = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+    step = (b == ord("[")).astype(np.int32) + (b == ord("{")) - (b == ord("]")) - (b == ord("}"))
+    flow = int(np.cumsum(step).max(initial=0))
+    indent = max((len(line) - len(line.lstrip(" -\t")) for line in text.splitlines()), default=0)
+    return flow + indent + 2
 
 
 def expanded_size(node, limit: int) -> int:

@@ -69,7 +69,10 @@ class Scenario:
     @classmethod
     def load(cls, path: str | Path, params: VehicleParams = DEFAULT_PARAMS) -> "Scenario":
         """Read a YAML or JSON scenario file; UserError listing every problem."""
+        from ompl_mamp import budget
+
         path = Path(path)
+        budget.progress(phase="reading the scenario")
         data = read_document(path)
         return cls.from_dict(data, str(path), params, default_name=path.stem)
 

@@ -164,9 +164,9 @@ def state_error(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # -- exact geometry -----------------------------------------------------------------
 def _bounding_circle(ob) -> tuple[np.ndarray, float]:
-    pts = np.asarray(ob.outline(), float)
     if hasattr(ob, "radius"):
         return np.asarray(ob.center, float), float(ob.radius)
+    pts = np.asarray(ob.outline(), float)
     c = pts.mean(axis=0)
     return c, float(np.max(np.hypot(*(pts - c).T)))
 

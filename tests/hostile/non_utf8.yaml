@@ -1,0 +1,2 @@
+map: {size: [100, 100]}
+name: café
