@@ -86,7 +86,8 @@ def mutate(fn):
 
 
 @pytest.mark.parametrize("fn,where,what", [
-    (lambda d: d.update(format="other/1"), "format", "not an ompl-mamp-solution/1"),
+    (lambda d: d.update(format="other/1"), "format", "not an ompl-mamp solution file"),
+    (lambda d: d.update(format="ompl-mamp-solution/2"), "format", "newer than this ompl-mamp reads"),
     (lambda d: d.update(status="great"), "status", "must be one of"),
     (lambda d: d.update(improved=None), "improved", "missing"),
     (lambda d: d["initial"].update(status="ok"), "initial.status", "must be one of"),
@@ -107,7 +108,7 @@ def test_bad_solution_files(tmp_path, fn, where, what):
     assert match and what in match[0].what, ps
 
 
-@pytest.mark.parametrize("text,what", [("{", "invalid JSON"), ("[1, 2]", "JSON object"), ("", "invalid JSON")])
+@pytest.mark.parametrize("text,what", [("{", "invalid JSON"), ("[1, 2]", "JSON object"), ("", "empty file")])
 def test_not_a_solution(tmp_path, text, what):
     assert what in problems_of(tmp_path, text)[0].what
 

@@ -46,6 +46,7 @@ STATUS_NAMES = ("Unknown status", "Invalid start", "Invalid goal", "Unrecognized
                 "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible")
 STATUS = {name: i for i, name in enumerate(STATUS_NAMES)}
 TIMEOUT, EXACT, CRASH, INFEASIBLE = STATUS["Timeout"], STATUS["Exact solution"], STATUS["Crash"], STATUS["Infeasible"]
+ABORT = STATUS["Abort"]
 
 #: Our experiment properties (extra experiments columns, as OMPL adds "experiment properties").
 EXPERIMENT_COLUMNS = (("agents", "INTEGER"), ("obstacles", "BOOLEAN"), ("map_width", "REAL"),
@@ -65,7 +66,7 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("obstacles", "BOOLEAN"),          # the map has static obstacles
     ("step1_success", "BOOLEAN"),
     ("step2_success", "BOOLEAN"),      # NULL when step 2 was not asked for
-    ("step1_status", "TEXT"),          # solved | timeout | infeasible | error | crash
+    ("step1_status", "TEXT"),          # solved | timeout | infeasible | failed | out_of_memory | error | crash
     ("step2_status", "TEXT"),
     ("t1", "REAL"), ("t2", "REAL"), ("J1", "REAL"), ("J2", "REAL"),
     ("expansions", "INTEGER"),         # search expansions of step 1 (all low-level searches)

@@ -9,10 +9,13 @@ import time
 import traceback
 from typing import Any
 
-from ompl_mamp.bench.db import CRASH, EXACT, INFEASIBLE, TIMEOUT
+from ompl_mamp.bench.db import ABORT, CRASH, EXACT, INFEASIBLE, TIMEOUT
 
 Row = dict[str, Any]
-_STEP_STATUS = {"solved": EXACT, "timeout": TIMEOUT, "infeasible": INFEASIBLE, "error": CRASH, "crash": CRASH}
+#: Step statuses as OMPL's status enum: a search that gave up ('failed') or stopped at the memory
+#: limit is an Abort (the step*_status columns keep the exact word).
+_STEP_STATUS = {"solved": EXACT, "timeout": TIMEOUT, "infeasible": INFEASIBLE, "failed": ABORT,
+                "out_of_memory": ABORT, "error": CRASH, "crash": CRASH}
 
 
 def kill_after(task: dict[str, Any]) -> float:
@@ -29,12 +32,13 @@ def base_row(task: dict[str, Any]) -> Row:
             "approximate_solution": False}
 
 
-def crash_rows(task: dict[str, Any], message: str, exitcode: int | None = None) -> list[Row]:
-    """The run died (exception, signal, killed at its deadline): one row with status Crash."""
+def crash_rows(task: dict[str, Any], message: str, exitcode: int | None = None, status: str = "crash") -> list[Row]:
+    """The run died (exception, signal, killed at its deadline): one row with status Crash; or it
+    stopped at its budget outside a planner (``status`` 'timeout' / 'out_of_memory')."""
     row = base_row(task)
-    row.update(status=CRASH, solved=False, step1_success=False, step1_status="crash",
+    row.update(status=_STEP_STATUS.get(status, CRASH), solved=False, step1_success=False, step1_status=status,
                step2_success=False if task.get("improve") else None,
-               step2_status="crash" if task.get("improve") else None, message=message[-2000:], exitcode=exitcode)
+               step2_status=status if task.get("improve") else None, message=message[-2000:], exitcode=exitcode)
     if task["multi"] is None:
         row["agents"] = 1
     return [row]
@@ -168,8 +172,9 @@ def _run_single(task: dict[str, Any], scenario) -> list[Row]:
         try:
             res, planner = plan_alone(scenario.map, spec.start, spec.goal, task["single"], task["time_limit"],
                                       planner, spec.name)
-        except Exception as err:  # one agent's crash must not lose the others' rows
-            row.update(status=CRASH, solved=False, step1_success=False, step1_status="crash",
+        except Exception as err:  # one agent's crash (or budget) must not lose the others' rows
+            st = getattr(err, "status", "crash")
+            row.update(status=_STEP_STATUS.get(st, CRASH), solved=False, step1_success=False, step1_status=st,
                        message=f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=5)}"[-2000:])
             rows.append(row)
             continue

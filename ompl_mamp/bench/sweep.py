@@ -76,13 +76,14 @@ def experiment_for(iset: InstanceSet, time_limit: float, improve_time_limit: flo
 
 
 def make_task(path: Path, planner: PlannerConfig, time_limit: float, improve_time_limit: float, grace: float,
-              runner: str | None = None) -> dict[str, Any]:
+              runner: str | None = None, memory_limit: int | None = None) -> dict[str, Any]:
     """Everything a worker needs, JSON-serialisable (it crosses process and machine borders)."""
     sc = _load(str(path.resolve()))
     return {"instance": sc.name, "path": str(path.resolve()), "planner": planner.name, "multi": planner.multi,
             "single": planner.single, "improve": planner.improve, "options": planner.options, "agents": len(sc.agents),
             "obstacles": bool(sc.map.obstacles), "time_limit": float(time_limit),
-            "improve_time_limit": float(improve_time_limit), "grace": float(grace), "runner": runner}
+            "improve_time_limit": float(improve_time_limit), "grace": float(grace), "runner": runner,
+            "memory_limit": memory_limit}
 
 
 @lru_cache(maxsize=256)
@@ -100,7 +101,8 @@ class _Job:
 
 
 def plan_jobs(db: ResultsDB, sets: Sequence[InstanceSet], planners: Sequence[PlannerConfig], time_limit: float,
-              improve_time_limit: float, grace: float, runner: str | None = None) -> tuple[list[_Job], int, list[int]]:
+              improve_time_limit: float, grace: float, runner: str | None = None, memory_limit: int | None = None
+              ) -> tuple[list[_Job], int, list[int]]:
     """Jobs still to run (instance-major order), how many were skipped, and the experiment ids."""
     jobs, skipped, exp_ids = [], 0, []
     for iset in sets:
@@ -110,7 +112,7 @@ def plan_jobs(db: ResultsDB, sets: Sequence[InstanceSet], planners: Sequence[Pla
         pids = {p: db.planner_id(p.name, p.settings) for p in planners}
         for path in iset.files:
             for p in planners:
-                task = make_task(path, p, time_limit, improve_time_limit, grace, runner)
+                task = make_task(path, p, time_limit, improve_time_limit, grace, runner, memory_limit)
                 if (task["instance"], pids[p]) in done:
                     skipped += 1
                     continue
@@ -165,8 +167,9 @@ def _rows(result: Callable[[], list[dict]], job: _Job) -> list[dict]:
 def run_sweep(db_path: str | Path, instance_dirs: Sequence[str | Path], planners: Sequence[PlannerConfig],
               time_limit: float, improve_time_limit: float | None = None, workers: int | None = None,
               dask: Any = None, grace: float = DEFAULT_GRACE, progress: bool = True,
-              runner: str | None = None) -> SweepSummary:
-    """Run what is missing from ``db_path``; ``dask`` is a scheduler address or a Client."""
+              runner: str | None = None, memory_limit: int | None = None) -> SweepSummary:
+    """Run what is missing from ``db_path``; ``dask`` is a scheduler address or a Client;
+    ``memory_limit``: bytes per run (its process stops with status out_of_memory above it)."""
     from tqdm import tqdm
 
     improve_time_limit = time_limit if improve_time_limit is None else improve_time_limit
@@ -174,7 +177,8 @@ def run_sweep(db_path: str | Path, instance_dirs: Sequence[str | Path], planners
     t0 = time.perf_counter()
     summary = SweepSummary()
     with ResultsDB(db_path) as db:
-        jobs, summary.skipped, exp_ids = plan_jobs(db, sets, planners, time_limit, improve_time_limit, grace, runner)
+        jobs, summary.skipped, exp_ids = plan_jobs(db, sets, planners, time_limit, improve_time_limit, grace, runner,
+                                                   memory_limit)
         summary.total = len(jobs) + summary.skipped
         stream = _dask(jobs, dask) if dask is not None else _local(jobs, workers or os.cpu_count() or 1)
         bar = tqdm(total=summary.total, initial=summary.skipped, desc="bench", unit="run", disable=not progress,

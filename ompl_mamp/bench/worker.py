@@ -45,8 +45,17 @@ def main(argv: list[str]) -> int:
     task = json.loads(Path(task_path).read_text())
     from ompl_mamp.bench.runner import crash_rows
 
+    from ompl_mamp import budget
+
+    limit = task.get("memory_limit")
+    if limit:
+        budget.limit_address_space(int(limit))  # backstop: a huge allocation raises MemoryError here
     try:
-        rows = resolve(task.get("runner") or DEFAULT_RUNNER)(task)
+        with budget.run(memory_limit=limit or None):
+            rows = resolve(task.get("runner") or DEFAULT_RUNNER)(task)
+    except (budget.BudgetExceeded, MemoryError) as err:  # outside a planner: setting up, validating
+        status = getattr(err, "status", "out_of_memory")
+        rows = crash_rows(task, f"{status}: {err or type(err).__name__}", status=status)
     except Exception as err:
         rows = crash_rows(task, f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=8)}")
     mem_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB

@@ -27,6 +27,9 @@ def register(subparsers) -> None:
     p.add_argument("--dask", default=None, metavar="ADDRESS", help="submit the runs to this Dask scheduler instead")
     p.add_argument("--db", default="results.db", metavar="FILE", help="results database (default results.db)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--memory-limit", default=None, metavar="SIZE",
+                   help="per run: stop with status out_of_memory above this resident memory, e.g. 2G "
+                        "(default: a share of what the machine has free, split over the workers)")
     p.set_defaults(func=run)
 
 
@@ -45,9 +48,19 @@ def run(args: argparse.Namespace) -> int:
         problems.append(Problem("", "--grace", "must not be negative"))
     if problems:
         raise UserError(problems)
+    import os
+
+    from ompl_mamp.bench.db import check_db
+    from ompl_mamp.commands.solve import memory_limit
+
     planners = parse_planners(args.planners)
+    check_db(args.db, must_exist=False)
+    limit = memory_limit(args)
+    if args.memory_limit is None and args.dask is None:
+        limit //= args.workers or os.cpu_count() or 1
     s = run_sweep(args.db, args.instances, planners, args.time_limit, args.improve_time_limit, workers=args.workers,
-                  dask=args.dask, grace=DEFAULT_GRACE if args.grace is None else args.grace, progress=not args.quiet)
+                  dask=args.dask, grace=DEFAULT_GRACE if args.grace is None else args.grace, progress=not args.quiet,
+                  memory_limit=limit)
     print(f"{s.ran} runs done, {s.skipped} already in {args.db}, {s.crashed} crashed; "
           f"{s.elapsed_s:.1f} s")
     return 0
