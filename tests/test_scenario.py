@@ -203,7 +203,7 @@ def test_check_lattice_names_the_nearest_pose():
     (b"map: [\n  - a", "invalid YAML"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
     (bytes(range(128, 256)), "UTF-8"),
-    (b"", "empty document"),
+    (b"", "empty file"),
     (b"- 1\n- 2\n", "mapping"),
 ])
 def test_bad_files(tmp_path, content, expect):
