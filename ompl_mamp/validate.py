@@ -171,16 +171,27 @@ def _bounding_circle(ob) -> tuple[np.ndarray, float]:
     return c, float(np.max(np.hypot(*(pts - c).T)))
 
 
-def _depth(a, b) -> float | None:
-    """Penetration depth of two FCL objects, None when they do not collide (or only touch)."""
+def _collide(a, b) -> bool:
+    """FCL's exact test of two objects (the independent check; the depth comes from _shape_depth)."""
     import fcl
 
-    req = fcl.CollisionRequest(num_max_contacts=4, enable_contact=True)
-    res = fcl.CollisionResult()
-    if not fcl.collide(a, b, req, res):
-        return None
-    depth = max((c.penetration_depth for c in res.contacts), default=0.0)
-    return depth if depth > GEOMETRY_TOL else None
+    return bool(fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()))
+
+
+def _shape_depth(body: np.ndarray, piece) -> float:
+    """Exact planar penetration depth (m) of a body rectangle (4, 2) and an obstacle piece:
+    ('circle', centre, radius) or ('convex', vertices)."""
+    if piece[0] == "circle":
+        return geometry.circle_convex_depth(piece[1], piece[2], body)
+    return geometry.convex_depth(body, piece[1])
+
+
+def _pieces(ob) -> list[tuple]:
+    """An obstacle as the convex pieces its FCL objects are made of, in the same order."""
+    if hasattr(ob, "radius"):
+        return [("circle", np.asarray(ob.center, float), float(ob.radius))]
+    verts = ob.outline() if not hasattr(ob, "vertices") else np.asarray(ob.vertices, float)
+    return [("convex", p) for p in geometry.convex_pieces(verts)]
 
 
 class World:
@@ -192,6 +203,7 @@ class World:
         self.discs = geometry.disc_cover(p)
         self.obstacles = list(map_spec.obstacles)
         self.obstacle_objects = [ob.fcl_objects() for ob in self.obstacles]
+        self.obstacle_pieces = [_pieces(ob) for ob in self.obstacles]
         circles = [_bounding_circle(ob) for ob in self.obstacles]
         self.ob_center = np.array([c for c, _ in circles]).reshape(-1, 2)
         self.ob_radius = np.array([r for _, r in circles])
@@ -215,11 +227,16 @@ class World:
         return [(int(n), int(k)) for n, k in zip(*np.nonzero(near))]
 
     def obstacle_depth(self, x: np.ndarray, k: int) -> float | None:
+        """Deepest planar penetration (m) of the vehicle's bodies into obstacle k; None when clear
+        or only touching. FCL decides whether they touch, the 2-D shapes give the exact depth."""
         best = None
-        for body in self._va.set_state(x):
-            for piece in self.obstacle_objects[k]:
-                dep = _depth(body, piece)
-                if dep is not None and (best is None or dep > best):
+        corners = geometry.rectangle_corners(np.asarray(x, float), self.p)
+        for i, body in enumerate(self._va.set_state(x)):
+            for obj, piece in zip(self.obstacle_objects[k], self.obstacle_pieces[k]):
+                if not _collide(body, obj):
+                    continue
+                dep = _shape_depth(corners[i], piece)
+                if dep > GEOMETRY_TOL and (best is None or dep > best):
                     best = dep
         return best
 
@@ -263,12 +280,14 @@ class World:
         """Deepest overlap (m) between the bodies of two vehicles, None when clear; ``bodies``
         (3, 3) restricts the body pairs tested (from pair_candidates)."""
         best = None
+        ca = geometry.rectangle_corners(np.asarray(xa, float), self.p)
+        cb = geometry.rectangle_corners(np.asarray(xb, float), self.p)
         for i, a in enumerate(self._va.set_state(xa)):
             for j, b in enumerate(self._vb.set_state(xb)):
-                if bodies is not None and not bodies[i, j]:
+                if (bodies is not None and not bodies[i, j]) or not _collide(a, b):
                     continue
-                dep = _depth(a, b)
-                if dep is not None and (best is None or dep > best):
+                dep = geometry.convex_depth(ca[i], cb[j])
+                if dep > GEOMETRY_TOL and (best is None or dep > best):
                     best = dep
         return best
 

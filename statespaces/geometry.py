@@ -132,8 +132,7 @@ def fcl_polygon(vertices: np.ndarray):
     an ear decomposition) so each piece is convex; returns a list of objects."""
     import fcl
 
-    verts = np.asarray(vertices, dtype=float)
-    pieces = [verts] if _is_convex(verts) else _triangulate(verts)
+    pieces = convex_pieces(vertices)
     objs = []
     for poly in pieces:
         n = len(poly)
@@ -146,6 +145,50 @@ def fcl_polygon(vertices: np.ndarray):
             faces += [4, i, j, n + j, n + i]
         objs.append(fcl.CollisionObject(fcl.Convex(pts, 2 + n, np.array(faces, dtype=np.int32))))
     return objs
+
+
+def convex_pieces(vertices: np.ndarray) -> list[np.ndarray]:
+    """A simple polygon as convex pieces (itself, or the triangles of an ear decomposition):
+    the same split the FCL prisms use."""
+    verts = np.asarray(vertices, dtype=float)
+    return [ccw(verts)] if _is_convex(verts) else [ccw(t) for t in _triangulate(verts)]
+
+
+# -- exact 2-D penetration depths ------------------------------------------------------
+# Why not FCL's contact depth: the shapes are tall prisms (FCL_HEIGHT), so for a body deep
+# inside an obstacle FCL reports the z overlap (half the height, 500 m), not a planar depth.
+def convex_depth(a: np.ndarray, b: np.ndarray) -> float:
+    """Penetration depth of two convex polygons (k, 2): the length of the shortest translation
+    that separates them (separating axis theorem, exact); <= 0 when they do not overlap."""
+    best = math.inf
+    for poly in (a, b):
+        e = np.roll(poly, -1, axis=0) - poly
+        n = np.column_stack([e[:, 1], -e[:, 0]])
+        n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        pa, pb = a @ n.T, b @ n.T
+        overlap = np.minimum(pa.max(axis=0) - pb.min(axis=0), pb.max(axis=0) - pa.min(axis=0))
+        best = min(best, float(overlap.min()))
+    return best
+
+
+def polygon_signed_distance(poly: np.ndarray, point: np.ndarray) -> float:
+    """Exact signed distance of a point to a simple polygon's outline (negative inside)."""
+    v = np.asarray(poly, float)
+    px, py = float(point[0]), float(point[1])
+    a, b = v, np.roll(v, -1, axis=0)
+    e = b - a
+    t = np.clip(((px - a[:, 0]) * e[:, 0] + (py - a[:, 1]) * e[:, 1]) / np.maximum((e * e).sum(axis=1), 1e-300), 0, 1)
+    d = float(np.hypot(px - a[:, 0] - t * e[:, 0], py - a[:, 1] - t * e[:, 1]).min())
+    crosses = (a[:, 1] > py) != (b[:, 1] > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = a[:, 0] + (py - a[:, 1]) * e[:, 0] / np.where(e[:, 1] == 0, 1, e[:, 1])
+    inside = bool(np.count_nonzero(crosses & (px < xint)) % 2)
+    return -d if inside else d
+
+
+def circle_convex_depth(center: np.ndarray, radius: float, poly: np.ndarray) -> float:
+    """Penetration depth of a disc and a convex polygon (exact): radius - signed distance of the centre."""
+    return float(radius) - polygon_signed_distance(poly, center)
 
 
 def polygon_area(verts: np.ndarray) -> float:
