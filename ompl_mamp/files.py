@@ -16,7 +16,6 @@ creation and rename can leave one behind, never a truncated target.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import itertools
 import os
 import stat
@@ -139,14 +138,6 @@ def _copy_into(src: Path, target: Path | None) -> None:
             if not n:
                 raise OSError(28, "short write")
             view = view[n:]
-
-
-# -- checksums ------------------------------------------------------------------------
-def sha256(*chunks: bytes) -> str:
-    h = hashlib.sha256()
-    for c in chunks:
-        h.update(c)
-    return h.hexdigest()
 
 
 class CorruptFile(UserError):

@@ -33,8 +33,9 @@ FAST_YAML_BYTES = 1 << 20
 MAX_VALUES = 5_000_000
 
 
-def read_bytes(path: str | Path, what: str, fix: str | None = None) -> bytes:
-    """The bytes of an input file, or UserError saying plainly why not."""
+def read_bytes(path: str | Path, what: str, fix: str | None = None, head: int | None = None) -> bytes:
+    """The bytes of an input file (only its first ``head`` bytes if given), or UserError saying
+    plainly why not."""
     p = Path(path)
     src = str(path)
     try:
@@ -45,16 +46,16 @@ def read_bytes(path: str | Path, what: str, fix: str | None = None) -> bytes:
         raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}", fix)) from None
     if stat.S_ISDIR(st.st_mode):
         raise UserError(Problem(src, "", "is a directory, not a file", f"pass the {what} file inside it"))
-    if stat.S_ISREG(st.st_mode) and st.st_size > MAX_BYTES:
+    if head is None and stat.S_ISREG(st.st_mode) and st.st_size > MAX_BYTES:
         raise UserError(Problem(src, "", f"{st.st_size / 2**20:.0f} MiB is larger than the {MAX_BYTES >> 20} MiB "
                                 f"an ompl-mamp {what} file may have", fix))
     try:
         with open(p, "rb") as f:
-            raw = f.read(MAX_BYTES + 1)  # bounded even for /dev/zero or a pipe
+            raw = f.read(MAX_BYTES + 1 if head is None else head)  # bounded even for /dev/zero or a pipe
     except OSError as err:
         hint = "check its permissions (chmod +r)" if err.errno == 13 else fix
         raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}", hint)) from None
-    if len(raw) > MAX_BYTES:
+    if head is None and len(raw) > MAX_BYTES:
         raise UserError(Problem(src, "", f"more than {MAX_BYTES >> 20} MiB: not an ompl-mamp {what} file", fix))
     if not raw.strip():
         raise UserError(Problem(src, "", "empty file", fix))
@@ -236,10 +237,14 @@ def load_npz(path: str | Path, what: str, schema: Schema, fix: str) -> tuple[dic
     import numpy as np
 
     src = str(path)
-    read_bytes(path, what, fix)  # missing, directory, unreadable, empty, too large
+    magic = read_bytes(path, what, fix, head=4)  # missing, directory, unreadable, empty
     try:
         z = np.load(path, allow_pickle=False)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+        if magic == b"PK\x03\x04":  # a zip archive that does not open: damaged, e.g. truncated
+            from ompl_mamp.files import CorruptFile
+
+            raise CorruptFile(Problem(src, "", f"damaged {what} file ({err})", fix)) from None
         raise UserError(Problem(src, "", f"not an ompl-mamp {what} file ({err})", fix)) from None
     problems: list[Problem] = []
     arrays: dict[str, Any] = {}
@@ -294,7 +299,7 @@ def check_results_db(path: str | Path, tables: dict[str, tuple[str, ...]], must_
     if not must_exist and (not p.exists() or (p.is_file() and p.stat().st_size == 0)):
         return  # bench creates it
     fix = "pass a database written by `ompl-mamp bench --db FILE`"
-    raw = read_bytes(path, "results database", fix)[:16]
+    raw = read_bytes(path, "results database", fix, head=16)
     if raw != b"SQLite format 3\x00":
         raise UserError(Problem(src, "", "not an SQLite database", fix))
     try:

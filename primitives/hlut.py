@@ -327,7 +327,7 @@ def load_hlut(pset: PrimitiveSet | None = None, rho: int = DEFAULT_RHO, build: b
     for path in sorted(DATA_DIR.glob("hlut_rho*.npz")) + [cached_path(key, rho)]:
         if path.exists():
             try:
-                h = HLUT.load(path, key)
+                h = _load_checked(path, key, "rebuilding it")
             except UserError:
                 continue
             if h.rho >= rho:
@@ -358,12 +358,29 @@ def load_best_hlut(pset: PrimitiveSet | None = None) -> HLUT:
         m = re.search(r"rho(\d+)\.npz$", path.name)
         if m:
             found.append((int(m.group(1)), path))
-    for _, path in sorted(found, key=lambda f: (-f[0], str(f[1]))):
+    for rho, path in sorted(found, key=lambda f: (-f[0], str(f[1]))):
         try:
-            return HLUT.load(path, key)
+            return _load_checked(path, key, f"using a smaller table; `ompl-mamp hlut build --rho {rho}` rebuilds it")
         except UserError:
-            continue  # a table of another primitive set
+            continue  # a table of another primitive set, or a damaged one (reported and removed)
     return load_hlut(pset, DEFAULT_RHO)
+
+
+def _load_checked(path: Path, key: str, then: str) -> HLUT:
+    """HLUT.load; a damaged file in the user cache (checksum, truncation) is reported on the log
+    (stderr), removed so that it is rebuilt, and raised as the UserError it is."""
+    import logging
+
+    from ompl_mamp.files import CorruptFile
+
+    try:
+        return HLUT.load(path, key)
+    except CorruptFile as err:
+        if Path(path).parent == cache_dir():
+            logging.getLogger("ompl_mamp.hlut").warning("corrupt cache file %s (%s): removed, %s", path,
+                                                        err.problems[0].what, then)
+            Path(path).unlink(missing_ok=True)
+        raise
 
 
 def digest(arr: np.ndarray, full: bool = False) -> str:
