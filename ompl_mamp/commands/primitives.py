@@ -19,6 +19,7 @@ def register(subparsers) -> None:
     b.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     b.add_argument("--seed", type=int, default=0, help="recorded in the file; the generator is deterministic")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b.add_argument("--only", default=None, help=argparse.SUPPRESS)  # tests: maneuver indices "3,17" (plan_work order)
     b.set_defaults(func=_build)
     s = sub.add_parser("show", help="print the primitives (summary, or every primitive with --json)")
     s.add_argument("--file", type=Path, default=None, help="primitive-set file (default: the shipped set)")
@@ -32,7 +33,12 @@ def _build(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise UserError(Problem("", "--workers", f"must be at least 1, got {args.workers}", "use --workers 2"))
-    rep = build(args.out or DEFAULT_PATH, workers=args.workers, seed=args.seed, progress=not args.no_progress)
+    try:
+        select = None if args.only is None else [int(i) for i in args.only.split(",")]
+    except ValueError:
+        raise UserError(Problem("", "--only", f"expected comma-separated maneuver indices, got {args.only!r}")) from None
+    rep = build(args.out or DEFAULT_PATH, workers=args.workers, seed=args.seed, progress=not args.no_progress,
+                select=select)
     print(f"wrote {rep['path']} ({rep['bytes'] / 1e6:.2f} MB): {rep['class_primitives']} class primitives, "
           f"fine_k={rep['fine_k']} (max disc displacement {rep['max_fine_displacement']:.3f} m)")
     o = rep["ocp"]
