@@ -17,7 +17,7 @@ For a planner (new coordinators included), four calls::
 
 Both exceptions derive from :class:`BudgetExceeded`, whose ``status`` is the step status to
 report ('timeout' or 'out_of_memory'); keep the best valid result found so far and return it
-with that status. A real ``MemoryError`` (the address-space backstop of :func:`limit_address_space`)
+with that status. A real ``MemoryError`` (the address-space backstop of :func:`address_space_cap`)
 means the same as MemoryLimitReached.
 
 For a caller (CLI, bench worker, api)::
@@ -211,23 +211,31 @@ def default_memory_limit() -> int:
     return int(DEFAULT_SHARE * min(cands)) if cands else 4 << 30
 
 
-def limit_address_space(memory_limit: int, headroom: int = 1 << 30) -> None:
-    """Backstop for allocations no loop polls (one huge numpy temporary): cap the address space
-    at what is mapped now + the limit + ``headroom``, so such an allocation raises MemoryError
-    (reported as out_of_memory) instead of waking the kernel's OOM killer."""
+@contextlib.contextmanager
+def address_space_cap(memory_limit: int, headroom: int = 1 << 30) -> Iterator[None]:
+    """Backstop for allocations no loop polls (one huge numpy temporary): while the block runs,
+    the address space is capped at what is mapped now + the limit + ``headroom``, so such an
+    allocation raises MemoryError (reported as out_of_memory) instead of waking the kernel's
+    OOM killer. The previous limit is restored afterwards."""
     import resource
 
+    old = resource.getrlimit(resource.RLIMIT_AS)
     try:
         with open("/proc/self/statm", "rb") as f:
             mapped = int(f.read().split()[0]) * _PAGE
     except (OSError, IndexError, ValueError):
+        yield
         return
+    soft, hard = old
     cap = mapped + int(memory_limit) + headroom
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     if hard != resource.RLIM_INFINITY:
         cap = min(cap, hard)
     if soft == resource.RLIM_INFINITY or cap < soft:
         resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, old)
 
 
 _UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "mib": 1 << 20,

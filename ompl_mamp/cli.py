@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 
 #: When this process's run started (time.monotonic()): deadlines count loading and checking too.
+#: The console script's run starts when this module is imported; an in-process main([...]) when called.
 START = time.monotonic()
 
 import argparse  # noqa: E402
@@ -55,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from ompl_mamp.budget import BudgetExceeded
 
+    global START
+    if argv is not None:
+        START = time.monotonic()
     matplotlib.use("Agg")
     args = build_parser().parse_args(argv)
     setup_logging(args)

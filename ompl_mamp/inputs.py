@@ -238,6 +238,8 @@ def load_npz(path: str | Path, what: str, schema: Schema, fix: str) -> tuple[dic
 
     src = str(path)
     magic = read_bytes(path, what, fix, head=4)  # missing, directory, unreadable, empty
+    if magic != b"PK\x03\x04":
+        raise UserError(Problem(src, "", f"not an ompl-mamp {what} file (not a .npz archive)", fix))
     try:
         z = np.load(path, allow_pickle=False)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:

@@ -6,6 +6,7 @@ Crash row; a segfault or a kill leaves no OUT.json, which isolate.py records as 
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -48,10 +49,9 @@ def main(argv: list[str]) -> int:
     from ompl_mamp import budget
 
     limit = task.get("memory_limit")
-    if limit:
-        budget.limit_address_space(int(limit))  # backstop: a huge allocation raises MemoryError here
+    cap = budget.address_space_cap(int(limit)) if limit else contextlib.nullcontext()
     try:
-        with budget.run(memory_limit=limit or None):
+        with cap, budget.run(memory_limit=limit or None):  # cap: a huge allocation raises MemoryError
             rows = resolve(task.get("runner") or DEFAULT_RUNNER)(task)
     except (budget.BudgetExceeded, MemoryError) as err:  # outside a planner: setting up, validating
         status = getattr(err, "status", "out_of_memory")

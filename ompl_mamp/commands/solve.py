@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ompl_mamp import budget
     from ompl_mamp.api import plan
-    from ompl_mamp.cli import START
+    from ompl_mamp import cli
     from ompl_mamp.commands._progress import StatusLine
     from ompl_mamp.scenario import Scenario
 
@@ -113,17 +113,16 @@ def run(args: argparse.Namespace) -> int:
 
     t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
     status = StatusLine()
-    budget.limit_address_space(limit)  # backstop for allocations no loop polls
     try:
-        with budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=START):
-            with budget.run(time_limit=args.time_limit, start=START, step="step 1", phase="loading"):
+        with budget.address_space_cap(limit), budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=cli.START):
+            with budget.run(time_limit=args.time_limit, start=cli.START, step="step 1", phase="loading"):
                 try:
                     scenario = Scenario.load(args.scenario)
                 except budget.BudgetExceeded as err:
                     raise type(err)(f"{args.scenario}: stopped while {budget.current().state.get('phase')}: "
                                     f"{err}") from None
             sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
-                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=START)
+                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=cli.START)
     finally:
         status.close()
     sol.save(args.out)
@@ -153,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         say(f"wrote {args.animate}")
         written.append(args.animate)
     if args.json:
-        print(json.dumps(summary(args.scenario, sol, written, time.monotonic() - START, limit)))
+        print(json.dumps(summary(args.scenario, sol, written, time.monotonic() - cli.START, limit)))
     return 0 if step.status == "solved" else 1
 
 
