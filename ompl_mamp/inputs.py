@@ -53,7 +53,7 @@ def read_bytes(path: str | Path, what: str, fix: str | None = None, head: int | 
         with open(p, "rb") as f:
             raw = f.read(MAX_BYTES + 1 if head is None else head)  # bounded even for /dev/zero or a pipe
     except OSError as err:
-        hint = "check its permissions (chmod +r)" if err.errno == 13 else fix
+        hint = "check its permissions (chmod +r)" if err.errno == 13 else None
         raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}", hint)) from None
     if head is None and len(raw) > MAX_BYTES:
         raise UserError(Problem(src, "", f"more than {MAX_BYTES >> 20} MiB: not an ompl-mamp {what} file", fix))

@@ -215,7 +215,8 @@ class SearchContext:
         self.stats["time_s"] = self.elapsed()
         out = {n: self.result_of(plans[n]) for n in self.order} if plans else {}
         cost = float(sum(p.cost for p in out.values())) if out else None
-        bp = {n: self.result_of(best[n]) for n in self.order} if best and status != "solved" else {}
+        # diagnostics only: the raw records, no trajectories rebuilt after the deadline
+        bp = {n: best[n].result for n in self.order} if best and status != "solved" else {}
         return MultiResult(status, out, cost, self.elapsed(), dict(self.stats), message, bp)
 
     def result_of(self, rec: PlanRecord) -> PlanResult:
