@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -27,3 +28,22 @@ class UserError(Exception):
             problems = [problems]
         self.problems = [p if isinstance(p, Problem) else Problem("", "", p) for p in problems]
         super().__init__("\n".join(str(p).lstrip(": ") for p in self.problems))
+
+
+def kind_of(v: Any) -> str:
+    """What a document value is, for messages: 'a string ('abc')', 'a list of 3 items', ..."""
+    if v is None:
+        return "nothing (null)"
+    if isinstance(v, bool):
+        return f"a boolean ({v})"
+    if isinstance(v, str):
+        return f"a string ({v[:30]!r})"
+    if isinstance(v, int) and abs(v) > 10 ** 20:
+        return f"a number ({len(str(abs(v)))} digits)"
+    if isinstance(v, (int, float)):
+        return f"a number ({v})"
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return f"a list of {len(v)} items"
+    return type(v).__name__

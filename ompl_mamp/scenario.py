@@ -17,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_mamp.errors import Problem, UserError
+from ompl_mamp.errors import kind_of as _kind
 from ompl_mamp.obstacles import Circle, Obstacle, Polygon, Rectangle
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
 
@@ -325,22 +326,6 @@ class _Parser:
 
 def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
-
-
-def _kind(v: Any) -> str:
-    if v is None:
-        return "nothing (null)"
-    if isinstance(v, bool):
-        return f"a boolean ({v})"
-    if isinstance(v, str):
-        return f"a string ({v[:30]!r})"
-    if isinstance(v, (int, float)):
-        return f"a number ({v})"
-    if isinstance(v, dict):
-        return "a mapping"
-    if isinstance(v, list):
-        return f"a list of {len(v)} items"
-    return type(v).__name__
 
 
 def _is_simple(v: np.ndarray) -> bool:

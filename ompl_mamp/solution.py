@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ompl_mamp.errors import kind_of as _kind
+
 FORMAT = "ompl-mamp-solution/1"
 SOLUTION_STATUSES = ("improved", "initial", "failed")
 #: 'infeasible' only when proven (e.g. one agent alone has no plan on the lattice); 'failed': an
@@ -223,22 +225,6 @@ def _solution_problems(d: Any, need_scenario: bool = True) -> list[tuple[str, st
     if status in ("improved", "initial") and not isinstance(d.get(status), dict):
         out.append((status, f"status is {status!r} but that step is missing", f"add the {status!r} step or fix the status"))
     return out
-
-
-def _kind(v: Any) -> str:
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return f"a boolean ({v})"
-    if isinstance(v, str):
-        return f"a string ({v[:30]!r})"
-    if isinstance(v, (int, float)):
-        return f"the number {v!r}"
-    if isinstance(v, dict):
-        return "an object"
-    if isinstance(v, list):
-        return f"a list of {len(v)} items"
-    return type(v).__name__
 
 
 def _is_number(v: Any) -> bool:
