@@ -32,10 +32,10 @@ import itertools
 from dataclasses import dataclass
 from typing import Iterator
 
-from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.constraints import constraints_for
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
+from ompl_mamp.multi.conflicts import Conflict, earliest
+from ompl_mamp.multi.constraints import constraints_for
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 from ompl_mamp.single.base import Constraint
 
