@@ -11,9 +11,27 @@ from __future__ import annotations
 
 import time
 
+
+
+def _process_start() -> float:
+    """time.monotonic() of this process's start (Linux /proc; else now): deadlines then count
+    the interpreter's start and the imports too."""
+    import os
+
+    try:
+        with open("/proc/self/stat") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        age = uptime - ticks / os.sysconf("SC_CLK_TCK")
+        return time.monotonic() - max(0.0, min(age, 60.0))
+    except (OSError, ValueError, IndexError):
+        return time.monotonic()
+
+
 #: When this process's run started (time.monotonic()): deadlines count loading and checking too.
-#: The console script's run starts when this module is imported; an in-process main([...]) when called.
-START = time.monotonic()
+#: The console script's run starts with its process; an in-process main([...]) when called.
+START = _process_start()
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
