@@ -9,7 +9,6 @@ syntax, keys, types, finiteness, sizes, and the exact geometry of the vehicles a
 from __future__ import annotations
 
 import difflib
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_mamp.errors import Problem, UserError
+from ompl_mamp.errors import kind_of as _kind
 from ompl_mamp.obstacles import Circle, Obstacle, Polygon, Rectangle
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
 
@@ -70,7 +70,10 @@ class Scenario:
     @classmethod
     def load(cls, path: str | Path, params: VehicleParams = DEFAULT_PARAMS) -> "Scenario":
         """Read a YAML or JSON scenario file; UserError listing every problem."""
+        from ompl_mamp import budget
+
         path = Path(path)
+        budget.progress(phase="reading the scenario")
         data = read_document(path)
         return cls.from_dict(data, str(path), params, default_name=path.stem)
 
@@ -119,41 +122,22 @@ def _fmt_pose(pose: Sequence[float]) -> str:
 
 
 # -- reading ------------------------------------------------------------------
-def read_document(path: Path) -> Any:
-    """Parse a YAML or JSON file into Python data; UserError with line and column on failure."""
-    src = str(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise UserError(Problem(src, "", "file not found")) from None
-    except IsADirectoryError:
-        raise UserError(Problem(src, "", "is a directory, not a file")) from None
-    except OSError as err:
-        raise UserError(Problem(src, "", f"cannot read: {err.strerror or err}")) from None
-    if b"\x00" in raw:
-        raise UserError(Problem(src, "", "binary data, not a YAML or JSON text file"))
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise UserError(Problem(src, f"byte {err.start}", "not UTF-8 text (binary file?)")) from None
-    if path.suffix.lower() == ".json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as err:
-            raise UserError(Problem(src, f"line {err.lineno} column {err.colno}", f"invalid JSON: {err.msg}")) from None
-    import yaml
+FORMAT = "ompl-mamp-scenario/1"
+#: Largest map side (m): the planners' tables grow with the area; beyond this a number is a typo.
+MAX_MAP_SIDE = 100_000.0
+#: Most vertices of one polygon (its simplicity check is quadratic).
+MAX_POLYGON_VERTICES = 1000
 
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
-        what = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise UserError(Problem(src, where, f"invalid YAML: {what}")) from None
+
+def read_document(path: Path) -> Any:
+    """Parse a YAML or JSON file into Python data (ompl_mamp.inputs: every hostile case is one line)."""
+    from ompl_mamp.inputs import read_document as read
+
+    return read(path, "scenario", "see the scenario format in README.md")
 
 
 # -- structure ----------------------------------------------------------------
-_TOP_KEYS = ("name", "map", "agents")
+_TOP_KEYS = ("format", "name", "map", "agents")
 _MAP_KEYS = ("size", "obstacles")
 _AGENT_KEYS = ("name", "start", "goal")
 _OBSTACLE_KINDS = {"circle": ("center", "radius"), "rectangle": ("center", "size", "yaw"), "polygon": ()}
@@ -188,7 +172,11 @@ class _Parser:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.bad(where, f"expected a number, got {_kind(v)}")
             return None
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:
+            self.bad(where, f"number too large ({len(str(v))} digits)")
+            return None
         if not math.isfinite(v):
             self.bad(where, f"must be a finite number, got {v}")
             return None
@@ -215,6 +203,12 @@ class _Parser:
         top = self.mapping(d, "", _TOP_KEYS, ("map", "agents"))
         if top is None:
             return None
+        if "format" in top:  # optional; a newer version is refused by name
+            from ompl_mamp.inputs import format_problem
+
+            p = format_problem(top["format"], FORMAT, self.source, "scenario")
+            if p is not None:
+                self.problems.append(p)
         name = top.get("name", default_name)
         if not isinstance(name, str) or not name:
             self.bad("name", f"expected a non-empty string, got {_kind(name)}")
@@ -229,6 +223,11 @@ class _Parser:
         if m is None:
             return None
         size = self.vector(m["size"], "map.size", 2, "[width, height]", positive=True) if "size" in m else None
+        for i, side in enumerate(size or ()):
+            if side > MAX_MAP_SIDE:
+                self.bad(f"map.size[{i}]", f"{side:g} m is larger than the largest supported map side "
+                         f"({MAX_MAP_SIDE:g} m)", "give the size in metres")
+                size = None
         obstacles: list[Obstacle] = []
         obs = m.get("obstacles", [])
         if obs is None:
@@ -279,6 +278,10 @@ class _Parser:
             self.bad(where, "expected a list of at least 3 vertices [x, y], got "
                      + (f"{len(body)} items" if isinstance(body, list) else _kind(body)))
             return None
+        if len(body) > MAX_POLYGON_VERTICES:
+            self.bad(where, f"{len(body)} vertices; at most {MAX_POLYGON_VERTICES} are supported",
+                     "simplify the outline or split it into several polygons")
+            return None
         verts = [self.vector(v, f"{where}[{i}]", 2, "a vertex [x, y]") for i, v in enumerate(body)]
         if any(v is None for v in verts):
             return None
@@ -325,22 +328,6 @@ def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
 
 
-def _kind(v: Any) -> str:
-    if v is None:
-        return "nothing (null)"
-    if isinstance(v, bool):
-        return f"a boolean ({v})"
-    if isinstance(v, str):
-        return f"a string ({v[:30]!r})"
-    if isinstance(v, (int, float)):
-        return f"a number ({v})"
-    if isinstance(v, dict):
-        return "a mapping"
-    if isinstance(v, list):
-        return f"a list of {len(v)} items"
-    return type(v).__name__
-
-
 def _is_simple(v: np.ndarray) -> bool:
     """No two non-adjacent edges of the closed polygon intersect."""
     n = len(v)
@@ -362,17 +349,38 @@ def _is_simple(v: np.ndarray) -> bool:
 
 
 # -- geometry -------------------------------------------------------------------
+def _close_pairs(states: list[np.ndarray], reach: float) -> list[tuple[int, int]]:
+    """Index pairs i < j whose trailer axles are within ``reach`` (only those can overlap):
+    sorted by x, so 1000 agents cost a sweep, not half a million FCL queries."""
+    if not states:
+        return []
+    xy = np.asarray(states, float)[:, :2]
+    order = np.argsort(xy[:, 0], kind="stable")
+    out = []
+    for a, i in enumerate(order):
+        for j in order[a + 1:]:
+            if xy[j, 0] - xy[i, 0] > reach:
+                break
+            if math.hypot(*(xy[j] - xy[i])) <= reach:
+                out.append((int(min(i, j)), int(max(i, j))))
+    return sorted(out)
+
+
 def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS) -> list[Problem]:
     """Exact bodies at rest (straight) at every start and goal: inside the map, clear of
     obstacles, and not overlapping another agent's start (resp. goal)."""
     from ompl_mamp import validate as exact
 
+    from ompl_mamp import budget
+
+    budget.progress(phase="checking the scenario")
     world = exact.World(scenario.map, params)
     src = scenario.source
     problems: list[Problem] = []
     for key in ("start", "goal"):
         states = [rest_state(*getattr(a, key)) for a in scenario.agents]
         for i, (a, x) in enumerate(zip(scenario.agents, states)):
+            budget.check()
             where = f"agents[{i}].{key}"
             out = world.outside(x[None])[0]
             if out > exact.GEOMETRY_TOL:
@@ -383,12 +391,12 @@ def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS
             for k, depth in world.obstacle_hits(x):
                 problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} hits "
                                         f"map.obstacles[{k}] (depth {depth:.3g} m)", "move the pose or the obstacle"))
-        for i in range(len(states)):
-            for j in range(i + 1, len(states)):
-                depth = world.vehicle_overlap(states[i], states[j])
-                if depth is not None:
-                    a, b = scenario.agents[i], scenario.agents[j]
-                    problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
-                                            f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
-                                            "move one of them apart"))
+        for i, j in _close_pairs(states, 2 * world.vehicle_radius):
+            budget.check()
+            depth = world.vehicle_overlap(states[i], states[j])
+            if depth is not None:
+                a, b = scenario.agents[i], scenario.agents[j]
+                problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
+                                        f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
+                                        "move one of them apart"))
     return problems

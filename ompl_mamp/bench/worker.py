@@ -6,6 +6,7 @@ Crash row; a segfault or a kill leaves no OUT.json, which isolate.py records as 
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -45,16 +46,24 @@ def main(argv: list[str]) -> int:
     task = json.loads(Path(task_path).read_text())
     from ompl_mamp.bench.runner import crash_rows
 
+    from ompl_mamp import budget
+
+    limit = task.get("memory_limit")
+    cap = budget.address_space_cap(int(limit)) if limit else contextlib.nullcontext()
     try:
-        rows = resolve(task.get("runner") or DEFAULT_RUNNER)(task)
+        with cap, budget.run(memory_limit=limit or None):  # cap: a huge allocation raises MemoryError
+            rows = resolve(task.get("runner") or DEFAULT_RUNNER)(task)
+    except (budget.BudgetExceeded, MemoryError) as err:  # outside a planner: setting up, validating
+        status = getattr(err, "status", "out_of_memory")
+        rows = crash_rows(task, f"{status}: {err or type(err).__name__}", status=status)
     except Exception as err:
         rows = crash_rows(task, f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=8)}")
     mem_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
     for r in rows:
         r.setdefault("memory", mem_mb)
-    tmp = Path(out_path + ".tmp")
-    tmp.write_text(json.dumps(rows, default=_jsonable))
-    os.replace(tmp, out_path)
+    from ompl_mamp.files import write_text
+
+    write_text(out_path, json.dumps(rows, default=_jsonable), "run rows")
     return 0
 
 
