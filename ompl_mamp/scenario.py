@@ -159,8 +159,10 @@ _AGENT_KEYS = ("name", "start", "goal")
 _OBSTACLE_KINDS = {"circle": ("center", "radius"), "rectangle": ("center", "size", "yaw"), "polygon": ()}
 
 
-class _Parser:
-    """Walks the document, collecting a Problem for everything wrong instead of stopping."""
+class DocumentChecker:
+    """Walks a document, collecting a Problem for everything wrong instead of stopping.
+
+    The generic checks (mappings, numbers, vectors); a schema subclasses it."""
 
     def __init__(self, source: str):
         self.source = source
@@ -207,7 +209,10 @@ class _Parser:
         out = [self.number(c, f"{where}[{i}]", positive) for i, c in enumerate(v)]
         return None if any(c is None for c in out) else tuple(out)  # type: ignore[arg-type]
 
-    # the schema --------------------------------------------------------------
+
+class _Parser(DocumentChecker):
+    """The scenario schema."""
+
     def scenario(self, d: Any, default_name: str) -> Scenario | None:
         if d is None:
             self.bad("", "empty document", "see the scenario schema in README.md")
@@ -362,33 +367,43 @@ def _is_simple(v: np.ndarray) -> bool:
 
 
 # -- geometry -------------------------------------------------------------------
+#: Kinds of geometry findings: a body outside the map, on an obstacle, overlapping another start or goal.
+GEOMETRY_KINDS = ("map_border", "obstacle", "overlap")
+
+
 def geometry_problems(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS) -> list[Problem]:
     """Exact bodies at rest (straight) at every start and goal: inside the map, clear of
     obstacles, and not overlapping another agent's start (resp. goal)."""
+    return [problem for _, problem in geometry_findings(scenario, params)]
+
+
+def geometry_findings(scenario: Scenario, params: VehicleParams = DEFAULT_PARAMS) -> list[tuple[str, Problem]]:
+    """geometry_problems, each with its kind (one of GEOMETRY_KINDS), for callers that count them."""
     from ompl_mamp import validate as exact
 
     world = exact.World(scenario.map, params)
     src = scenario.source
-    problems: list[Problem] = []
+    problems: list[tuple[str, Problem]] = []
     for key in ("start", "goal"):
         states = [rest_state(*getattr(a, key)) for a in scenario.agents]
         for i, (a, x) in enumerate(zip(scenario.agents, states)):
             where = f"agents[{i}].{key}"
             out = world.outside(x[None])[0]
             if out > exact.GEOMETRY_TOL:
-                problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} {_fmt_pose(getattr(a, key))}"
-                                        f" sticks {out:.3g} m out of the map [0, {scenario.map.width:g}] x "
-                                        f"[0, {scenario.map.height:g}]",
-                                        "move it inwards (the truck front is ~20 m ahead of the trailer axle)"))
+                problems.append(("map_border", Problem(
+                    src, where, f"agent {a.name!r}: the vehicle at {key} {_fmt_pose(getattr(a, key))} sticks "
+                    f"{out:.3g} m out of the map [0, {scenario.map.width:g}] x [0, {scenario.map.height:g}]",
+                    "move it inwards (the truck front is ~20 m ahead of the trailer axle)")))
             for k, depth in world.obstacle_hits(x):
-                problems.append(Problem(src, where, f"agent {a.name!r}: the vehicle at {key} hits "
-                                        f"map.obstacles[{k}] (depth {depth:.3g} m)", "move the pose or the obstacle"))
+                problems.append(("obstacle", Problem(
+                    src, where, f"agent {a.name!r}: the vehicle at {key} hits map.obstacles[{k}] (depth {depth:.3g} m)",
+                    "move the pose or the obstacle")))
         for i in range(len(states)):
             for j in range(i + 1, len(states)):
                 depth = world.vehicle_overlap(states[i], states[j])
                 if depth is not None:
                     a, b = scenario.agents[i], scenario.agents[j]
-                    problems.append(Problem(src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of "
-                                            f"agent {a.name!r} (agents[{i}]) (depth {depth:.3g} m)",
-                                            "move one of them apart"))
+                    problems.append(("overlap", Problem(
+                        src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of agent {a.name!r} "
+                        f"(agents[{i}]) (depth {depth:.3g} m)", "move one of them apart")))
     return problems
