@@ -69,6 +69,19 @@ def make_plan(drives: Sequence[Drive], size: tuple[float, float], obstacles: Seq
     return scen, StepResult("solved", 0.0, agents=trajs)
 
 
+def state_at(traj: AgentTrajectory, tau: float, p: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+    """The state at time tau from the model's own simulator: the held control of tau's interval
+    integrated from that interval's sample in 50 RK4 steps; parked after the last sample."""
+    if tau >= traj.t[-1]:
+        return traj.x[-1]
+    j = int(np.searchsorted(traj.t, tau, side="right") - 1)
+    h = tau - traj.t[j]
+    if h == 0:
+        return traj.x[j]
+    xs, _ = simulate(traj.x[j], traj.u[j][None], h, p, substeps=50)
+    return xs[-1]
+
+
 @pytest.fixture
 def two_lane_plan() -> tuple[Scenario, StepResult]:
     """Two agents on parallel lanes 10 m apart driving east for ~30 m: a valid plan."""

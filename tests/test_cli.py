@@ -119,6 +119,8 @@ def test_plot_and_demo_write_pictures(tmp_path, capsys):
     # the demo's step 2 is exercised by test_solve_two_agents_improves_by_default (it takes ~90 s here)
     code, out, err = run(["demo", "--out", tmp_path / "demo", "--no-improve"], capsys)
     assert code == 0 and (tmp_path / "demo" / "plan.png").stat().st_size > 10_000
+    page = (tmp_path / "demo" / "plan.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and '"scenario":"crossing4"' in page  # browser: test_viewer.py
     from ompl_mamp.commands.demo import example_path
 
     code, out, err = run(["validate", example_path(), tmp_path / "demo" / "solution.json"], capsys)

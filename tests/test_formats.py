@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Drive, make_plan
+from conftest import Drive, make_plan, state_at
 
 from ompl_mamp.cli import main
 from ompl_mamp.formats.jsonl import read_jsonl
 from ompl_mamp.formats.table import read_csv
 from ompl_mamp.solution import Solution
-from statespaces.tractor_trailer import DEFAULT_PARAMS as P, simulate
+from statespaces.tractor_trailer import DEFAULT_PARAMS as P
 
 
 @pytest.fixture
@@ -24,19 +24,6 @@ def plan(tmp_path):
     path = tmp_path / "sol.json"
     Solution(scen.to_dict(), P.to_dict(), {}, "initial", initial=step).save(path)
     return step, path
-
-
-def expected_state(traj, tau: float) -> np.ndarray:
-    """The state at tau from the model's own simulator: the held control of tau's interval,
-    integrated from that interval's sample with 50 RK4 steps; parked after the last sample."""
-    if tau >= traj.t[-1]:
-        return traj.x[-1]
-    j = int(np.searchsorted(traj.t, tau, side="right") - 1)
-    h = tau - traj.t[j]
-    if h == 0:
-        return traj.x[j]
-    xs, _ = simulate(traj.x[j], traj.u[j][None], h, P, substeps=50)
-    return xs[-1]
 
 
 def test_csv_own_samples_read_back_exactly(plan, tmp_path):
@@ -67,7 +54,7 @@ def test_fixed_rate_is_the_model_integrated(plan, tmp_path, fmt):
     for name, tr in step.agents.items():
         s = back[name]
         np.testing.assert_allclose(s.t, grid, rtol=0, atol=1e-12)  # one common clock, past the last arrival
-        want = np.array([expected_state(tr, tau) for tau in s.t])
+        want = np.array([state_at(tr, tau) for tau in s.t])
         np.testing.assert_allclose(s.x, want, rtol=0, atol=1e-9)
         j = np.clip(np.searchsorted(tr.t, s.t, side="right") - 1, 0, len(tr.u) - 1)
         held = np.where((s.t < tr.t[-1])[:, None], tr.u[j], 0.0)

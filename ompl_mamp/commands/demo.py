@@ -1,6 +1,6 @@
 """`ompl-mamp demo [--out DIR]`: plan the shipped four-agent example with CBS over the lattice
 A* (step 1), improve it with the multi-phase OCP (step 2), check both with the exact validator
-and draw them (dashed step 1, solid step 2) into DIR/plan.png."""
+and draw them (dashed step 1, solid step 2) into DIR/plan.png and the interactive DIR/plan.html."""
 
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="plan a shipped example (CBS + OCP improvement) and draw it",
                               description="Plans the shipped crossing4 example (four agents) with CBS over the "
                                           "lattice A*, improves it with the multi-phase OCP, validates both "
-                                          "steps exactly and writes DIR/plan.png and DIR/solution.json.")
+                                          "steps exactly and writes DIR/plan.png, DIR/plan.html (open it in a "
+                                          "browser) and DIR/solution.json.")
     p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default: ./demo-out)")
     p.add_argument("--multi", choices=("cbs", "pbs"), default="cbs", help="multi-agent planner (default: cbs)")
     p.add_argument("--single", choices=("lattice", "sipp-ip"), default="lattice",
@@ -46,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_mamp.api import plan
     from ompl_mamp.scenario import Scenario
     from ompl_mamp.validate import validate
+    from ompl_mamp.viewer import write_page
 
     if not (args.time_limit > 0):
         raise UserError(Problem("", "--time-limit", f"must be positive, got {args.time_limit}"))
@@ -54,18 +56,22 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
                time_limit=args.time_limit)
+    reports = {}
     for name in ("initial", "improved"):
         step = getattr(sol, name)
         if step is None:
             continue
         line = f"step {name}: {step.status} in {step.time_s:.2f} s"
         if step.cost is not None:
-            line += f", cost {step.cost:.2f}, exact validation: {validate(scenario, step).summary()}"
+            reports[name] = validate(scenario, step)
+            line += f", cost {step.cost:.2f}, exact validation: {reports[name].summary()}"
         elif step.message:
             line += f" ({step.message})"
         print(line)
     sol.save(out_dir / "solution.json")
     png = viz.plot(scenario, sol if sol.status != "failed" else None, out_dir / "plan.png")
-    print(f"{scenario.name}: {sol.status} in {time.monotonic() - t0:.1f} s; wrote {png} and {out_dir / 'solution.json'}")
+    html = write_page(scenario, sol, out_dir / "plan.html", reports=reports)
+    print(f"{scenario.name}: {sol.status} in {time.monotonic() - t0:.1f} s; wrote {png}, {html} and "
+          f"{out_dir / 'solution.json'}")
     return 0 if sol.status in ("initial", "improved") else 1
 
