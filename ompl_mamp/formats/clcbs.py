@@ -40,7 +40,8 @@ import numpy as np
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.formats.sampling import step_samples
 from ompl_mamp.obstacles import Circle
-from ompl_mamp.scenario import AgentSpec, DocumentChecker, MapSpec, Scenario, geometry_findings, read_document
+from ompl_mamp.scenario import (GEOMETRY_KINDS, AgentSpec, DocumentChecker, MapSpec, Scenario, geometry_findings,
+                                read_document)
 from primitives.lattice import Lattice
 from statespaces import geometry
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state, wrap_angle
@@ -249,25 +250,10 @@ def import_set(inputs: Sequence[str | Path], scale: float, out: str | Path, name
     from tqdm import tqdm
 
     from ompl_mamp.bench.generate import MANIFEST, MANIFEST_FORMAT
-    from ompl_mamp.scenario import GEOMETRY_KINDS
 
     if not (scale > 0 and math.isfinite(scale)):
         raise UserError(Problem("", "--scale", f"must be a positive number, got {scale!r}"))
-    files, problems = instance_files(inputs)
-    instances = []
-    for f in files:
-        try:
-            instances.append(read_instance(f))
-        except UserError as err:
-            problems.extend(err.problems)
-    stems: dict[str, Path] = {}
-    for f in files:
-        if f.stem in stems:
-            problems.append(Problem(str(f), "", f"has the same name as {stems[f.stem]}",
-                                    "import them into separate --out directories"))
-        stems.setdefault(f.stem, f)
-    if problems:
-        raise UserError(problems)
+    instances = read_instances(inputs)
     lattice = lattice or _planner_lattice()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -302,6 +288,27 @@ def import_set(inputs: Sequence[str | Path], scale: float, out: str | Path, name
                 "time_s": round(time.perf_counter() - t0, 3), "instances": accepted, "rejected_instances": rejected}
     (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
+
+
+def read_instances(inputs: Sequence[str | Path]) -> list[ClcbsInstance]:
+    """Every instance of ``inputs`` (files or directories); one UserError listing the problems of
+    all of them, including two files of the same name (their scenarios would overwrite)."""
+    files, problems = instance_files(inputs)
+    instances = []
+    for f in files:
+        try:
+            instances.append(read_instance(f))
+        except UserError as err:
+            problems.extend(err.problems)
+    stems: dict[str, Path] = {}
+    for f in files:
+        if f.stem in stems:
+            problems.append(Problem(str(f), "", f"has the same name as {stems[f.stem]}",
+                                    "import them into separate --out directories"))
+        stems.setdefault(f.stem, f)
+    if problems:
+        raise UserError(problems)
+    return instances
 
 
 def _planner_lattice() -> Lattice:

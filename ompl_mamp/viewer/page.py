@@ -31,7 +31,7 @@ DECIMALS = 4
 def frame_times(t_end: float, agents: int, steps: int) -> np.ndarray:
     """A common clock from 0 to t_end (both included) for every step and agent."""
     dt = max(MIN_FRAME_DT, t_end * max(agents * steps, 1) / MAX_AGENT_FRAMES)
-    n = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    n = max(0, int(math.ceil(t_end / dt - 1e-9)))
     return np.linspace(0.0, t_end, n + 1)
 
 
