@@ -82,6 +82,7 @@ def test_rate_on_the_sample_grid_equals_the_samples(plan, tmp_path):
 def test_export_bad_input_exit_2(plan, tmp_path, capsys):
     _, path = plan
     assert main(["export", str(path), "--format", "csv", "--rate", "-1"]) == 2
+    assert main(["export", str(path), "--format", "jsonl", "--rate", "inf"]) == 2
     assert main(["export", str(path), "--format", "csv", "--step", "improved"]) == 2
     assert "has no solved 'improved' step (fix: choose --step initial)" in capsys.readouterr().err
     (tmp_path / "junk.json").write_text("{")

@@ -4,6 +4,7 @@ formats other tools read (spreadsheets, tracking controllers, CL-CBS's visualize
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ompl_mamp.errors import Problem, UserError
@@ -39,10 +40,10 @@ def run(args: argparse.Namespace) -> int:
     from ompl_mamp.formats.sampling import step_samples
 
     problems = []
-    if args.rate is not None and not args.rate > 0:
-        problems.append(Problem("", "--rate", f"must be positive, got {args.rate:g}"))
-    if not args.scale > 0:
-        problems.append(Problem("", "--scale", f"must be positive, got {args.scale:g}"))
+    if args.rate is not None and not (args.rate > 0 and math.isfinite(args.rate)):
+        problems.append(Problem("", "--rate", f"must be a positive number of Hz, got {args.rate:g}"))
+    if not (args.scale > 0 and math.isfinite(args.scale)):
+        problems.append(Problem("", "--scale", f"must be a positive number, got {args.scale:g}"))
     if problems:
         raise UserError(problems)
     scenario, solution, params, name, step = load_solution_step(args.solution, args.step)
