@@ -10,10 +10,17 @@ from ompl_mamp.solution import Solution, StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
-def plan(scenario, multi: str = "cbs", single: str = "lattice", improve: bool = True, time_limit: float = 100.0,
+#: The configuration ``plan`` and ``ompl-mamp solve`` use when none is named: the one the
+#: benchmarks in docs/results show best. The paper's CBS and PBS are one argument away.
+DEFAULT_MULTI = "lns"
+DEFAULT_SINGLE = "lattice"
+
+
+def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, improve: bool = True,
+         time_limit: float = 100.0,
          improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
          pset=None, hlut=None, start: float | None = None) -> Solution:
-    """Step 1 (CBS/PBS over lattice A* or SIPP-IP) and, with ``improve``, step 2 (the
+    """Step 1 (CBS, PBS or LNS over a single-agent planner) and, with ``improve``, step 2 (the
     multi-phase OCP, when ompl_mamp.improve is installed). Status 'improved', 'initial' (step 1
     only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'.
 
@@ -46,9 +53,9 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
         try:
             remaining = max(0.0, t0 + time_limit - time.monotonic())
             if len(scenario.agents) == 1:
-                from ompl_mamp.commands.solve import plan_single
+                from ompl_mamp.single.solve import solve_single
 
-                return plan_single(scenario, single, remaining, params, pset, hlut).initial
+                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params)
             return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params)
         except (budget.BudgetExceeded, MemoryError) as err:
             phase = b.state.get("phase")
@@ -57,4 +64,4 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
             return StepResult(status, time.monotonic() - t0, None, {},
                               message=f"step 1 stopped{f' while {phase}' if phase else ''}: {what}")
 
-__all__ = ["plan", "Solution", "StepResult"]
+__all__ = ["plan", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE"]

@@ -42,9 +42,15 @@ from primitives.lattice import Lattice
 from primitives.store import PrimitiveSet
 from statespaces.tractor_trailer import VehicleParams
 
-FORMAT = "ompl-mamp-hlut/1"
+FORMAT = "ompl-mamp-hlut/2"
+#: The first format (float32 table, no encoding); still read.
+FORMAT_V1 = "ompl-mamp-hlut/1"
+#: Table entries are costs in units of QUANTUM, rounded down (so the table stays admissible);
+#: UNREACHED marks states the search did not reach inside its square.
+QUANTUM = 0.01
+UNREACHED = np.uint16(65535)
 DEFAULT_RHO = 200
-SHIPPED_RHO = 100
+SHIPPED_RHO = 400
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
 
@@ -62,7 +68,8 @@ def axle_speed_ratio(p: VehicleParams) -> float:
 
 
 class HLUTArrays(NamedTuple):
-    table: np.ndarray  # (C, V, S, S, H) float32
+    table: np.ndarray  # (C, V, S, S, H) uint16 costs in units of ``quantum`` (UNREACHED: not reached)
+    quantum: float
     half: int
     class_index: np.ndarray  # (H,) int64: index into table's first axis
     inv_mat: np.ndarray  # (H, 2, 2) int64
@@ -72,7 +79,7 @@ class HLUTArrays(NamedTuple):
 
 
 @nb.njit(cache=True)
-def h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback_scale,
+def h_lookup(table, quantum, half, class_index, inv_mat, heading_map, zero_v, fallback_scale,
              sx, sy, sh, sv, gx, gy, gh, gv):
     """The HLUT heuristic from lattice state (sx, sy, sh, sv) to goal (gx, gy, gh, gv)."""
     ddx = gx - sx
@@ -84,19 +91,29 @@ def h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback_sc
     my = inv_mat[sh, 1, 0] * ddx + inv_mat[sh, 1, 1] * ddy
     if mx < -half or mx > half or my < -half or my > half:
         return fb
-    v = float(table[class_index[sh], sv, mx + half, my + half, heading_map[sh, gh]])
-    # inf: not reached inside the search square; the fallback stays admissible
-    return v if (v > fb and v < np.inf) else fb
+    q = table[class_index[sh], sv, mx + half, my + half, heading_map[sh, gh]]
+    if q == 65535:  # UNREACHED inside the search square: the fallback stays admissible
+        return fb
+    v = q * quantum
+    return v if v > fb else fb
+
+
+@nb.njit(cache=True)
+def h_table(heur, sx, sy, sh, sv, gx, gy, gh, gv):
+    """``h_lookup`` on the HLUTArrays bundle."""
+    return h_lookup(heur.table, heur.quantum, heur.half, heur.class_index, heur.inv_mat, heur.heading_map,
+                    heur.zero_v, heur.fallback_scale, sx, sy, sh, sv, gx, gy, gh, gv)
 
 
 @dataclass
 class HLUT:
     lattice: Lattice
     rho: int
-    table: np.ndarray  # (C, V, S, S, H) float32, goal velocity level 0
+    table: np.ndarray  # (C, V, S, S, H) uint16 (units of ``quantum``), goal velocity level 0
     key: str  # primitive-set key it was built from
     fallback_scale: float
     meta: dict[str, Any]
+    quantum: float = QUANTUM
 
     @property
     def half(self) -> int:
@@ -116,15 +133,15 @@ class HLUT:
                 mx, my = g.cell(a, b)
                 mat[sh, 0, col], mat[sh, 1, col] = int(mx), int(my)
             hm[sh] = [g.heading(h) for h in range(H)]
-        return HLUTArrays(self.table, self.half, ci, mat, hm, lat.zero_velocity_index, self.fallback_scale)
+        return HLUTArrays(self.table, float(self.quantum), self.half, ci, mat, hm, lat.zero_velocity_index,
+                          self.fallback_scale)
 
     def h(self, start: tuple[int, int, int, int], goal: tuple[int, int, int, int]) -> float:
         """Heuristic cost from lattice state ``start`` (ix, iy, ih, iv) to ``goal``."""
         a = self._arrays if hasattr(self, "_arrays") else None
         if a is None:
             a = self._arrays = self.arrays()
-        return float(h_lookup(a.table, a.half, a.class_index, a.inv_mat, a.heading_map, a.zero_v,
-                              a.fallback_scale, *[int(v) for v in start], *[int(v) for v in goal]))
+        return float(h_table(a, *[int(v) for v in start], *[int(v) for v in goal]))
 
     def inside(self, start: tuple[int, int, int, int], goal: tuple[int, int, int, int]) -> bool:
         """True when the query is answered by the table (not by the fallback alone)."""
@@ -146,11 +163,12 @@ class HLUT:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise UserError(Problem(str(path.parent), "", f"cannot create the folder: {err.strerror or err}")) from None
-        table = np.ascontiguousarray(self.table)
+        table = np.ascontiguousarray(self.table, dtype=np.uint16)
         meta = dict(self.meta, format=FORMAT, rho=self.rho, key=self.key, lattice=self.lattice.to_dict(),
-                    fallback_scale=self.fallback_scale, sha256=digest(table, full=True))
+                    fallback_scale=self.fallback_scale, quantum=self.quantum, encoding=ENCODING,
+                    sha256=digest(table, full=True))
         with output(path, "HLUT") as tmp:
-            np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table=table)
+            np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table_delta=encode(table))
         return path
 
     @classmethod
@@ -160,10 +178,17 @@ class HLUT:
         from ompl_mamp.inputs import Schema, load_npz
 
         fix = "rebuild it with `ompl-mamp hlut build`"
-        schema = Schema(FORMAT, {"rho": int, "key": str, "lattice": dict, "fallback_scale": float},
-                        optional={"sha256": str}, arrays={"table": 5})
-        meta, arrays = load_npz(path, "HLUT", schema, fix)
-        table = arrays["table"]
+        fields = {"rho": int, "key": str, "lattice": dict, "fallback_scale": float}
+        try:
+            meta, arrays = load_npz(path, "HLUT", Schema(FORMAT, {**fields, "quantum": float}, optional={"sha256": str},
+                                                        arrays={"table_delta": 5}), fix)
+            table = decode(arrays["table_delta"])
+        except UserError as err:
+            if not any(FORMAT_V1 in str(p) for p in err.problems):
+                raise
+            meta, arrays = load_npz(path, "HLUT", Schema(FORMAT_V1, fields, optional={"sha256": str},
+                                                        arrays={"table": 5}), fix)
+            table = arrays["table"]
         src = str(path)
         if "sha256" in meta and digest(table, full=True) != meta["sha256"]:
             from ompl_mamp.files import CorruptFile
@@ -175,7 +200,36 @@ class HLUT:
             lattice = Lattice.from_dict(meta["lattice"])
         except (KeyError, TypeError, ValueError) as err:
             raise UserError(Problem(src, "lattice", f"bad lattice ({err})", fix)) from None
-        return cls(lattice, int(meta["rho"]), table, meta["key"], float(meta["fallback_scale"]), meta)
+        if table.dtype != np.uint16:  # format 1: float32 costs
+            table = quantize(table)
+        return cls(lattice, int(meta["rho"]), table, meta["key"], float(meta["fallback_scale"]), meta,
+                   float(meta.get("quantum", QUANTUM)))
+
+
+#: How the table is stored in the file: uint16 differences along the goal's y (wrapping), which
+#: compress about 3x better than the costs themselves (neighbouring goals cost about the same).
+ENCODING = "uint16-delta-y"
+
+
+def quantize(costs: np.ndarray) -> np.ndarray:
+    """Costs as uint16 multiples of QUANTUM, rounded down; inf -> UNREACHED."""
+    c = np.asarray(costs, dtype=np.float64)
+    fin = np.isfinite(c)
+    q = np.floor(np.where(fin, c, 0.0) / QUANTUM)
+    if fin.any() and q[fin].max() >= int(UNREACHED):
+        raise ValueError(f"costs up to {c[fin].max():.1f} do not fit the table's range ({int(UNREACHED) * QUANTUM:g})")
+    return np.where(fin, q, int(UNREACHED)).astype(np.uint16)
+
+
+def encode(table: np.ndarray) -> np.ndarray:
+    """The table's storage form: differences along axis 3 (goal y), modulo 2**16."""
+    d = np.array(table, dtype=np.uint16)
+    d[:, :, :, 1:] -= table[:, :, :, :-1]
+    return d
+
+
+def decode(delta: np.ndarray) -> np.ndarray:
+    return np.cumsum(np.asarray(delta, dtype=np.uint16), axis=3, dtype=np.uint16)
 
 
 # -- Dijkstra -----------------------------------------------------------------
@@ -283,7 +337,7 @@ def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = 
     V = len(lat.velocities)
     iz = lat.zero_velocity_index
     S = 2 * half + 1
-    table = np.empty((len(classes), V, S, S, lat.n_headings), np.float32)
+    table = np.empty((len(classes), V, S, S, lat.n_headings), np.uint16)
     t0 = time.perf_counter()
     jobs = [(ci, c, iv) for ci, c in enumerate(classes) for iv in range(V)]
     it = jobs
@@ -293,11 +347,7 @@ def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = 
         it = tqdm(jobs, desc="hlut", unit="search")
     for ci, c, iv in it:
         d = search(pset, R, c, iv)
-        inner = d[margin: margin + S, margin: margin + S, :, iz]
-        # float32 rounded down keeps the table admissible
-        t32 = inner.astype(np.float32)
-        t32 = np.where(t32.astype(np.float64) > inner, np.nextafter(t32, np.float32(-np.inf)), t32)
-        table[ci, iv] = t32
+        table[ci, iv] = quantize(d[margin: margin + S, margin: margin + S, :, iz])
     fb = pset.params.time_weight * lat.resolution / (axle_speed_ratio(pset.params) * pset.params.v_max)
     meta = {"margin": margin, "seconds": time.perf_counter() - t0, "goal_velocity": "zero only"}
     return HLUT(lat, int(rho), table, pset.key(), fb, meta)

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from primitives.hlut import axle_speed_ratio, build_hlut, search, HLUT
+from primitives.hlut import QUANTUM, HLUT, axle_speed_ratio, build_hlut, decode, encode, search
 from primitives.store import load_default
 from statespaces.tractor_trailer import DEFAULT_PARAMS
 
@@ -52,7 +52,7 @@ def test_table_equals_reference_search(hlut, refs, pset):
             if math.isfinite(ref):
                 n_finite += 1
                 assert h <= ref + 1e-9  # admissible
-                assert h == pytest.approx(ref, rel=1e-6, abs=1e-5)  # and exact inside the table
+                assert h >= ref - QUANTUM - 1e-9  # and exact inside the table, to the table's quantum
     assert n_finite > 500
 
 
@@ -79,7 +79,7 @@ def test_consistency_along_primitives(hlut, pset):
             s2 = (s[0] + p.dx, s[1] + p.dy, p.end_heading, p.end_v)
             if not hlut.inside(s2, g):
                 continue
-            assert hs <= p.cost + hlut.h(s2, g) + 1e-4
+            assert hs <= p.cost + hlut.h(s2, g) + QUANTUM + 1e-9  # consistent, to the quantum
             checked += 1
     assert checked > 1000
 
@@ -105,11 +105,32 @@ def test_fallback_is_admissible_outside_the_table(hlut, pset, refs):
 def test_save_load_round_trip(hlut, tmp_path, pset):
     path = hlut.save(tmp_path / "h.npz")
     h2 = HLUT.load(path, pset.key())
-    assert np.array_equal(h2.table, hlut.table) and h2.rho == RHO
+    assert np.array_equal(h2.table, hlut.table) and h2.rho == RHO and h2.table.dtype == np.uint16
     from ompl_mamp.errors import UserError
 
     with pytest.raises(UserError, match="another primitive set"):
         HLUT.load(path, "0000")
+
+
+def test_delta_encoding_is_lossless_with_wrapping():
+    rng = np.random.default_rng(3)
+    t = rng.integers(0, 65536, size=(2, 3, 5, 7, 4)).astype(np.uint16)
+    t[0, 0, 0, :, 0] = [0, 65535, 1, 65535, 0, 3, 65534]  # differences that wrap both ways
+    assert np.array_equal(decode(encode(t)), t)
+
+
+def test_format_1_files_are_read_and_quantized(hlut, tmp_path, pset):
+    """A cache of the first format (float32 costs) still loads, rounded down to the quantum."""
+    import json
+
+    costs = hlut.table.astype(np.float64) * QUANTUM + QUANTUM * 0.75  # between two quanta
+    costs[hlut.table == 65535] = np.inf
+    meta = {"format": "ompl-mamp-hlut/1", "rho": RHO, "key": hlut.key, "lattice": hlut.lattice.to_dict(),
+            "fallback_scale": hlut.fallback_scale}
+    path = tmp_path / "old.npz"
+    np.savez_compressed(path, meta=np.array(json.dumps(meta)), table=costs.astype(np.float32))
+    old = HLUT.load(path, pset.key())
+    assert np.array_equal(old.table, hlut.table)
 
 
 def test_planners_take_the_largest_table_at_hand_without_building(tmp_path, monkeypatch, pset):
@@ -131,7 +152,9 @@ def test_planners_take_the_largest_table_at_hand_without_building(tmp_path, monk
     monkeypatch.setattr(H.HLUT, "load", classmethod(spy))
     shipped = H.shipped_path()
     assert H.load_best_hlut(pset).rho == H.SHIPPED_RHO and loaded[-1] == shipped.name
-    shutil.copy(shipped, tmp_path / f"hlut-{pset.key()}-rho300.npz")
-    shutil.copy(shipped, tmp_path / "hlut-0000000000000000-rho400.npz")  # not this set: never even opened
+    larger = H.SHIPPED_RHO + 100
+    shutil.copy(shipped, tmp_path / f"hlut-{pset.key()}-rho{larger}.npz")
+    shutil.copy(shipped, tmp_path / f"hlut-0000000000000000-rho{larger + 100}.npz")  # not this set: never opened
     H.load_best_hlut(pset)
-    assert loaded[-1] == f"hlut-{pset.key()}-rho300.npz" and "hlut-0000000000000000-rho400.npz" not in loaded
+    assert loaded[-1] == f"hlut-{pset.key()}-rho{larger}.npz"
+    assert f"hlut-0000000000000000-rho{larger + 100}.npz" not in loaded

@@ -183,10 +183,10 @@ def test_corrupt_hlut_cache_is_detected_reported_and_rebuilt(tmp_path, monkeypat
     small = hlut.build_hlut(pset, 8, margin=2)
     path = small.save(hlut.cached_path(pset.key(), 8))
     assert hlut.HLUT.load(path, pset.key()).table.shape == small.table.shape
-    with np.load(path) as z:  # flip one cost, keep the recorded checksum
-        meta, table = str(z["meta"]), z["table"].copy()
-    table.flat[np.flatnonzero(np.isfinite(table))[0]] += 1.0
-    np.savez_compressed(path, meta=np.array(meta), table=table)
+    with np.load(path) as z:  # change one cost, keep the recorded checksum
+        meta, delta = str(z["meta"]), z["table_delta"].copy()
+    delta.flat[0] ^= 1
+    np.savez_compressed(path, meta=np.array(meta), table_delta=delta)
     with pytest.raises(CorruptFile):
         hlut.HLUT.load(path, pset.key())
     monkeypatch.setattr(hlut, "DATA_DIR", tmp_path / "none")  # no shipped table: only the cache

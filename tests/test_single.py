@@ -1,4 +1,4 @@
-"""Single-agent planners (lattice A*, SIPP-IP) on small maps: every plan passes the exact
+"""Single-agent planners (lattice A*, SIPP-IP, lattice SIPP) on small maps: every plan passes the exact
 validator; constraints and other agents' plans are respected (checked independently, with
 the exact validator on the joint plan); deadlines hold; infeasible problems end."""
 
@@ -15,25 +15,21 @@ from ompl_mamp.single import make_planner
 from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PrimitiveConstraint, StateConstraint
 from ompl_mamp.solution import StepResult
 from ompl_mamp.validate import validate
-
-store = pytest.importorskip("primitives.store")
+from primitives import store
 
 
 @pytest.fixture(scope="module")
 def pset():
     import os
 
-    try:  # OMPL_MAMP_TEST_PSET: develop against another set file
-        path = os.environ.get("OMPL_MAMP_TEST_PSET")
-        return store.load(path) if path else store.load_default()
-    except Exception as err:  # pragma: no cover - the shipped set is part of the package
-        pytest.skip(f"no default primitive set: {err}")
+    path = os.environ.get("OMPL_MAMP_TEST_PSET")  # develop against another set file
+    return store.load(path) if path else store.load_default()
 
 
 Z = 1  # velocity index of v = 0 in the default lattice (-1, 0, 1)
 FREE = MapSpec(80.0, 60.0)
 BLOCK = MapSpec(80.0, 60.0, (Circle((26.0, 33.0), 2.0),))  # near the free-space plan of (10,10,2)->(45,40,2)
-KINDS = ("lattice", "sipp-ip")
+KINDS = ("lattice", "sipp-ip", "lattice-sipp")
 
 
 @pytest.fixture(scope="module")
@@ -96,8 +92,7 @@ def test_lattice_is_optimal_and_sipp_not_better(planners, pset):
     start, goal = (10, 10, 2, Z), (45, 40, 2, Z)
     a = planners[("lattice", "block")]
     r1 = a.plan(PlanRequest("a", start, goal))
-    zero = fallback_only(pset, pset.params)
-    zero.fallback_scale = 0.0
+    zero = fallback_only(pset, pset.params)._replace(fallback_scale=0.0)
     r0 = LatticeAStar(a.tables, zero).plan(PlanRequest("a", start, goal))
     assert r1.status == r0.status == "solved"
     assert r1.cost == pytest.approx(r0.cost, abs=1e-6)

@@ -25,18 +25,18 @@ agents:
 """ % (math.pi / 4, math.pi / 4)
 
 
-@pytest.mark.parametrize("single", ["lattice", "sipp-ip"])
+@pytest.mark.parametrize("single", ["lattice", "sipp-ip", "lattice-sipp"])
 def test_plan_single_round_trip(tmp_path, single):
     from test_single_helpers import small_hlut
 
-    from ompl_mamp.commands.solve import plan_single
+    from ompl_mamp.api import plan
     from primitives.store import load_default
 
     path = tmp_path / "one.yaml"
     path.write_text(SCENARIO)
     sc = Scenario.load(path)
     pset = load_default()
-    sol = plan_single(sc, single, 30.0, pset=pset, hlut=small_hlut(pset))
+    sol = plan(sc, single=single, improve=False, time_limit=30.0, pset=pset, hlut=small_hlut(pset))
     assert sol.status == "initial" and sol.initial.status == "solved"
     out = tmp_path / "sol.json"
     sol.save(out)

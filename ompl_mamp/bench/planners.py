@@ -8,9 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ompl_mamp.errors import Problem, UserError
+from ompl_mamp.multi.solve import MULTI_KINDS
+from ompl_mamp.single import PLANNER_KINDS
 
-MULTI = ("cbs", "pbs")
-SINGLE = ("lattice", "sipp-ip")
+MULTI = MULTI_KINDS
+SINGLE = PLANNER_KINDS
 IMPROVE_SUFFIX = "+improve"
 OPTION_SETS = ("improved", "paper")
 
@@ -53,9 +55,9 @@ class PlannerConfig:
             multi = None
         if multi not in (None, *MULTI) or single not in SINGLE or options not in OPTION_SETS:
             raise UserError(Problem("", where, f"unknown planner {text!r}",
-                                    "use MULTI[@paper]-SINGLE[+improve] with MULTI in cbs, pbs and SINGLE in "
-                                    "lattice, sipp-ip (e.g. pbs-lattice+improve, cbs@paper-lattice), or "
-                                    "single-lattice, single-sipp-ip"))
+                                    f"use MULTI[@paper]-SINGLE[+improve] with MULTI in {', '.join(MULTI)} and "
+                                    f"SINGLE in {', '.join(SINGLE)} (e.g. lns-lattice+improve, "
+                                    "cbs@paper-lattice), or single-SINGLE"))
         if multi is None and options != "improved":
             raise UserError(Problem("", where, f"{text!r}: @{options} needs a multi-agent planner",
                                     "e.g. cbs@paper-lattice"))

@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 
 from ompl_mamp.errors import Problem, UserError
+from ompl_mamp.multi.solve import MULTI_KINDS
+from ompl_mamp.single import PLANNER_KINDS
 
 DEFAULT_EXAMPLE = "crossing4.yaml"
 
@@ -34,9 +36,8 @@ def register(subparsers) -> None:
                                           "steps exactly and writes DIR/plan.png, DIR/plan.html (open it in a "
                                           "browser) and DIR/solution.json.")
     p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default: ./demo-out)")
-    p.add_argument("--multi", choices=("cbs", "pbs"), default="cbs", help="multi-agent planner (default: cbs)")
-    p.add_argument("--single", choices=("lattice", "sipp-ip"), default="lattice",
-                   help="single-agent planner (default: lattice)")
+    p.add_argument("--multi", choices=MULTI_KINDS, default="cbs", help="multi-agent planner (default: cbs)")
+    p.add_argument("--single", choices=PLANNER_KINDS, default="lattice", help="single-agent planner (default: lattice)")
     p.add_argument("--no-improve", action="store_true", help="step 1 only")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="time limit of each step")
     p.set_defaults(func=run)

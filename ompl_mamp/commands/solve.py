@@ -1,8 +1,8 @@
 """`ompl-mamp solve SCENARIO`: plan every agent (step 1) and improve the plan (step 2, unless
 ``--no-improve``).
 
-One agent: the chosen single-agent planner (lattice A* or SIPP-IP) directly. Several agents:
-CBS or PBS (``ompl_mamp.multi.solve_multi``). Both through ``ompl_mamp.api.plan``.
+One agent: the chosen single-agent planner directly. Several agents: CBS, PBS or the LNS fleet
+coordinator (``ompl_mamp.multi.solve_multi``). Both through ``ompl_mamp.api.plan``.
 """
 
 from __future__ import annotations
@@ -10,16 +10,20 @@ from __future__ import annotations
 import argparse
 import time
 
+from ompl_mamp.api import DEFAULT_MULTI, DEFAULT_SINGLE
 from ompl_mamp.errors import Problem, UserError
-from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+from ompl_mamp.multi.solve import MULTI_KINDS
+from ompl_mamp.single import PLANNER_KINDS
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("solve", help="plan a scenario and write the solution",
                               description="Plan a scenario (step 1: lattice-based search) and write the solution.")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML or JSON)")
-    p.add_argument("--multi", choices=("cbs", "pbs"), default="cbs", help="multi-agent planner (several agents)")
-    p.add_argument("--single", choices=("lattice", "sipp-ip"), default="lattice", help="single-agent planner")
+    p.add_argument("--multi", choices=MULTI_KINDS, default=DEFAULT_MULTI,
+                   help=f"multi-agent planner (several agents; default {DEFAULT_MULTI})")
+    p.add_argument("--single", choices=PLANNER_KINDS, default=DEFAULT_SINGLE,
+                   help=f"single-agent planner (default {DEFAULT_SINGLE})")
     p.add_argument("--no-improve", action="store_true", help="skip step 2 (the optimal-control improvement)")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="step-1 time limit in seconds")
     p.add_argument("--improve-time-limit", type=float, default=None, metavar="S", help="step-2 time limit")
@@ -48,46 +52,6 @@ def memory_limit(args) -> int:
     except ValueError:
         raise UserError(Problem("", "--memory-limit", f"not a size: {args.memory_limit!r}",
                                 "e.g. --memory-limit 4G or 500M")) from None
-
-
-def plan_single(scenario, single: str = "lattice", time_limit: float = 100.0, params: VehicleParams = DEFAULT_PARAMS,
-                pset=None, hlut=None):
-    """Step 1 for a one-agent scenario: a Solution with status 'initial' (or 'failed')."""
-    from ompl_mamp.single import make_planner
-    from ompl_mamp.single.base import PlanRequest
-    from ompl_mamp.solution import Solution, StepResult
-
-    if pset is None:
-        from primitives.store import load_default
-
-        pset = load_default()
-    lat = pset.lattice
-    scenario.check_lattice(lat)
-    if len(scenario.agents) != 1:
-        raise ValueError("plan_single plans exactly one agent")
-    t0 = time.monotonic()
-    planner = make_planner(single, scenario, pset, hlut, params)
-    a = scenario.agents[0]
-    z = lat.zero_velocity_index
-    start = (*lat.pose_index(*a.start), z)
-    goal = (*lat.pose_index(*a.goal), z)
-    from ompl_mamp import budget
-
-    budget.progress(phase="searching")
-    res = planner.plan(PlanRequest(a.name, start, goal, deadline=t0 + time_limit))
-    budget.progress(nodes=res.expansions, best_cost=res.cost if res.status == "solved" else None)
-    elapsed = time.monotonic() - t0
-    stats = {"expansions": res.expansions, "search_s": res.time_s}
-    if res.status == "solved":
-        step = StepResult("solved", elapsed, res.cost, {a.name: res.trajectory}, stats=stats)
-        status = "initial"
-    else:
-        msg = "no plan exists on the lattice" if res.status == "infeasible" else f"no plan within {time_limit:g} s"
-        step = StepResult(res.status, elapsed, None, {}, message=msg, stats=stats)
-        status = "failed"
-    config = {"multi": None, "single": single, "improve": False, "time_limit": time_limit}
-    return Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config, status=status,
-                    initial=step, improved=None)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -107,6 +107,8 @@ class SearchContext:
 
     OCC_CACHE = 256
     PAIR_CACHE = 100_000
+    #: constrained low-level calls remembered for the call-time distribution (stats["constrained_calls"])
+    CALL_LOG = 200_000
 
     def __init__(self, problem: MultiProblem, time_limit: float, node_limit: int):
         self.problem = problem
@@ -120,6 +122,8 @@ class SearchContext:
         self._serial = itertools.count()
         self._occ: OrderedDict[int, Occupancy] = OrderedDict()
         self._pairs: OrderedDict[tuple[int, int], Conflict | None] = OrderedDict()
+        #: (seconds, expansions, status) of every low-level call with constraints or other agents
+        self.call_log: list[tuple[float, int, str]] = []
         self.stats: dict[str, Any] = {"nodes_expanded": 0, "nodes_generated": 0, "low_level_calls": 0,
                                       "low_level_expansions": 0, "low_level_time_s": 0.0,
                                       "low_level_infeasible": 0, "conflict_checks": 0}
@@ -139,18 +143,22 @@ class SearchContext:
 
     # -- low level ------------------------------------------------------------
     def plan(self, agent: str, constraints: Sequence[Constraint] = (),
-             obstacles: Sequence[DynamicObstacle] = (), max_expansions: int | None = None) -> PlanRecord | None:
+             obstacles: Sequence[DynamicObstacle] = (), max_expansions: int | None = None,
+             forward_only: bool = False, suboptimality: float = 1.0) -> PlanRecord | None:
         """A new plan for ``agent``; None when infeasible (or over its own expansion budget);
         Timeout when out of overall time."""
         self.check_time()
         task = self.tasks[agent]
         req = PlanRequest(agent, task.start, task.goal, list(constraints), list(obstacles), self.deadline,
-                          max_expansions)
+                          max_expansions, suboptimality, forward_only)
         t = time.monotonic()
         res = self.problem.planner.plan(req)
+        dt = time.monotonic() - t
         self.stats["low_level_calls"] += 1
         self.stats["low_level_expansions"] += int(res.expansions)
-        self.stats["low_level_time_s"] += time.monotonic() - t
+        self.stats["low_level_time_s"] += dt
+        if (constraints or obstacles) and len(self.call_log) < self.CALL_LOG:
+            self.call_log.append((dt, int(res.expansions), res.status))
         if res.status == "timeout":
             if max_expansions is not None and time.monotonic() < self.deadline:
                 self.stats["low_level_budget_out"] = self.stats.get("low_level_budget_out", 0) + 1
@@ -176,6 +184,10 @@ class SearchContext:
         else:
             self._occ.move_to_end(rec.serial)
         return occ
+
+    def obstacle(self, rec: PlanRecord) -> DynamicObstacle:
+        """``rec`` as another agent's dynamic obstacle, with its (cached) disc centres."""
+        return replace(rec.obstacle(), centres=self.occupancy(rec).centres)
 
     def conflict(self, a: PlanRecord, b: PlanRecord) -> Conflict | None:
         """First conflict of two plans, agents ordered as in the problem (cached)."""
@@ -213,6 +225,7 @@ class SearchContext:
     def finish(self, status: str, plans: dict[str, PlanRecord] | None, message: str | None = None,
                best: dict[str, PlanRecord] | None = None) -> MultiResult:
         self.stats["time_s"] = self.elapsed()
+        self.stats["constrained_calls"] = call_summary(self.call_log)
         out = {n: self.result_of(plans[n]) for n in self.order} if plans else {}
         cost = float(sum(p.cost for p in out.values())) if out else None
         # diagnostics only: the raw records, no trajectories rebuilt after the deadline
@@ -224,3 +237,23 @@ class SearchContext:
         if self.problem.trajectory is not None and res.trajectory is None:
             res = replace(res, trajectory=self.problem.trajectory(self.tasks[rec.agent], res))
         return res
+
+
+#: Bin edges (s) of the call-time histogram: histograms of many runs add up (benchmark-wide percentiles).
+CALL_BINS = (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0, float("inf"))
+
+
+def call_summary(calls: Sequence[tuple[float, int, str]]) -> dict[str, Any]:
+    """Distribution of constrained low-level calls: count, time percentiles (s), expansions, and
+    a histogram over CALL_BINS."""
+    if not calls:
+        return {"count": 0, "hist": [0] * (len(CALL_BINS) - 1)}
+    t = np.array([c[0] for c in calls])
+    e = np.array([c[1] for c in calls])
+    out: dict[str, Any] = {"count": len(calls), "mean_s": float(t.mean()), "max_s": float(t.max()),
+                           "mean_expansions": float(e.mean()), "max_expansions": int(e.max()),
+                           "solved": sum(1 for c in calls if c[2] == "solved")}
+    for q in (50, 90, 99):
+        out[f"p{q}_s"] = float(np.percentile(t, q))
+    out["hist"] = np.histogram(t, bins=np.array(CALL_BINS))[0].tolist()
+    return out

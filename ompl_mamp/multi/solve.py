@@ -1,4 +1,5 @@
-"""Step 1 for a whole scenario: CBS or PBS over lattice A* or SIPP-IP, as a StepResult."""
+"""Step 1 for a whole scenario: CBS, PBS or the LNS fleet coordinator over any single-agent
+planner, as a StepResult."""
 
 from __future__ import annotations
 
@@ -8,17 +9,21 @@ from typing import Any
 from ompl_mamp.multi.cbs import CBSOptions, cbs
 from ompl_mamp.multi.conflicts import fcl_exact_check
 from ompl_mamp.multi.geometry import PrimitiveGeometry, planner_margin
+from ompl_mamp.multi.lns import LNSOptions, lns
 from ompl_mamp.multi.pbs import PBSOptions, pbs
 from ompl_mamp.multi.problem import AgentTask, MultiProblem, MultiResult
 from ompl_mamp.solution import StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
-MULTI_KINDS = ("cbs", "pbs")
+#: The multi-agent planners: name -> (function, options class). One registry for the API, the
+#: command line and the benchmark's planner names.
+MULTI_PLANNERS = {"cbs": (cbs, CBSOptions), "pbs": (pbs, PBSOptions), "lns": (lns, LNSOptions)}
+MULTI_KINDS = tuple(MULTI_PLANNERS)
 
 
 def make_options(multi: str, options: Any = None):
     """Options for ``multi``: an options object, a dict of fields, 'paper' or 'improved' (default)."""
-    cls = CBSOptions if multi == "cbs" else PBSOptions
+    cls = MULTI_PLANNERS[multi][1]
     if options is None or options == "improved":
         return cls.improved()
     if options == "paper":
@@ -56,7 +61,7 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
     if multi not in MULTI_KINDS:
         raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
     opt = make_options(multi, options)
-    return (cbs if multi == "cbs" else pbs)(problem, time_limit, opt)
+    return MULTI_PLANNERS[multi][0](problem, time_limit, opt)
 
 
 def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limit: float = 100.0,

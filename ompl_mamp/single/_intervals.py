@@ -7,9 +7,9 @@ SIPP-style planners ask two questions of the other agents' trajectories (``Dynam
   a CBS constraint)? The answer is a list of maximal runs of steps.
 - ``rest_until``: after arriving at rest at step a, until which step may the vehicle stay there?
 
-Both use the same test as the lattice A*'s ``_kernels.dynamic_free`` (disc pairs at common fine
-samples, a gap of twice the collision margin), so a plan free here is free for the conflict
-check of the multi-agent layer. Why it is fast: agents are first tested per coarse time block
+Both use the test of ``move_free`` (disc pairs at common fine samples, a gap of twice the collision
+margin), which the lattice A* uses too, so a plan free here is free for the conflict check of the
+multi-agent layer. Why it is fast: agents are first tested per coarse time block
 (one bounding circle per agent and ``block`` steps) against the primitive's whole bounding circle,
 then per step, then per disc; only agents near the primitive in the window are looked at again.
 """

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from primitives.hlut import h_lookup
+from primitives.hlut import h_table
 
 EMPTY = np.int64(-1)
 
@@ -167,55 +167,8 @@ def static_free_cached(p, ix, iy, ny, n_prims, cache, scale, lat_clear, reach, s
                        foot_gx, foot_gy, foot_r, n_steps, margin, clear, cnt)
 
 
-# -- dynamic check ----------------------------------------------------------------------
-@njit(cache=True)
-def dynamic_free(p, ix, iy, t, res, k, n_steps, disc_centers, disc_radius, step_bc, step_br,
-                 ob_c, ob_r, ob_off, ob_bc, ob_br, ob_end, gap):
-    """Primitive p from cell (ix, iy) at step t against other agents' discs, fine samples
-    t k + 1 .. (t + n) k (sample t k was checked as the previous primitive's end)."""
-    n_ag = len(ob_off) - 1
-    if n_ag == 0:
-        return True
-    ox, oy = ix * res, iy * res
-    F = ob_c.shape[0]
-    D = len(disc_radius)
-    for j in range(n_steps[p]):
-        s = t + j
-        if s > ob_end:
-            s = ob_end
-        cx = step_bc[p, j, 0] + ox
-        cy = step_bc[p, j, 1] + oy
-        for a in range(n_ag):
-            dx = cx - ob_bc[s, a, 0]
-            dy = cy - ob_bc[s, a, 1]
-            rr = step_br[p, j] + ob_br[s, a] + gap
-            if dx * dx + dy * dy >= rr * rr:
-                continue
-            for f in range(j * k + 1, (j + 1) * k + 1):
-                g = t * k + f
-                if g > F - 1:
-                    g = F - 1
-                for d in range(D):
-                    px = disc_centers[p, f, d, 0] + ox
-                    py = disc_centers[p, f, d, 1] + oy
-                    # one disc against the other vehicle's bounding circle of this step first
-                    bx = px - ob_bc[s, a, 0]
-                    by = py - ob_bc[s, a, 1]
-                    qb = disc_radius[d] + ob_br[s, a] + gap
-                    if bx * bx + by * by >= qb * qb:
-                        continue
-                    for m in range(ob_off[a], ob_off[a + 1]):
-                        ex = px - ob_c[g, m, 0]
-                        ey = py - ob_c[g, m, 1]
-                        q = disc_radius[d] + ob_r[m] + gap
-                        if ex * ex + ey * ey < q * q:
-                            return False
-    return True
-
-
 # -- heuristic --------------------------------------------------------------------------
 @njit(cache=True)
-def heuristic(ix, iy, ih, iv, gx, gy, gh, res, table, half, class_index, inv_mat, heading_map, zero_v, fallback):
+def heuristic(heur, ix, iy, ih, iv, gx, gy, gh):
     """h(state -> goal at rest): the HLUT (primitives.hlut.h_lookup), admissible fallback outside it."""
-    return h_lookup(table, half, class_index, inv_mat, heading_map, zero_v, fallback, ix, iy, ih, iv, gx, gy, gh,
-                    zero_v)
+    return h_table(heur, ix, iy, ih, iv, gx, gy, gh, heur.zero_v)

@@ -37,14 +37,17 @@ import numpy as np
 from numba import njit
 
 from ompl_mamp.single import _kernels as K
+from ompl_mamp.single import search_arrays as SA
 from ompl_mamp.single._intervals import free_departures, near_steps, rest_until
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
-from ompl_mamp.single.heuristic import HeuristicArrays
+from ompl_mamp.single.chunked import ChunkPolicy, drive
+from ompl_mamp.single.heuristic import h_value
 from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, INF_STEP, N_SLOTS, S_EXPANDED,
-                                          S_HASH, S_HEAP, S_NODES, S_RESULT, GoalQuery)
-from ompl_mamp.single.tables import MapTables, build_constraints, build_obstacles, goal_ok_step
-from ompl_mamp.single.trajectory import expansion_chunk, finished, next_budget
-from primitives.hlut import h_lookup
+                                          S_HASH, S_HEAP, S_NODES, S_RESULT)
+from ompl_mamp.single.query import prepare
+from ompl_mamp.single.tables import MapTables
+from ompl_mamp.single.trajectory import finished
+from primitives.hlut import HLUTArrays, h_table
 
 #: node ``prim`` markers: the root (no primitive) and a goal arrival record
 ROOT, GOAL_RECORD = -1, -2
@@ -70,16 +73,6 @@ class Nodes(NamedTuple):
     nxt: np.ndarray  # next explored interval of the same state (-1: none)
 
 
-class Open(NamedTuple):
-    """Binary heap on (f, -g) and the hash map state key -> newest interval of the state."""
-
-    hf: np.ndarray
-    hg: np.ndarray
-    hid: np.ndarray
-    hk: np.ndarray
-    hv: np.ndarray
-
-
 @njit(cache=True, inline="always")
 def _f(nodes, goal, u, t):
     wait = goal.w_step * (goal.ok - t)
@@ -89,8 +82,7 @@ def _f(nodes, goal, u, t):
 
 @njit(cache=True, inline="always")
 def _h(heur, goal, ix, iy, ih, iv):
-    return h_lookup(heur.table, heur.half, heur.class_index, heur.inv_mat, heur.heading_map, heur.zero_v,
-                    heur.fallback_scale, ix, iy, ih, iv, goal.gx, goal.gy, goal.gh, heur.zero_v)
+    return h_table(heur, ix, iy, ih, iv, goal.gx, goal.gy, goal.gh, heur.zero_v)
 
 
 @njit(cache=True)
@@ -293,36 +285,22 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
     return BUDGET
 
 
+_NODE_TYPES = (np.int64,) * 4 + (np.float64,) * 2 + (np.int64,) * 4
+
+
 class _Search:
-    """Growable node, heap and hash arrays of one search."""
+    """Node and open-list arrays of one search (growable)."""
 
     def __init__(self, cap: int = 1 << 14):
         self.st = np.zeros(N_SLOTS, dtype=np.int64)
-        i, fl = np.int64, np.float64
-        self.nodes = Nodes(*(np.zeros(cap, t) for t in (i, i, i, i, fl, fl, i, i, i, i)))
-        self.open = Open(np.zeros(cap), np.zeros(cap), np.zeros(cap, i), np.full(4 * cap, -1, i), np.zeros(4 * cap, i))
+        self.nodes = SA.new_nodes(Nodes, cap, _NODE_TYPES)
+        self.open = SA.new_open(cap)
 
     def grow(self, need: int) -> None:
-        n, hs, hc = int(self.st[S_NODES]), int(self.st[S_HEAP]), int(self.st[S_HASH])
-        if n + need > len(self.nodes.state):
-            self.nodes = Nodes(*(_grown(a, n, need) for a in self.nodes))
-        op = self.open
-        if hs + need > len(op.hf):
-            op = op._replace(hf=_grown(op.hf, hs, need), hg=_grown(op.hg, hs, need), hid=_grown(op.hid, hs, need))
-        if 2 * (hc + need) > len(op.hk):
-            m = len(op.hk)
-            while 2 * (hc + need) > m // 2:
-                m *= 2
-            nk, nv = np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
-            K.hash_rehash(op.hk, op.hv, nk, nv)
-            op = op._replace(hk=nk, hv=nv)
-        self.open = op
+        self.nodes, self.open = SA.grow(self.nodes, self.open, self.st, need)
 
-
-def _grown(a: np.ndarray, used: int, need: int) -> np.ndarray:
-    b = np.zeros(2 * len(a) + need, dtype=a.dtype)
-    b[:used] = a[:used]
-    return b
+    def nbytes(self) -> int:
+        return SA.nbytes(self.nodes, self.open)
 
 
 class LatticeSIPP:
@@ -330,10 +308,11 @@ class LatticeSIPP:
 
     kind = "lattice-sipp"
 
-    def __init__(self, tables: MapTables, heur: HeuristicArrays, chunk_seconds: float = 0.005, window: int = WINDOW):
+    def __init__(self, tables: MapTables, heur: HLUTArrays, window: int = WINDOW,
+                 policy: ChunkPolicy = ChunkPolicy()):
         self.tables = tables
-        self.heur = heur.bundle()
-        self.chunk_seconds = chunk_seconds
+        self.heur = heur
+        self.policy = policy
         self.window = int(window)
         self.dims = tables.dims()
         self.prims = tables.prims()
@@ -347,75 +326,42 @@ class LatticeSIPP:
         return self.tables.pset
 
     def heuristic(self, state, goal) -> float:
-        hx = self.heur
-        return float(h_lookup(hx.table, hx.half, hx.class_index, hx.inv_mat, hx.heading_map, hx.zero_v,
-                              hx.fallback_scale, *state, goal[0], goal[1], goal[2], hx.zero_v))
+        return h_value(self.heur, state, goal)
 
     def plan(self, request: PlanRequest) -> PlanResult:
         t0 = time.monotonic()
         tb = self.tables
-        start, goal = tuple(request.start), tuple(request.goal)
-        if not self._inside(start) or not self._inside(goal) or goal[3] != tb.zero_v:
+        q = prepare(request, tb)
+        if q is None:
             return PlanResult("infeasible", time_s=time.monotonic() - t0)
-        obs = build_obstacles(request.obstacles, tb)
-        ctab = build_constraints(request.constraints, tb, request.agent)
-        ok = goal_ok_step(goal, obs, ctab, tb)
-        sk0 = tb.state_key(start)
-        cons = ctab.arrays()
-        if ok < 0 or K.window_hit(cons.sc_key, cons.sc_lo, cons.sc_hi, sk0, 0, 0):
-            return PlanResult("infeasible", time_s=time.monotonic() - t0)
-        dyn = obs.arrays(2 * tb.margin)
-        w_step = float(tb.params.time_weight) * float(self.pset.t_s)
-        hw = max(1.0, float(request.suboptimality))
-        gq = GoalQuery(tb.state_key(goal), int(ok), goal[0], goal[1], goal[2], w_step, hw, bool(request.forward_only))
-        t_cap = max(obs.end, ctab.last_step + 1, 0)
+        start = tuple(request.start)
         search = _Search()
-        h0 = self.heuristic(start, goal)
+        h0 = self.heuristic(start, request.goal)
         rest = start[3] == tb.zero_v
         if rest:
             wait_p = int(tb.wait_id[start[2]])
-            hi0 = int(rest_until(self.prims, dyn, cons, wait_p, start[0] * self.dims.res, start[1] * self.dims.res, 0,
-                                 sk0, wait_p, tb.n_prims))
+            hi0 = int(rest_until(self.prims, q.dyn, q.cons, wait_p, start[0] * self.dims.res,
+                                 start[1] * self.dims.res, 0, q.start_key, wait_p, tb.n_prims))
         else:
             hi0 = 0
         n_states = tb.nx * tb.ny * tb.n_h * tb.n_v
-        root = (search.nodes, search.open, search.st, gq, sk0)
-        if t_cap > 0:  # the root's time-dependent part, then (when it may wait that long) its static part
-            _add(*root, 0, min(hi0, t_cap - 1), 0, 0.0, h0, -1, ROOT, sk0)
-        if hi0 >= t_cap:
-            _add(*root, t_cap, int(INF_STEP) if rest else t_cap, 0, 0.0, h0, -1, ROOT, sk0 + n_states)
-        near = np.zeros(max(obs.count, 1), dtype=np.int64)
-        scratch = self.window + 2
-        out_lo, out_hi = np.zeros(scratch, np.int64), np.zeros(scratch, np.int64)
+        root = (search.nodes, search.open, search.st, q.goal, q.start_key)
+        if q.t_cap > 0:  # the root's time-dependent part, then (when it may wait that long) its static part
+            _add(*root, 0, min(hi0, q.t_cap - 1), 0, 0.0, h0, -1, ROOT, q.start_key)
+        if hi0 >= q.t_cap:
+            _add(*root, q.t_cap, int(INF_STEP) if rest else q.t_cap, 0, 0.0, h0, -1, ROOT, q.start_key + n_states)
+        near = np.zeros(max(q.obstacles.count, 1), dtype=np.int64)
+        out_lo, out_hi = np.zeros(self.window + 2, np.int64), np.zeros(self.window + 2, np.int64)
         max_new = 4 * self.max_succ
-        budget, status = 256, None
-        while True:
-            if request.deadline is not None and time.monotonic() >= request.deadline:
-                status = "timeout"
-                break
-            chunk = expansion_chunk(budget, request.max_expansions, int(search.st[S_EXPANDED]))
-            if chunk <= 0:
-                status = "timeout"
-                break
-            c0 = time.monotonic()
-            code = _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, dyn, cons,
-                        self.heur, gq, t_cap, self.window, near, out_lo, out_hi, max_new, self.counters)
-            if code == FOUND:
-                status = "solved"
-                break
-            if code == EMPTY_OPEN:
-                status = "infeasible"
-                break
-            if code == FULL:
-                search.grow(max_new * 64)
-                continue
-            budget = next_budget(budget, time.monotonic() - c0, self.chunk_seconds, 32, 1 << 18)
+
+        def kernel(chunk: int) -> int:
+            return _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, q.dyn, q.cons,
+                        self.heur, q.goal, q.t_cap, self.window, near, out_lo, out_hi, max_new, self.counters)
+
+        status = drive(request, kernel, lambda: int(search.st[S_EXPANDED]), lambda: search.grow(max_new * 64),
+                       search.nbytes, self.policy)
         moves, end_step = (self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else (None, 0))
         return finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)
-
-    def _inside(self, s) -> bool:
-        tb = self.tables
-        return 0 <= s[0] < tb.nx and 0 <= s[1] < tb.ny and 0 <= s[2] < tb.n_h and 0 <= s[3] < tb.n_v
 
     def _moves(self, search: _Search, record: int, start) -> tuple[list[Move], int]:
         """Walk back from the goal record. At a rest node present at step tau the vehicle arrived

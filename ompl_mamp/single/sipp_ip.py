@@ -26,12 +26,13 @@ import time
 import numpy as np
 from numba import njit
 
-from ompl_mamp import budget as run_budget
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
-from ompl_mamp.single.heuristic import HeuristicArrays
+from ompl_mamp.single.heuristic import h_value
+from primitives.hlut import HLUTArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.trajectory import arrays_nbytes, expansion_chunk, finished, next_budget
+from ompl_mamp.single.chunked import ChunkPolicy, arrays_nbytes, drive
+from ompl_mamp.single.trajectory import finished
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
 
 INF = np.int64(1 << 40)
@@ -140,7 +141,7 @@ def _run(st, budget,
          nx, ny, nh, nv, zero_v, res, ts, w, start_offsets, dx, dy, end_h, end_v, n_steps, cost,
          cell_off, cell_lin, cell_t, term_off, term_lin, blocked_static, cache, ncy, pad, wait_id,
          dyn_off, dyn_lo, dyn_hi, sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi,
-         goal_key, goal_ok, gx, gy, gh, hl, R, h_cls, h_sym, sym_head, sym_mat, fallback,
+         goal_key, goal_ok, gx, gy, gh, heur,
          f_lo, f_hi, out_lo, out_hi, max_new):
     P = len(dx)
     while budget > 0:
@@ -227,8 +228,7 @@ def _run(st, budget,
                         continue
                     piece_hi = nxt - 1
                     if hval < 0:
-                        hval = K.heuristic(x2, y2, end_h[p], end_v[p], gx, gy, gh, res, hl, R, h_cls, h_sym,
-                                           sym_head, sym_mat, fallback)
+                        hval = K.heuristic(heur, x2, y2, end_h[p], end_v[p], gx, gy, gh)
                     v = st[0]
                     st[0] += 1
                     nd_state[v] = sk2; nd_tl[v] = lo_c; nd_tu[v] = piece_hi; nd_bhi[v] = b
@@ -311,10 +311,11 @@ class SippIP:
 
     kind = "sipp-ip"
 
-    def __init__(self, tables: MapTables, heur: HeuristicArrays, map_spec, chunk_seconds: float = 0.005):
+    def __init__(self, tables: MapTables, heur: HLUTArrays, map_spec,
+                 policy: ChunkPolicy = ChunkPolicy(first=64, lo=16)):
         self.tables = tables
         self.heur = heur
-        self.chunk_seconds = chunk_seconds
+        self.policy = policy
         pk = tables.pset.packed
         pad = int(max(np.abs(pk.cells).max(), np.abs(pk.terminal_cells).max())) + 1
         res = float(tables.pset.lattice.resolution)
@@ -353,8 +354,7 @@ class SippIP:
         U0 = int(_stretch(wp, base_lin0, 0, ts, pk.terminal_offsets, self.term_lin, dyn_off, dyn_lo, dyn_hi,
                           cons.sc_key, cons.sc_lo, cons.sc_hi, cons.pc_key, cons.pc_lo, cons.pc_hi, sk0, wp,
                           tb.n_prims))
-        h0 = float(K.heuristic(start[0], start[1], start[2], start[3], goal[0], goal[1], goal[2], res,
-                               *self.heur.args()))
+        h0 = h_value(self.heur, start, goal)
         for name, val in zip(_Arrays.NODE, (sk0, 0, U0, 0, 0.0, 0.0, h0, -1, -1)):
             getattr(A, name)[0] = val
         A.ex_lo[0], A.ex_hi[0], A.ex_base[0], A.ex_next[0] = 0, U0, 0.0, -1
@@ -370,39 +370,19 @@ class SippIP:
         f_lo = np.zeros(self.scratch, np.int64); f_hi = np.zeros(self.scratch, np.int64)
         out_lo = np.zeros(self.scratch, np.int64); out_hi = np.zeros(self.scratch, np.int64)
         max_new = int(np.diff(tb.start_offsets).max()) * 8
-        budget, status = 64, None
-        deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
         gkey = tb.state_key(goal)
-        while True:
-            if time.monotonic() >= deadline:
-                status = "timeout"
-                break
-            run_budget.check()  # the run's memory limit (MemoryLimitReached propagates to the caller)
-            chunk = expansion_chunk(budget, request.max_expansions, int(A.st[2]))
-            if chunk <= 0:
-                status = "timeout"
-                break
-            c0 = time.monotonic()
-            code = _run(A.st, chunk, A.nd_state, A.nd_tl, A.nd_tu, A.nd_bhi, A.nd_g, A.nd_base, A.nd_h,
+
+        def kernel(chunk: int) -> int:
+            return _run(A.st, chunk, A.nd_state, A.nd_tl, A.nd_tu, A.nd_bhi, A.nd_g, A.nd_base, A.nd_h,
                         A.nd_par, A.nd_prim, A.ex_lo, A.ex_hi, A.ex_base, A.ex_next, A.hk, A.hv, A.hf, A.hg, A.hid,
                         tb.nx, tb.ny, tb.n_h, tb.n_v, z, res, ts, w, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
                         tb.end_v, tb.n_steps, tb.cost, pk.cell_offsets, self.cell_lin, self.cell_t,
                         pk.terminal_offsets, self.term_lin, self.grid.blocked, self.cache, self.grid.ncy,
                         self.grid.pad, tb.wait_id, dyn_off, dyn_lo, dyn_hi, cons.sc_key, cons.sc_lo, cons.sc_hi,
                         cons.pc_key, cons.pc_lo, cons.pc_hi, gkey, ok, goal[0], goal[1], goal[2],
-                        *self.heur.args(), f_lo, f_hi, out_lo, out_hi, max_new)
-            dt = time.monotonic() - c0
-            if code == 1:
-                status = "solved"
-                break
-            if code == 2:
-                status = "infeasible"
-                break
-            if code == 3:
-                run_budget.reserve(A.nbytes(), "the search's node arrays (doubling)")
-                A.grow(max_new * 16)
-                continue
-            budget = next_budget(budget, dt, self.chunk_seconds, 16, 1 << 18)
+                        self.heur, f_lo, f_hi, out_lo, out_hi, max_new)
+
+        status = drive(request, kernel, lambda: int(A.st[2]), lambda: A.grow(max_new * 16), A.nbytes, self.policy)
         moves = self._moves(A, int(A.st[4]), start) if status == "solved" else None
         end_step = int(A.nd_tl[int(A.st[4])]) if status == "solved" else 0
         return finished(status, moves, self.pset, start, end_step, int(A.st[2]), t0)

@@ -76,12 +76,6 @@ class MapTables:
                             f.step_foot_off, f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, float(self.margin),
                             self.clearance.grid)
 
-    def static_args(self):
-        """The static-check arguments of ``_kernels.static_free`` after (p, ix, iy), in order."""
-        f = self.foot
-        return (self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br, f.step_foot_off,
-                f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, self.margin, self.clearance.grid)
-
     @property
     def n_prims(self) -> int:
         return len(self.dx)

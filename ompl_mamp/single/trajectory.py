@@ -65,26 +65,6 @@ def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None
     return AgentTrajectory(np.arange(step + 1) * t_s, x, u, cost)
 
 
-def next_budget(budget: int, dt: float, chunk_seconds: float, lo: int, hi: int) -> int:
-    """Expansions for the next search chunk: aim at ``chunk_seconds`` per chunk, so a deadline
-    is checked often without paying Python overhead on every expansion."""
-    if dt < chunk_seconds / 2:
-        return min(budget * 2, hi)
-    if dt > chunk_seconds * 2 and budget > lo:
-        return budget // 2
-    return budget
-
-
-def arrays_nbytes(obj) -> int:
-    """Bytes of every numpy array attribute of ``obj`` (a search's growable arrays)."""
-    return int(sum(v.nbytes for v in vars(obj).values() if isinstance(v, np.ndarray)))
-
-
-def expansion_chunk(budget: int, max_expansions: int | None, done: int) -> int:
-    """Expansions allowed in the next chunk: ``budget``, cut so the total never passes the cap."""
-    return budget if max_expansions is None else min(budget, max_expansions - done)
-
-
 def finished(status: str, moves: Sequence[Move] | None, pset, start: LatticeState, end_step: int,
              expansions: int, t0: float) -> PlanResult:
     """A planner's result: the trajectory of ``moves`` when solved, else just the status."""

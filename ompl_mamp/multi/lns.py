@@ -1,0 +1,270 @@
+"""A fleet coordinator: prioritized planning with informed restarts, then anytime
+large-neighbourhood search (MAPF-LNS, Li et al. 2021) over any single-agent planner.
+
+Why: CBS and PBS split on conflicts and replan under constraints, and on fleets of 10-25 trucks
+the splits multiply. Prioritized planning (PP) plans one truck at a time around the trucks
+planned before it, as dynamic obstacles parked for good at their goals: one low-level call per
+truck, memory that does not grow with the fleet. It is incomplete, so the order matters:
+
+1. **Order from the solo plans.** A truck whose start pose lies on another's solo path must go
+   first (it has to leave before the other passes); a truck whose goal pose lies on another's
+   solo path must go after it (it would park in the way). Ties and cycles: the longer solo plan
+   first.
+2. **Informed restarts.** A truck with no plan (within its expansion budget, so no call can eat
+   the deadline) is moved ahead of the earliest truck its solo plan meets, and the pass resumes
+   from there: the trucks before that position keep their plans.
+3. **Anytime improvement.** Once every truck has a plan, a neighbourhood of trucks (the most
+   delayed one and the trucks near its path, or a random few) is replanned in a random order
+   around all the others; the replan is kept when the sum of costs drops. It runs until the
+   deadline, or until ``stall`` rounds in a row bring nothing. Every kept plan is conflict-free,
+   so the answer at any moment is valid and never costlier than the one before.
+
+Driver preference (``forward_first``): a truck whose solo plan never reverses is planned without
+reversing primitives first, and may reverse only when waiting and going around cannot do.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from ompl_mamp import budget
+from ompl_mamp.multi.conflicts import last_overlap_at_rest
+from ompl_mamp.multi.problem import MultiProblem, MultiResult, NodeLimit, PlanRecord, SearchContext, Timeout
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class LNSOptions:
+    call_expansions: int = 30_000  # budget of one constrained low-level call (deterministic)
+    neighbourhood: int = 6  # trucks replanned per improvement round
+    stall: int = 40  # improvement rounds without gain before stopping early (0: no improvement)
+    forward_first: bool = True  # plan without reversing first when the solo plan never reverses
+    suboptimality: float = 1.0  # heuristic inflation of the low level (cost <= w * its optimum)
+    seed: int = 0
+    node_limit: int = 1_000_000  # PP passes + improvement rounds
+
+    @classmethod
+    def paper(cls) -> "LNSOptions":
+        return cls()
+
+    @classmethod
+    def improved(cls) -> "LNSOptions":
+        return cls()
+
+
+@dataclass
+class _Fleet:
+    """The coordinator's state: solo plans, the current order and plans, and the answer so far."""
+
+    ctx: SearchContext
+    opt: LNSOptions
+    solo: dict[str, PlanRecord]
+    reverses: dict[str, bool]
+    rng: random.Random
+    plans: dict[str, PlanRecord] = field(default_factory=dict)
+    history: list[tuple[float, float]] = field(default_factory=list)  # (seconds, sum of costs) of each answer
+    _cache: dict[tuple, PlanRecord | None] = field(default_factory=dict)
+
+    def cost(self, plans: dict[str, PlanRecord] | None = None) -> float:
+        plans = self.plans if plans is None else plans
+        return float(sum(plans[n].cost for n in self.ctx.order))
+
+    def plan_around(self, agent: str, others: Sequence[PlanRecord]) -> PlanRecord | None:
+        """The agent's plan around ``others`` (memoised on their plans), forward-only first when
+        its solo plan never reverses; None when none is found within the call budget."""
+        key = (agent, frozenset(o.serial for o in others))
+        if key in self._cache:
+            self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
+            return self._cache[key]
+        obstacles = [self.ctx.obstacle(o) for o in others]
+        rec = None
+        tries = (True, False) if self.opt.forward_first and not self.reverses[agent] else (False,)
+        for forward in tries:
+            rec = self.ctx.plan(agent, (), obstacles, self.opt.call_expansions, forward_only=forward,
+                                suboptimality=self.opt.suboptimality)
+            if rec is not None and any(self.ctx.conflict(rec, o) for o in others):
+                self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
+                rec = None
+            if rec is not None:
+                if not forward and len(tries) == 2:
+                    self.ctx.stats["reversing_needed"] = self.ctx.stats.get("reversing_needed", 0) + 1
+                break
+        self._cache[key] = rec
+        return rec
+
+    def record(self) -> None:
+        self.history.append((self.ctx.elapsed(), self.cost()))
+        budget.progress(best_cost=self.cost(), iterations=self.ctx.stats["nodes_expanded"])
+
+
+def lns(problem: MultiProblem, time_limit: float = 100.0, options: LNSOptions | None = None) -> MultiResult:
+    """Plan the fleet; status 'solved' with a conflict-free plan, 'infeasible' when a truck cannot
+    reach its goal even alone, 'timeout' when no full plan was found in time."""
+    opt = options or LNSOptions()
+    ctx = SearchContext(problem, time_limit, opt.node_limit)
+    st = ctx.stats
+    st.update({"restarts": 0, "lns_rounds": 0, "lns_accepted": 0, "first_solution_s": None})
+    fleet = None
+    try:
+        solo = {}
+        for n in ctx.order:
+            rec = ctx.plan(n)
+            if rec is None:
+                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+            solo[n] = rec
+        st["root_cost"] = float(sum(r.cost for r in solo.values()))
+        fleet = _Fleet(ctx, opt, solo, {n: _reverses(problem, r) for n, r in solo.items()}, random.Random(opt.seed))
+        if not _first_plan(fleet):
+            return ctx.finish("failed", None, "prioritized planning ran out of orders to try (it is incomplete)")
+        st["first_solution_s"] = ctx.elapsed()
+        st["first_cost"] = fleet.cost()
+        fleet.record()
+        _improve(fleet)
+    except (Timeout, NodeLimit) as e:
+        if fleet is None or not fleet.history:
+            return ctx.finish("timeout" if isinstance(e, Timeout) else "failed", None, f"LNS stopped at the {e}")
+    st["anytime"] = fleet.history
+    return ctx.finish("solved", fleet.plans)
+
+
+def initial_order(ctx: SearchContext, solo: dict[str, PlanRecord]) -> list[str]:
+    """Trucks ordered so that starts on others' solo paths leave first and goals on others' solo
+    paths are reached last (a topological order of those precedences; cycles broken, and ties
+    decided, by the longer solo plan first)."""
+    geo, radii = ctx.problem.geometry, ctx.radii
+    names = list(ctx.order)
+    before: dict[str, set[str]] = {n: set() for n in names}  # before[a]: trucks that must precede a
+    for a in names:
+        start_c = geo.state_centres(ctx.tasks[a].start)
+        goal_c = geo.state_centres(ctx.tasks[a].goal)
+        for b in names:
+            if a == b:
+                continue
+            occ = ctx.occupancy(solo[b])
+            if last_overlap_at_rest(start_c, occ, radii) >= 0:
+                before[b].add(a)  # a's start is on b's path: a first
+            if last_overlap_at_rest(goal_c, occ, radii) >= 0:
+                before[a].add(b)  # a's goal is on b's path: b first
+    order: list[str] = []
+    left = sorted(names, key=lambda n: -solo[n].cost)
+    while left:
+        ready = [n for n in left if not (before[n] & set(left))]
+        pick = ready[0] if ready else left[0]  # a cycle: the longest solo plan goes first
+        order.append(pick)
+        left.remove(pick)
+    return order
+
+
+def _first_plan(fleet: _Fleet) -> bool:
+    """Prioritized planning with informed restarts until every truck has a plan."""
+    ctx = fleet.ctx
+    order = initial_order(ctx, fleet.solo)
+    seen = {tuple(order)}
+    plans: dict[str, PlanRecord] = {}
+    i = 0
+    while i < len(order):
+        ctx.check_time()
+        ctx.stats["nodes_expanded"] += 1
+        agent = order[i]
+        rec = fleet.plan_around(agent, [plans[n] for n in order[:i]])
+        if rec is not None:
+            plans[agent] = rec
+            i += 1
+            continue
+        ctx.stats["restarts"] += 1
+        j = _blocker_position(fleet, agent, order[:i])
+        new = order[:j] + [agent] + [n for n in order[j:] if n != agent]
+        if tuple(new) in seen:  # tried before: shuffle the part after the blocker instead
+            tail = [n for n in order[j:] if n != agent]
+            fleet.rng.shuffle(tail)
+            new = order[:j] + [agent] + tail
+            if tuple(new) in seen:
+                if len(seen) > 50 * len(order):
+                    return False
+                new = list(order)
+                fleet.rng.shuffle(new)
+                j = 0
+        seen.add(tuple(new))
+        order = new
+        for n in order[j:]:
+            plans.pop(n, None)
+        i = j
+    fleet.plans = plans
+    ctx.stats["order"] = order
+    return True
+
+
+def _blocker_position(fleet: _Fleet, agent: str, earlier: list[str]) -> int:
+    """Where ``agent`` moves: before the earliest of the trucks planned before it whose plans meet
+    its solo plan, or whose path crosses its start or goal; to the front when none does."""
+    ctx = fleet.ctx
+    geo = ctx.problem.geometry
+    solo = fleet.solo[agent]
+    start_c, goal_c = geo.state_centres(ctx.tasks[agent].start), geo.state_centres(ctx.tasks[agent].goal)
+    for k, other in enumerate(earlier):
+        occ = ctx.occupancy(fleet.solo[other])
+        if (ctx.conflict(solo, fleet.solo[other]) is not None or last_overlap_at_rest(start_c, occ, ctx.radii) >= 0
+                or last_overlap_at_rest(goal_c, occ, ctx.radii) >= 0):
+            return k
+    return 0
+
+
+def _improve(fleet: _Fleet) -> None:
+    """Anytime LNS: replan neighbourhoods, keep what lowers the sum of costs."""
+    ctx, opt = fleet.ctx, fleet.opt
+    names = list(ctx.order)
+    if opt.stall <= 0 or len(names) < 2:
+        return
+    k = max(2, min(opt.neighbourhood, len(names)))
+    fruitless = 0
+    while fruitless < opt.stall:
+        ctx.check_time()
+        ctx.stats["nodes_expanded"] += 1
+        ctx.stats["lns_rounds"] += 1
+        hood = _neighbourhood(fleet, k, ctx.stats["lns_rounds"])
+        fleet.rng.shuffle(hood)
+        trial = {n: r for n, r in fleet.plans.items() if n not in hood}
+        ok = True
+        for agent in hood:
+            rec = fleet.plan_around(agent, list(trial.values()))
+            if rec is None:
+                ok = False
+                break
+            trial[agent] = rec
+        if ok and fleet.cost(trial) < fleet.cost() - _EPS:
+            fleet.plans = trial
+            ctx.stats["lns_accepted"] += 1
+            fleet.record()
+            fruitless = 0
+        else:
+            fruitless += 1
+
+
+def _neighbourhood(fleet: _Fleet, k: int, round_no: int) -> list[str]:
+    """Alternately: the most delayed truck (relative to its solo plan, drawn at random weighted by
+    the delay) with the trucks whose plans come near its solo path; or k random trucks."""
+    ctx, names = fleet.ctx, list(fleet.ctx.order)
+    if round_no % 2:
+        return fleet.rng.sample(names, k)
+    delay = {n: max(0.0, fleet.plans[n].cost - fleet.solo[n].cost) for n in names}
+    total = sum(delay.values())
+    if total <= _EPS:
+        return fleet.rng.sample(names, k)
+    pick = fleet.rng.choices(names, weights=[delay[n] for n in names])[0]
+    near = [n for n in names if n != pick and ctx.conflict(fleet.solo[pick], fleet.plans[n]) is not None]
+    fleet.rng.shuffle(near)
+    hood = [pick] + near[: k - 1]
+    rest = [n for n in names if n not in hood]
+    hood += fleet.rng.sample(rest, min(k - len(hood), len(rest)))
+    return hood
+
+
+def _reverses(problem: MultiProblem, rec: PlanRecord) -> bool:
+    """Does the plan drive backwards anywhere? (its primitives' ``reverses`` flags)"""
+    rev = getattr(getattr(problem.planner, "tables", None), "reverses", None)
+    if rev is None:
+        return True  # unknown: never restrict
+    return any(bool(rev[m.primitive]) for m in rec.result.moves)
