@@ -146,6 +146,11 @@ class PackedPrimitives:
     terminal_cells: np.ndarray  # (sum T, 2) int64
 
 
+#: Extra inflation (m) on top of half the largest fine displacement: body corners lie on their
+#: discs' rims and swing slightly more than the disc centres when the body yaws.
+MARGIN_EXTRA = 0.05
+
+
 class PrimitiveSet:
     """Every primitive from every start heading; ids 0..P-1 dense, sorted by start state."""
 
@@ -175,6 +180,16 @@ class PrimitiveSet:
     @property
     def max_fine_displacement(self) -> float:
         return float(self.meta.get("max_fine_displacement", float("nan")))
+
+    @property
+    def collision_margin(self) -> float:
+        """The planners' disc inflation: half the largest disc-centre displacement between two fine
+        samples (a body point is never farther than that from where a sampled disc covers it), plus
+        MARGIN_EXTRA. Two agents' discs need a gap of twice this."""
+        disp = self.max_fine_displacement
+        if not math.isfinite(disp):
+            disp = float(np.linalg.norm(np.diff(self.packed.disc_centers, axis=1), axis=-1).max())
+        return disp / 2 + MARGIN_EXTRA
 
     @property
     def packed(self) -> PackedPrimitives:

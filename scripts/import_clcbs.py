@@ -28,8 +28,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="a map folder (e.g. map50by50) and the scale to import it at; repeatable")
     args = ap.parse_args(argv)
     root, out = Path(args.root), Path(args.out)
-    rows = ["| set | scale | read | converted | rejected | map border | obstacle | overlap |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| set | scale | read | converted | rejected | map border | obstacle | overlap | model overlap |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for map_name, scale in args.set:
         side = map_name.removeprefix("map").split("by")[0]
         agent_dirs = sorted((root / map_name).glob("agents*"), key=lambda p: int(p.name.removeprefix("agents")))
@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
                 m = import_set([src], float(scale), out / name, name)
                 r = m["rejected"]
                 rows.append(f"| {map_name}/{agents.name}/{kind} | {float(scale):g} | {m['read']} | {m['count']} | "
-                            f"{r['instances']} | {r['map_border']} | {r['obstacle']} | {r['overlap']} |")
+                            f"{r['instances']} | {r['map_border']} | {r['obstacle']} | {r['overlap']} | "
+                            f"{r['model_overlap']} |")
                 print(rows[-1], flush=True)
     table = "\n".join(rows) + "\n"
     (out / "rejections.md").write_text(table)

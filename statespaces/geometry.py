@@ -96,6 +96,19 @@ def disc_cover(p: VehicleParams = DEFAULT_PARAMS) -> DiscCover:
     return DiscCover(np.array(bodies), np.array(offsets), np.array(radii))
 
 
+def disc_clashes(centres, radii: np.ndarray) -> list[tuple[int, int, float]]:
+    """Pairs (i, j, depth in m) of disc sets ``centres[i]`` (D, 2) with radii ``radii`` (D,) that
+    overlap: the planners' collision model of vehicles at rest (with their inflated radii)."""
+    r = np.asarray(radii, dtype=float)
+    out = []
+    for i in range(len(centres)):
+        for j in range(i + 1, len(centres)):
+            d = np.linalg.norm(centres[i][:, None] - centres[j][None], axis=-1) - r[:, None] - r[None, :]
+            if d.min() < 0:
+                out.append((i, j, float(-d.min())))
+    return out
+
+
 # -- FCL ---------------------------------------------------------------------
 #: Height of the extruded 2-D shapes. Tall, so that FCL's penetration depth of
 #: thin boxes (their z-extent) never dominates (NOTES.md).

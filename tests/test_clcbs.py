@@ -88,7 +88,7 @@ def test_import_command_writes_a_bench_set(tmp_path, capsys):
     assert main(["import", "clcbs", str(src), "--scale", "7", "--out", str(out), "--quiet"]) == 0
     assert "wrote 1 of 4 instances" in capsys.readouterr().out
     m = json.loads((out / "manifest.json").read_text())
-    assert m["rejected"] == {"instances": 3, "map_border": 1, "obstacle": 1, "overlap": 1}
+    assert m["rejected"] == {"instances": 3, "map_border": 1, "obstacle": 1, "overlap": 1, "model_overlap": 0}
     reasons = {Path(r["source"]).name: (r["kinds"], " ".join(r["reasons"])) for r in m["rejected_instances"]}
     assert reasons["map_ex10.yaml"][0] == ["map_border"] and "sticks 0.81 m out of the map" in reasons["map_ex10.yaml"][1]
     assert reasons["map_ex1.yaml"][0] == ["obstacle"] and "agents[0].start" in reasons["map_ex1.yaml"][1]

@@ -1,7 +1,8 @@
 """Random benchmark instances as in the paper: a W x H map (200 x 200 m), optional random
 obstacles (circles and rectangles), and per agent a start and a goal lattice pose (at rest,
 straight, one of the lattice's headings) with the exact bodies inside the map and clear of the
-obstacles, no two starts and no two goals overlapping, and every agent solvable alone (checked
+obstacles, no two starts and no two goals overlapping (neither the exact bodies nor the planners'
+inflated covering discs: two goals that clash there can never both be reached), and every agent solvable alone (checked
 with the single-agent lattice planner within a time limit).
 
 Deterministic from the master seed: instance i draws from its own numpy Generator seeded by
@@ -25,6 +26,7 @@ from ompl_mamp.files import write_text
 from ompl_mamp.obstacles import Circle, Obstacle, Rectangle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from primitives.lattice import Lattice
+from statespaces.geometry import disc_clashes, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 MANIFEST = "manifest.json"
@@ -96,13 +98,18 @@ def draw_obstacles(rng: np.random.Generator, width: float, height: float) -> tup
 
 
 class _Placer:
-    """Exact-body checks of rest poses on one map (ompl_mamp.validate.World: FCL, border)."""
+    """Checks of rest poses on one map: the exact bodies (ompl_mamp.validate.World: FCL, border),
+    and between two starts or two goals also the planners' collision model (covering discs
+    inflated by ``margin``): poses that clash there can never both be left or reached."""
 
-    def __init__(self, map_spec: MapSpec, lattice: Lattice, params: VehicleParams):
+    def __init__(self, map_spec: MapSpec, lattice: Lattice, params: VehicleParams, margin: float):
         from ompl_mamp.validate import GEOMETRY_TOL, World
 
         self.world = World(map_spec, params)
         self.tol = GEOMETRY_TOL
+        self.cover = disc_cover(params)
+        self.params = params
+        self.radii = np.asarray(self.cover.radius, float) + margin
         self.lattice = lattice
         self.nx = int(math.floor(map_spec.width / lattice.resolution))
         self.ny = int(math.floor(map_spec.height / lattice.resolution))
@@ -117,20 +124,28 @@ class _Placer:
     def free(self, x: np.ndarray, others: Iterable[np.ndarray]) -> bool:
         if self.world.outside(x[None])[0] > self.tol or self.world.obstacle_hits(x):
             return False
-        return all(self.world.vehicle_overlap(x, o) is None for o in others)
+        mine = self.cover.centers(x, self.params)
+        return not any(disc_clashes([mine, self.cover.centers(o, self.params)], self.radii)
+                       or self.world.vehicle_overlap(x, o) is not None for o in others)
 
 
 def generate_instance(cfg: GeneratorConfig, index: int, check: SolvabilityCheck,
-                      lattice: Lattice | None = None, params: VehicleParams = DEFAULT_PARAMS) -> Instance:
-    """Instance ``index`` of the set ``cfg``; RuntimeError if no map works within max_maps."""
+                      lattice: Lattice | None = None, params: VehicleParams = DEFAULT_PARAMS,
+                      margin: float | None = None) -> Instance:
+    """Instance ``index`` of the set ``cfg``; RuntimeError if no map works within max_maps.
+    ``margin``: the planners' disc inflation (default: that of the shipped primitive set)."""
     lattice = lattice or Lattice()
+    if margin is None:
+        from primitives.store import load_default
+
+        margin = load_default().collision_margin
     rng = instance_rng(cfg, index)
     rej = Rejections()
     t_check = 0.0
     for _ in range(cfg.max_maps):
         obstacles = draw_obstacles(rng, cfg.width, cfg.height) if cfg.obstacles else ()
         map_spec = MapSpec(float(cfg.width), float(cfg.height), obstacles)
-        placer = _Placer(map_spec, lattice, params)
+        placer = _Placer(map_spec, lattice, params, margin)
         agents: list[AgentSpec] = []
         starts: list[np.ndarray] = []
         goals: list[np.ndarray] = []

@@ -232,7 +232,33 @@ def convert(inst: ClcbsInstance, scale: float, lattice: Lattice, p: VehicleParam
         agents.append(AgentSpec(a.name, poses[0], poses[1]))
     name = name or Path(inst.source).stem
     scenario = Scenario(name, MapSpec(width, height, tuple(Circle(c, radius) for c in kept)), agents, inst.source)
-    return Conversion(inst.source, scenario, geometry_findings(scenario, p), shift, turn, len(centres) - len(kept))
+    findings = geometry_findings(scenario, p)
+    exact = {pr.where for kind, pr in findings if kind == "overlap"}
+    findings += [(k, pr) for k, pr in model_clashes(scenario, p) if pr.where not in exact]
+    return Conversion(inst.source, scenario, findings, shift, turn, len(centres) - len(kept))
+
+
+#: The extra rejection kind: two starts or two goals clash in the planners' collision model.
+MODEL_CLASH = "model_overlap"
+REJECTION_KINDS = (*GEOMETRY_KINDS, MODEL_CLASH)
+
+
+def model_clashes(scenario: Scenario, p: VehicleParams = DEFAULT_PARAMS) -> list[tuple[str, Problem]]:
+    """Starts (or goals) whose vehicles at rest do not overlap but whose covering discs, inflated by
+    the planners' collision margin, do: no step-1 plan can leave (or reach) both."""
+    from primitives.store import load_default
+
+    cover = geometry.disc_cover(p)
+    radii = np.asarray(cover.radius, float) + load_default().collision_margin
+    out = []
+    for key in ("start", "goal"):
+        centres = [cover.centers(rest_state(*getattr(a, key)), p) for a in scenario.agents]
+        for i, j, depth in geometry.disc_clashes(centres, radii):
+            a, b = scenario.agents[i], scenario.agents[j]
+            out.append((MODEL_CLASH, Problem(scenario.source, f"agents[{j}].{key}",
+                                             f"agent {b.name!r}: {key} too close to the {key} of agent {a.name!r} "
+                                             f"for the planners' collision model (discs overlap by {depth:.2f} m)")))
+    return out
 
 
 def _clean(v: float) -> float:
@@ -259,7 +285,7 @@ def import_set(inputs: Sequence[str | Path], scale: float, out: str | Path, name
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     accepted, rejected = [], []
-    counts = {kind: 0 for kind in GEOMETRY_KINDS}
+    counts = {kind: 0 for kind in REJECTION_KINDS}
     for inst in tqdm(instances, desc=f"import {out.name}", disable=not progress, unit="inst"):
         conv = convert(inst, scale, lattice, p)
         if not conv.accepted:

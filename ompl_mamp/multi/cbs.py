@@ -172,6 +172,9 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
     """Solve with CBS; status 'solved' only with a complete, conflict-free plan."""
     opt = options or CBSOptions()
     ctx = SearchContext(problem, time_limit, opt.node_limit)
+    clash = ctx.goal_clash()
+    if clash:
+        return ctx.finish("infeasible", None, clash)
     st = ctx.stats
     st.update({"bypasses": 0, "cardinal": 0, "semi_cardinal": 0, "non_cardinal": 0, "max_depth": 0})
     order = ctx.order

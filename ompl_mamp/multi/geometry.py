@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ompl_mamp.single.base import LatticeState, Move
-from statespaces.geometry import disc_cover
+from statespaces.geometry import disc_clashes, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 
@@ -89,6 +89,12 @@ def _lattice_state_of(lat, x: np.ndarray) -> LatticeState | None:
         if np.allclose(x[others], lat.state(ix, iy, ih, iv)[others], atol=1e-6):
             return (ix, iy, ih, iv)
     return None
+
+
+def parked_clashes(geometry: "PrimitiveGeometry", states) -> list[tuple[int, int, float]]:
+    """Pairs (i, j, overlap in m) of lattice states whose vehicles, at rest there, overlap in the
+    planners' collision model (covering discs inflated by the margin)."""
+    return disc_clashes([geometry.state_centres(s) for s in states], geometry.radii)
 
 
 def planner_margin(planner) -> float:

@@ -105,6 +105,9 @@ def lns(problem: MultiProblem, time_limit: float = 100.0, options: LNSOptions | 
     reach its goal even alone, 'timeout' when no full plan was found in time."""
     opt = options or LNSOptions()
     ctx = SearchContext(problem, time_limit, opt.node_limit)
+    clash = ctx.goal_clash()
+    if clash:
+        return ctx.finish("infeasible", None, clash)
     st = ctx.stats
     st.update({"restarts": 0, "lns_rounds": 0, "lns_accepted": 0, "first_solution_s": None})
     fleet = None
@@ -218,7 +221,7 @@ def _improve(fleet: _Fleet) -> None:
     names = list(ctx.order)
     if opt.stall <= 0 or len(names) < 2:
         return
-    k = max(2, min(opt.neighbourhood, len(names)))
+    k = max(2, min(opt.neighbourhood, len(names) // 2))
     fruitless = 0
     while fruitless < opt.stall:
         ctx.check_time()

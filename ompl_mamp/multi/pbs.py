@@ -103,6 +103,9 @@ class _Order:
 def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | None = None) -> MultiResult:
     opt = options or PBSOptions()
     ctx = SearchContext(problem, time_limit, opt.node_limit)
+    clash = ctx.goal_clash()
+    if clash:
+        return ctx.finish("infeasible", None, clash)
     st = ctx.stats
     st.update({"inconsistent_replans": 0, "max_depth": 0, "cycles_skipped": 0})
     order = ctx.order

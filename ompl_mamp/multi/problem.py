@@ -171,6 +171,21 @@ class SearchContext:
             res = replace(res, trajectory=None)  # memory: rebuilt for the final plan only
         return PlanRecord(next(self._serial), agent, res, task.goal if res.moves else task.start)
 
+    def goal_clash(self) -> str | None:
+        """Why no plan can exist when two starts or two goals clash in the collision model (else None):
+        two starts cannot both leave (at rest they cannot move apart before the first checked sample);
+        of two goals, whichever truck parks second is blocked for good."""
+        from ompl_mamp.multi.geometry import parked_clashes
+
+        for key in ("start", "goal"):
+            clashes = parked_clashes(self.problem.geometry, [getattr(a, key) for a in self.problem.agents])
+            if clashes:
+                i, j, depth = clashes[0]
+                a, b = self.problem.agents[i].name, self.problem.agents[j].name
+                return (f"the {key}s of {a!r} and {b!r} are closer than the planners' collision model allows "
+                        f"(their covering discs overlap by {depth:.2f} m)")
+        return None
+
     # -- geometry -------------------------------------------------------------
     def occupancy(self, rec: PlanRecord) -> Occupancy:
         occ = self._occ.get(rec.serial)

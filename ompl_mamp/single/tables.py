@@ -5,7 +5,7 @@ arrays (dynamic obstacles, constraints, goal parking) in flat numba-friendly for
 Margin (why): discs are checked at the fine samples only; between two samples every disc
 centre moves at most ``max_fine_displacement`` (primitive-set meta), so a point of the body
 is never more than half of that away from where the nearest sample's disc covers it. Every
-disc is inflated by ``margin = max_fine_displacement / 2 + MARGIN_EXTRA`` for static checks,
+disc is inflated by ``margin = pset.collision_margin`` (max_fine_displacement / 2 + a little) for static checks,
 and a disc pair of two agents needs a gap of ``2 * margin``.
 """
 
@@ -24,10 +24,6 @@ from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, Pri
 from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
                                           StaticArrays)
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
-
-#: Extra inflation (m) on top of half the largest fine displacement: body corners lie on their
-#: discs' rims and swing slightly more than the disc centres when the body yaws.
-MARGIN_EXTRA = 0.05
 
 
 @dataclass
@@ -217,10 +213,7 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
     grid = ClearanceGrid.for_map(map_spec, res, clearance_h)
     scale = int(round(res / grid.h))
     pk = pset.packed
-    disp = pset.max_fine_displacement
-    if not math.isfinite(disp):
-        disp = float(np.linalg.norm(np.diff(pk.disc_centers, axis=1), axis=-1).max())
-    margin = disp / 2 + MARGIN_EXTRA
+    margin = pset.collision_margin
     P = len(pk.dx)
     fp = primitive_footprints(pset, grid.h, margin)
     nx = int(math.floor(map_spec.width / res + 1e-9)) + 1
