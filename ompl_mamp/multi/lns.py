@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from ompl_mamp import budget
+from ompl_mamp.metrics import gear_report
 from ompl_mamp.multi.conflicts import last_overlap_at_rest
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, NodeLimit, PlanRecord, SearchContext, Timeout
 
@@ -42,9 +43,11 @@ class LNSOptions:
     neighbourhood: int = 6  # trucks replanned per improvement round
     stall: int = 40  # improvement rounds without gain before stopping early (0: no improvement)
     forward_first: bool = True  # plan without reversing first when the solo plan never reverses
-    suboptimality: float = 1.0  # heuristic inflation of the low level (cost <= w * its optimum)
+    suboptimality: float = 2.0  # low-level heuristic inflation for the first plan (cost <= w * its optimum)
+    improve_suboptimality: float = 1.2  # ... and for the improvement rounds
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
+    keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
 
     @classmethod
     def paper(cls) -> "LNSOptions":
@@ -66,25 +69,32 @@ class _Fleet:
     rng: random.Random
     plans: dict[str, PlanRecord] = field(default_factory=dict)
     history: list[tuple[float, float]] = field(default_factory=list)  # (seconds, sum of costs) of each answer
+    history_plans: list[dict[str, PlanRecord]] = field(default_factory=list)
     _cache: dict[tuple, PlanRecord | None] = field(default_factory=dict)
 
     def cost(self, plans: dict[str, PlanRecord] | None = None) -> float:
         plans = self.plans if plans is None else plans
         return float(sum(plans[n].cost for n in self.ctx.order))
 
-    def plan_around(self, agent: str, others: Sequence[PlanRecord]) -> PlanRecord | None:
-        """The agent's plan around ``others`` (memoised on their plans), forward-only first when
-        its solo plan never reverses; None when none is found within the call budget."""
-        key = (agent, frozenset(o.serial for o in others))
+    def plan_around(self, agent: str, others: Sequence[PlanRecord], w: float) -> PlanRecord | None:
+        """The agent's plan around ``others``: its solo plan or its current one when either is
+        already clear of them (no search), else a new one (memoised on their plans), forward-only
+        first when the solo plan never reverses; None when none is found within the call budget."""
+        for rec in (self.solo[agent], self.plans.get(agent)):
+            if rec is not None and not any(self.ctx.conflict(rec, o) for o in others):
+                self.ctx.stats["reused_plans"] = self.ctx.stats.get("reused_plans", 0) + 1
+                return rec
+        key = (agent, frozenset(o.serial for o in others), w)
         if key in self._cache:
             self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
             return self._cache[key]
         obstacles = [self.ctx.obstacle(o) for o in others]
         rec = None
         tries = (True, False) if self.opt.forward_first and not self.reverses[agent] else (False,)
+        # hard trucks (long solo searches) get a budget in proportion
+        limit = max(self.opt.call_expansions, 4 * int(self.solo[agent].result.expansions))
         for forward in tries:
-            rec = self.ctx.plan(agent, (), obstacles, self.opt.call_expansions, forward_only=forward,
-                                suboptimality=self.opt.suboptimality)
+            rec = self.ctx.plan(agent, (), obstacles, limit, forward_only=forward, suboptimality=w)
             if rec is not None and any(self.ctx.conflict(rec, o) for o in others):
                 self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
                 rec = None
@@ -97,6 +107,8 @@ class _Fleet:
 
     def record(self) -> None:
         self.history.append((self.ctx.elapsed(), self.cost()))
+        if self.opt.keep_history:
+            self.history_plans.append(dict(self.plans))
         budget.progress(best_cost=self.cost(), iterations=self.ctx.stats["nodes_expanded"])
 
 
@@ -130,7 +142,15 @@ def lns(problem: MultiProblem, time_limit: float = 100.0, options: LNSOptions | 
         if fleet is None or not fleet.history:
             return ctx.finish("timeout" if isinstance(e, Timeout) else "failed", None, f"LNS stopped at the {e}")
     st["anytime"] = fleet.history
-    return ctx.finish("solved", fleet.plans)
+    if opt.keep_history:
+        st["anytime_plans"] = [{n: ctx.result_of(p[n]) for n in ctx.order} for p in fleet.history_plans]
+    res = ctx.finish("solved", fleet.plans)
+    solo = {n: ctx.result_of(fleet.solo[n]).trajectory for n in ctx.order}
+    gears = gear_report({n: r.trajectory for n, r in res.plans.items()}, solo)
+    res.stats["gears"] = gears
+    res.stats["gear_changes"] = sum(g["gear_changes"] for g in gears.values())
+    res.stats["solo_gear_changes"] = sum(g["solo_gear_changes"] for g in gears.values())
+    return res
 
 
 def initial_order(ctx: SearchContext, solo: dict[str, PlanRecord]) -> list[str]:
@@ -172,7 +192,7 @@ def _first_plan(fleet: _Fleet) -> bool:
         ctx.check_time()
         ctx.stats["nodes_expanded"] += 1
         agent = order[i]
-        rec = fleet.plan_around(agent, [plans[n] for n in order[:i]])
+        rec = fleet.plan_around(agent, [plans[n] for n in order[:i]], fleet.opt.suboptimality)
         if rec is not None:
             plans[agent] = rec
             i += 1
@@ -232,7 +252,7 @@ def _improve(fleet: _Fleet) -> None:
         trial = {n: r for n, r in fleet.plans.items() if n not in hood}
         ok = True
         for agent in hood:
-            rec = fleet.plan_around(agent, list(trial.values()))
+            rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality)
             if rec is None:
                 ok = False
                 break

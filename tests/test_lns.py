@@ -1,0 +1,69 @@
+"""The LNS fleet coordinator over the real single-agent planners on the small cases of
+test_multi.py: every plan it calls solved passes the exact, independent validator; its anytime
+answers never get costlier and each one is valid; it reports clashing goals as infeasible."""
+
+from __future__ import annotations
+
+import pytest
+
+from ompl_mamp.multi import build_problem, run_multi, solve_multi
+from ompl_mamp.multi.lns import LNSOptions
+from ompl_mamp.solution import StepResult
+from ompl_mamp.validate import validate
+from primitives import store
+from test_multi import CASES, _check_solved, _get, scenario
+
+LIMIT = 30.0
+
+
+@pytest.fixture(scope="module")
+def pset():
+    return store.load_default()
+
+
+@pytest.mark.parametrize("single", ["lattice", "lattice-sipp"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_lns_solves_and_every_plan_is_valid(case, single, pset):
+    sc = CASES[case](pset)
+    step = solve_multi(sc, "lns", single, LIMIT, {"stall": 5}, pset=pset, planner=_get(sc, single, pset))
+    _check_solved(sc, step, pset)
+    assert step.stats["first_solution_s"] is not None and step.stats["first_cost"] >= step.cost - 1e-6
+
+
+@pytest.mark.parametrize("case", ["three", "four"])
+def test_anytime_answers_never_cost_more_and_each_is_valid(case, pset):
+    sc = CASES[case](pset)
+    problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+    res = run_multi(problem, "lns", LIMIT, LNSOptions(keep_history=True, stall=20, seed=1))
+    assert res.status == "solved"
+    times, costs = zip(*res.stats["anytime"])
+    assert list(times) == sorted(times) and all(b < a for a, b in zip(costs, costs[1:]))
+    assert costs[-1] == pytest.approx(res.cost)
+    for plans in res.stats["anytime_plans"]:
+        step = StepResult("solved", 0.0, None, {n: p.trajectory for n, p in plans.items()})
+        rep = validate(sc, step, pset.params)
+        assert rep.ok, rep.summary()
+
+
+def test_clashing_goals_are_reported_as_infeasible(pset):
+    """Goals 3 m apart side by side: the exact bodies (2.5 m wide) do not touch, the inflated
+    covering discs do, so no step-1 planner can park both; said at once, for every coordinator."""
+    sc = scenario(pset, "clash", (80, 60), [("a", (10, 10, 0), (40, 30, 0)), ("b", (10, 45, 0), (40, 33, 0))])
+    from ompl_mamp.scenario import geometry_problems
+
+    assert not geometry_problems(sc)  # a valid scenario
+    for multi in ("cbs", "pbs", "lns"):
+        step = solve_multi(sc, multi, "lattice", LIMIT, pset=pset, planner=_get(sc, "lattice", pset))
+        assert step.status == "infeasible" and "goals of 'a' and 'b'" in step.message
+
+
+def test_forward_first_keeps_a_forward_truck_forward(pset):
+    """Trucks whose solo plans never reverse do not start reversing to make way (gear report)."""
+    sc = scenario(pset, "forward", (80, 80), [("a", (10, 40, 0), (60, 40, 0)), ("b", (40, 10, 4), (40, 60, 4))])
+    step = solve_multi(sc, "lns", "lattice", LIMIT, {"stall": 5}, pset=pset, planner=_get(sc, "lattice", pset))
+    _check_solved(sc, step, pset)
+    gears = step.stats["gears"]
+    assert step.cost > step.stats["root_cost"] + 1e-6  # the solo plans collide: one truck gives way
+    for g in gears.values():
+        assert g["solo_gear_changes"] == 0 and not g["solo_reverses"]
+        assert g["gear_changes"] == 0 and not g["reverses"]
