@@ -76,10 +76,18 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("message", "TEXT"),
     ("exitcode", "INTEGER"),           # of the run's process (negative: killed by that signal)
     ("wall_time", "REAL"),             # the run's process from start to exit, s
+    ("first_solution", "REAL"),        # step 1: s to the first valid plan (anytime coordinators), else t1
+    ("J1_first", "REAL"),              # step 1: cost of that first plan
+    ("calls", "INTEGER"),              # constrained low-level calls (other agents or constraints)
+    ("call_p50", "REAL"), ("call_p99", "REAL"),  # their time percentiles, s
+    ("call_hist", "TEXT"),             # JSON: their counts per ompl_mamp.multi.problem.CALL_BINS bin
+    ("gear_changes", "INTEGER"),       # step 1: forward/reverse switches over all trucks
+    ("solo_gear_changes", "INTEGER"),  # ... of the same trucks' solo plans
 )
 RUN_COLUMN_NAMES = tuple(c for c, _ in RUN_COLUMNS)
 #: Columns that depend on the machine's speed (left out when comparing two sweeps).
-TIMING_COLUMNS = ("time", "memory", "t1", "t2", "wall_time", "setup_time")
+TIMING_COLUMNS = ("time", "memory", "t1", "t2", "wall_time", "setup_time", "first_solution", "call_p50", "call_p99",
+                  "call_hist")
 
 
 @dataclass(frozen=True)

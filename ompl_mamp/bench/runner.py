@@ -79,6 +79,8 @@ def _run_multi(task: dict[str, Any], scenario) -> Row:
     row.update(step1_status=s1.status if s1 else "error", step1_success=ok1, t1=s1.time_s if s1 else None,
                J1=s1.cost if ok1 else None, expansions=_expansions(s1),
                setup_time=s1.stats.get("setup_s") if s1 is not None else None)
+    if s1 is not None:
+        row.update(_step1_details(s1, ok1))
     if s1 is not None and s1.message:
         messages.append(f"step 1: {s1.message}")
     if ok1:
@@ -103,6 +105,23 @@ def _run_multi(task: dict[str, Any], scenario) -> Row:
                valid=row["valid2"] if ok2 else row.get("valid1"),
                message="; ".join(messages) or None)
     return row
+
+
+def _step1_details(step, ok: bool) -> dict[str, Any]:
+    """First-plan time and cost (anytime coordinators), the constrained-call distribution, gear changes."""
+    import json
+
+    st = step.stats
+    calls = st.get("constrained_calls") or {}
+    out: dict[str, Any] = {"calls": calls.get("count"), "call_p50": calls.get("p50_s"), "call_p99": calls.get("p99_s"),
+                           "call_hist": json.dumps(calls["hist"]) if "hist" in calls else None,
+                           "gear_changes": st.get("gear_changes"), "solo_gear_changes": st.get("solo_gear_changes")}
+    if ok:
+        first = st.get("first_solution_s")
+        setup = st.get("setup_s") or 0.0
+        out["first_solution"] = step.time_s if first is None else first + setup
+        out["J1_first"] = st.get("first_cost", step.cost)
+    return out
 
 
 def _expansions(step) -> int | None:

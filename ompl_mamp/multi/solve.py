@@ -82,7 +82,27 @@ def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limi
     if res.status != "solved":
         return StepResult(res.status, elapsed, None, {}, message=res.message, stats=stats)
     agents = {a.name: res.plans[a.name].trajectory for a in scenario.agents}
+    if "gears" not in stats:  # the coordinator did not keep solo plans: plan each truck alone (after timing)
+        _add_gear_report(stats, problem, agents)
     return StepResult("solved", elapsed, res.cost, agents, message=None, stats=stats)
+
+
+def _add_gear_report(stats: dict[str, Any], problem: MultiProblem, agents: dict) -> None:
+    """Gear changes of the fleet plan against each truck's solo plan (ompl_mamp.metrics)."""
+    from ompl_mamp.metrics import gear_report
+    from ompl_mamp.single.base import PlanRequest
+
+    if problem.trajectory is None:
+        return
+    solo = {}
+    for task in problem.agents:
+        r = problem.planner.plan(PlanRequest(task.name, task.start, task.goal))
+        if r.status != "solved":
+            return
+        solo[task.name] = problem.trajectory(task, r)
+    gears = gear_report(agents, solo)
+    stats.update(gears=gears, gear_changes=sum(g["gear_changes"] for g in gears.values()),
+                 solo_gear_changes=sum(g["solo_gear_changes"] for g in gears.values()))
 
 
 def _opt_dict(opt) -> dict[str, Any]:
