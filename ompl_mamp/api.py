@@ -19,18 +19,22 @@ DEFAULT_SINGLE = "lattice"
 def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, improve: bool = True,
          time_limit: float = 100.0,
          improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
-         pset=None, hlut=None, start: float | None = None) -> Solution:
+         pset=None, hlut=None, start: float | None = None, collision: str = "bodies") -> Solution:
     """Step 1 (CBS, PBS or LNS over a single-agent planner) and, with ``improve``, step 2 (the
     multi-phase OCP, when ompl_mamp.improve is installed). Status 'improved', 'initial' (step 1
     only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'.
+
+    ``collision``: how step 1 checks trucks against each other, "bodies" (covering discs confirmed
+    with the body rectangles grown by the margin) or "discs" (the paper's discs alone).
 
     Step 1 ends ``time_limit`` seconds after ``start`` (a time.monotonic() value, default now:
     the CLI passes its own start so that loading counts too), step 2 ``improve_time_limit``
     after step 1; both also stop at the run budget's deadline and memory limit
     (ompl_mamp.budget), with status 'timeout' or 'out_of_memory' and the best valid plan kept."""
     t0 = time.monotonic() if start is None else start
-    step = _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0)
-    config = {"multi": multi, "single": single, "improve": bool(improve), "time_limit": time_limit}
+    step = _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0, collision)
+    config = {"multi": multi, "single": single, "improve": bool(improve), "time_limit": time_limit,
+              "collision": collision}
     if improve_time_limit is not None:
         config["improve_time_limit"] = improve_time_limit
     sol = Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config,
@@ -46,7 +50,8 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     return sol
 
 
-def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float) -> StepResult:
+def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float, collision: str
+           ) -> StepResult:
     from ompl_mamp.multi import solve_multi
 
     with budget.run(time_limit=time_limit, start=t0, step="step 1") as b:
@@ -55,8 +60,9 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
             if len(scenario.agents) == 1:
                 from ompl_mamp.single.solve import solve_single
 
-                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params)
-            return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params)
+                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params, collision=collision)
+            return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params,
+                               collision=collision)
         except (budget.BudgetExceeded, MemoryError) as err:
             phase = b.state.get("phase")
             status = err.status if isinstance(err, budget.BudgetExceeded) else "out_of_memory"

@@ -44,7 +44,7 @@ import numpy as np
 
 from ompl_mamp.errors import Problem, UserError
 from primitives.lattice import Lattice, Symmetry
-from statespaces.geometry import disc_cover
+from statespaces.geometry import body_frames, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rk4_step
 
 FORMAT = "ompl-mamp-primitives/1"
@@ -96,6 +96,7 @@ class Primitive:
     u: np.ndarray
     fine_x: np.ndarray
     disc_centers: np.ndarray  # (n_steps * k + 1, D, 2)
+    body_frames: np.ndarray  # (n_steps * k + 1, 3, 4): centre and cos/sin of each body rectangle
     swept_cells: np.ndarray  # (S, 4): dx, dy, t_enter, t_exit
     terminal_cells: np.ndarray  # (T, 2) int
     source: int  # index of the class primitive it was mapped from
@@ -138,6 +139,7 @@ class PackedPrimitives:
     n_fine: np.ndarray  # (P,) number of fine samples = n_steps * k + 1
     disc_centers: np.ndarray  # (P, max_fine, D, 2) float64, padded with the last sample
     disc_radius: np.ndarray  # (D,)
+    body_frames: np.ndarray  # (P, max_fine, 3, 4) body rectangle centres and cos/sin, padded likewise
     x: np.ndarray  # (P, max_steps + 1, 9), padded with the last sample
     cell_offsets: np.ndarray  # (P + 1,)
     cells: np.ndarray  # (sum S, 2) int64 dx, dy
@@ -341,7 +343,8 @@ def _expand(lattice: Lattice, p: VehicleParams, recs: Sequence[ClassPrimitive], 
                     id=len(prims), start_heading=ih, start_v=iv, dx=int(dx), dy=int(dy),
                     end_heading=g.heading(r.end_heading), end_v=r.end_v, n_steps=r.n_steps, cost=float(r.cost),
                     kind=r.kind, name=r.name, x=x, u=g.controls(r.u), fine_x=fx,
-                    disc_centers=cover.centers(fx, p), swept_cells=_map_cells(g, r.swept_cells),
+                    disc_centers=cover.centers(fx, p), body_frames=body_frames(fx, p),
+                    swept_cells=_map_cells(g, r.swept_cells),
                     terminal_cells=term, source=i, symmetry=(g.rot, g.mirror), _t_s=lattice.t_s))
     return prims
 
@@ -356,11 +359,14 @@ def _pack(ps: PrimitiveSet) -> PackedPrimitives:
     mf = int(n_fine.max()) if P else 1
     D = ps.cover.count
     dc = np.empty((P, mf, D, 2))
+    bf = np.empty((P, mf, 3, 4))
     ms = max((p.n_steps for p in prims), default=0) + 1
     xs = np.empty((P, ms, NX))
     for i, p in enumerate(prims):
         dc[i, : len(p.disc_centers)] = p.disc_centers
         dc[i, len(p.disc_centers):] = p.disc_centers[-1]
+        bf[i, : len(p.body_frames)] = p.body_frames
+        bf[i, len(p.body_frames):] = p.body_frames[-1]
         xs[i, : len(p.x)] = p.x
         xs[i, len(p.x):] = p.x[-1]
     co = np.concatenate([[0], np.cumsum([len(p.swept_cells) for p in prims])]).astype(np.int64)
@@ -375,7 +381,7 @@ def _pack(ps: PrimitiveSet) -> PackedPrimitives:
         start_offsets=start_offsets, start_heading=col("start_heading"), start_v=col("start_v"),
         dx=col("dx"), dy=col("dy"), end_heading=col("end_heading"), end_v=col("end_v"),
         n_steps=col("n_steps"), cost=col("cost", np.float64), n_fine=n_fine, disc_centers=dc,
-        disc_radius=np.array(ps.cover.radius, dtype=float), x=xs, cell_offsets=co,
+        disc_radius=np.array(ps.cover.radius, dtype=float), body_frames=bf, x=xs, cell_offsets=co,
         cells=np.ascontiguousarray(cells[:, :2]).astype(np.int64), cell_times=np.ascontiguousarray(cells[:, 2:]),
         terminal_offsets=to, terminal_cells=np.ascontiguousarray(term, dtype=np.int64))
 

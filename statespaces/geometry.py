@@ -13,6 +13,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from statespaces.tractor_trailer import DEFAULT_PARAMS, BodyRectangle, VehicleParams, _ops, _split, NX
 
@@ -46,6 +47,54 @@ def rectangle_corners(x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS) -> np.nd
         wy = np.asarray(by)[..., None] + s * local[:, 0] + c * local[:, 1]
         out.append(np.stack([wx, wy], axis=-1))
     return np.stack(out, axis=-3)
+
+
+def body_frames(x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Centre and heading of each body rectangle: (..., 3, 4) as (cx, cy, cos, sin)."""
+    out = []
+    for (bx, by, th), rect in zip(body_poses(x, p), body_rectangles(p)):
+        c, s = np.cos(th), np.sin(th)
+        mid = (rect.rear + rect.front) / 2
+        out.append(np.stack([np.asarray(bx) + mid * c, np.asarray(by) + mid * s, c, s], axis=-1))
+    return np.stack(out, axis=-2)
+
+
+def body_half_extents(p: VehicleParams = DEFAULT_PARAMS, margin: float = 0.0) -> np.ndarray:
+    """Half length and half width of each body rectangle, grown by ``margin`` on every side: (3, 2)."""
+    return np.array([[(r.front - r.rear) / 2 + margin, r.width / 2 + margin] for r in body_rectangles(p)])
+
+
+@njit(cache=True)
+def boxes_overlap(ax, ay, ac, as_, ahl, ahw, bx, by, bc, bs, bhl, bhw) -> bool:
+    """Do two oriented rectangles (centre, cos/sin of the heading, half length, half width)
+    overlap? Separating axes: the two axes of each; touching counts as apart."""
+    dx = bx - ax
+    dy = by - ay
+    for k in range(4):
+        if k == 0:
+            ux, uy = ac, as_
+        elif k == 1:
+            ux, uy = -as_, ac
+        elif k == 2:
+            ux, uy = bc, bs
+        else:
+            ux, uy = -bs, bc
+        ra = ahl * abs(ac * ux + as_ * uy) + ahw * abs(-as_ * ux + ac * uy)
+        rb = bhl * abs(bc * ux + bs * uy) + bhw * abs(-bs * ux + bc * uy)
+        if abs(dx * ux + dy * uy) >= ra + rb:
+            return False
+    return True
+
+
+@njit(cache=True)
+def vehicles_overlap(fa, fb, half) -> bool:
+    """Do two vehicles overlap, given their body frames (3, 4) and the half extents (3, 2)?"""
+    for i in range(fa.shape[0]):
+        for j in range(fb.shape[0]):
+            if boxes_overlap(fa[i, 0], fa[i, 1], fa[i, 2], fa[i, 3], half[i, 0], half[i, 1],
+                             fb[j, 0], fb[j, 1], fb[j, 2], fb[j, 3], half[j, 0], half[j, 1]):
+                return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -96,15 +145,18 @@ def disc_cover(p: VehicleParams = DEFAULT_PARAMS) -> DiscCover:
     return DiscCover(np.array(bodies), np.array(offsets), np.array(radii))
 
 
-def disc_clashes(centres, radii: np.ndarray) -> list[tuple[int, int, float]]:
-    """Pairs (i, j, depth in m) of disc sets ``centres[i]`` (D, 2) with radii ``radii`` (D,) that
-    overlap: the planners' collision model of vehicles at rest (with their inflated radii)."""
+def disc_clashes(centres, radii: np.ndarray, frames=None, half: np.ndarray | None = None
+                 ) -> list[tuple[int, int, float]]:
+    """Pairs (i, j, disc overlap in m) of vehicles at rest that clash in the planners' collision
+    model: their covering discs ``centres[i]`` (D, 2) with radii ``radii`` (D,) overlap and, when
+    body ``frames[i]`` (3, 4) and inflated ``half`` extents (3, 2) are given, so do the grown
+    body rectangles (the planners' exact-bodies model)."""
     r = np.asarray(radii, dtype=float)
     out = []
     for i in range(len(centres)):
         for j in range(i + 1, len(centres)):
             d = np.linalg.norm(centres[i][:, None] - centres[j][None], axis=-1) - r[:, None] - r[None, :]
-            if d.min() < 0:
+            if d.min() < 0 and (frames is None or vehicles_overlap(frames[i], frames[j], half)):
                 out.append((i, j, float(-d.min())))
     return out
 

@@ -183,7 +183,7 @@ def test_dask_cluster_gives_the_local_rows(local_db, work):
         for r in read_runs(path):
             if r["planner"] in planners.split(","):
                 if r["status"] == TIMEOUT:  # how far a search got before its deadline depends on the machine
-                    skip_r = skip | {"expansions"}
+                    skip_r = skip | {"expansions", "calls"}
                 else:
                     skip_r = skip
                 out.append(tuple(sorted((k, v) for k, v in r.items() if k not in skip_r)))

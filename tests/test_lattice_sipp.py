@@ -13,6 +13,7 @@ from ompl_mamp.obstacles import Circle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from ompl_mamp.single import make_planner
 from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PrimitiveConstraint, StateConstraint
+from ompl_mamp.single.tables import REVERSING
 from ompl_mamp.solution import StepResult
 from ompl_mamp.validate import validate
 from primitives import store
@@ -126,6 +127,6 @@ def test_forward_only_never_reverses(pset, kind):
     assert back.status == fwd.status == "solved"
     v1 = IX["v1"]
     assert np.asarray(back.trajectory.x)[:, v1].min() < -1e-6  # the optimum does reverse here
-    assert np.asarray(fwd.trajectory.x)[:, v1].min() >= -1e-9
+    assert np.asarray(fwd.trajectory.x)[:, v1].min() >= -REVERSING  # numerical noise of the primitives only
     assert fwd.cost > back.cost
     _joint_valid(big, pset, {"a": (s, g, fwd)})

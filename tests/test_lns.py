@@ -46,9 +46,10 @@ def test_anytime_answers_never_cost_more_and_each_is_valid(case, pset):
 
 
 def test_clashing_goals_are_reported_as_infeasible(pset):
-    """Goals 3 m apart side by side: the exact bodies (2.5 m wide) do not touch, the inflated
-    covering discs do, so no step-1 planner can park both; said at once, for every coordinator."""
-    sc = scenario(pset, "clash", (80, 60), [("a", (10, 10, 0), (40, 30, 0)), ("b", (10, 45, 0), (40, 33, 0))])
+    """Goals one behind the other, 0.19 m between the truck's front and the other's trailer: the exact
+    bodies do not touch, the bodies grown by the collision margin do, so no step-1 planner can park
+    both; said at once, for every coordinator."""
+    sc = scenario(pset, "clash", (90, 60), [("a", (30, 10, 0), (60, 30, 0)), ("b", (5, 50, 0), (38, 30, 0))])
     from ompl_mamp.scenario import geometry_problems
 
     assert not geometry_problems(sc)  # a valid scenario

@@ -56,8 +56,8 @@ def head_on(pset):
 
 
 def goal_block(pset):
-    # b parks across a's lane (its goal footprint covers y 37..58.8 at x = 30): a must pass first
-    return scenario(pset, "goal-block", (70, 70), [("a", (48, 35, 0), (10, 35, 0)), ("b", (30, 48, 4), (30, 40, 4))])
+    # b parks across a's lane (its goal footprint covers y 35..56.8 at x = 30): a must pass first
+    return scenario(pset, "goal-block", (70, 70), [("a", (48, 35, 0), (8, 35, 0)), ("b", (30, 48, 4), (30, 38, 4))])
 
 
 def narrow(pset):
@@ -108,9 +108,10 @@ def test_pbs_solves_and_every_plan_is_valid(case, single, pset):
     step = solve_multi(sc, "pbs", single, LIMIT, pset=pset, planner=_get(sc, single, pset))
     if single == "sipp-ip" and case in ("narrow", "goal-block"):
         # SIPP-IP's cell-based checks are more conservative (as in the paper): in "narrow" a cannot
-        # leave its start by the wall; in "goal-block" both priority orders fail
-        # narrow: proven for a alone; goal-block: PBS gave up, which proves nothing
-        assert step.status == ("infeasible" if case == "narrow" else "failed"), step.message
+        # leave its start by the wall (proven for a alone); in "goal-block" a's replan around b's
+        # parked trailer does not end within the limit (a search of ~1 M expansions), or PBS gives up
+        expected = ("infeasible",) if case == "narrow" else ("failed", "timeout")
+        assert step.status in expected, step.message
         assert step.message and not step.agents
         return
     _check_solved(sc, step, pset)

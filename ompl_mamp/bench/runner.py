@@ -71,7 +71,8 @@ def _run_multi(task: dict[str, Any], scenario) -> Row:
 
     sol = plan(scenario, multi=task["multi"], single=task["single"], improve=task["improve"],
                time_limit=task["time_limit"], improve_time_limit=task["improve_time_limit"],
-               options=task.get("options", "improved"))
+               options=task.get("options", "improved"),
+               collision="discs" if task.get("options") == "paper" else "bodies")
     row = base_row(task)
     messages = []
     s1 = sol.initial

@@ -12,13 +12,18 @@ from typing import Sequence
 import numpy as np
 
 from ompl_mamp.single.base import LatticeState, Move
-from statespaces.geometry import disc_cover
+from statespaces.geometry import body_frames, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
 def parked_centers(state: LatticeState, lattice, params: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
     """(D, 2) disc centres of the vehicle at rest in lattice state ``state``."""
     return disc_cover(params).centers(lattice.state(*state), params)
+
+
+def parked_frames(state: LatticeState, lattice, params: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+    """(3, 4) body-rectangle frames (centre, cos, sin) of the vehicle at rest in ``state``."""
+    return body_frames(lattice.state(*state), params)
 
 
 def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
@@ -29,6 +34,18 @@ def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
     ``until_step`` defaults to ``end_step`` (default: the end of the last move); samples before the
     first move and after the last one hold the vehicle parked. Moves must not overlap in time.
     """
+    return _plan_samples(moves, pset, end_step, until_step, final_state, params, "disc_centers", parked_centers)
+
+
+def plan_body_frames(moves: Sequence[Move], pset, end_step: int | None = None,
+                     until_step: int | None = None, final_state: LatticeState | None = None,
+                     params: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Body-rectangle frames (until_step * fine_k + 1, 3, 4), like ``plan_disc_centers``."""
+    return _plan_samples(moves, pset, end_step, until_step, final_state, params, "body_frames", parked_frames)
+
+
+def _plan_samples(moves, pset, end_step, until_step, final_state, params, attr: str, parked) -> np.ndarray:
+    """A primitive attribute (per fine sample, x/y first) laid out over the plan's fine samples."""
     k = int(pset.fine_k)
     res = float(pset.lattice.resolution)
     if end_step is None:
@@ -41,9 +58,10 @@ def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
         last = max(moves, key=lambda m: m.step)
         pr = pset.primitives[last.primitive]
         final_state = (last.state[0] + pr.dx, last.state[1] + pr.dy, pr.end_heading, pr.end_v)
-    D = disc_cover(params).count
+    rest = parked(final_state, pset.lattice, params)
     n = until_step * k + 1
-    out = np.empty((n, D, 2))
+    out = np.empty((n, *rest.shape))
+    shift = np.zeros(rest.shape[-1])
     filled = np.zeros(n, dtype=bool)
     ordered = sorted(moves, key=lambda m: m.step)
     for m in ordered:
@@ -52,18 +70,19 @@ def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
         if a >= n:
             break
         b = min(a + pr.n_steps * k + 1, n)
-        out[a:b] = pr.disc_centers[: b - a] + np.array([m.state[0] * res, m.state[1] * res])
+        shift[:2] = (m.state[0] * res, m.state[1] * res)
+        out[a:b] = getattr(pr, attr)[: b - a] + shift
         filled[a:b] = True
     # Parked before the first move (at its start state) and after the last one.
     if ordered:
         first = ordered[0]
         a = first.step * k
         if a > 0:
-            out[:min(a, n)] = parked_centers(first.state, pset.lattice, params)
+            out[:min(a, n)] = parked(first.state, pset.lattice, params)
             filled[:min(a, n)] = True
     tail = end_step * k
     if tail < n:
-        out[tail:] = parked_centers(final_state, pset.lattice, params)
+        out[tail:] = rest
         filled[tail:] = True
     if not filled.all():
         raise ValueError("the plan has gaps in time (moves are not contiguous)")

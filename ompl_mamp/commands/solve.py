@@ -12,7 +12,7 @@ import time
 
 from ompl_mamp.api import DEFAULT_MULTI, DEFAULT_SINGLE
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import MULTI_KINDS
+from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
 from ompl_mamp.single import PLANNER_KINDS
 
 
@@ -24,6 +24,9 @@ def register(subparsers) -> None:
                    help=f"multi-agent planner (several agents; default {DEFAULT_MULTI})")
     p.add_argument("--single", choices=PLANNER_KINDS, default=DEFAULT_SINGLE,
                    help=f"single-agent planner (default {DEFAULT_SINGLE})")
+    p.add_argument("--collision", choices=COLLISION_MODELS, default="bodies",
+                   help="trucks against trucks in step 1: covering discs confirmed with the grown body rectangles "
+                        "(bodies, default) or the discs alone, as in the paper (discs)")
     p.add_argument("--no-improve", action="store_true", help="skip step 2 (the optimal-control improvement)")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="step-1 time limit in seconds")
     p.add_argument("--improve-time-limit", type=float, default=None, metavar="S", help="step-2 time limit")
@@ -86,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
                     raise type(err)(f"{args.scenario}: stopped while {budget.current().state.get('phase')}: "
                                     f"{err}") from None
             sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
-                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=cli.START)
+                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=cli.START,
+                       collision=args.collision)
     finally:
         status.close()
     sol.save(args.out)

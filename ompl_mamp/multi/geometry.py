@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ompl_mamp.single.base import LatticeState, Move
-from statespaces.geometry import disc_clashes, disc_cover
+from statespaces.geometry import body_frames, body_half_extents, disc_clashes, disc_cover, vehicles_overlap
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 
@@ -22,6 +22,9 @@ class PrimitiveGeometry:
     pset: object
     params: VehicleParams = DEFAULT_PARAMS
     margin: float = 0.0
+    #: confirm overlapping discs with the body rectangles grown by the margin (the planners' model
+    #: with exact bodies); False: discs alone (the paper's model)
+    exact_bodies: bool = False
     fine_k: int = field(init=False)
     radii: np.ndarray = field(init=False)
 
@@ -29,6 +32,7 @@ class PrimitiveGeometry:
         self.fine_k = int(self.pset.fine_k)
         self.cover = disc_cover(self.params)
         self.radii = np.asarray(self.cover.radius, dtype=float) + float(self.margin)
+        self.half = body_half_extents(self.params, float(self.margin))
         self.res = float(self.pset.lattice.resolution)
         z = self.pset.lattice.zero_velocity_index
         self._wait: dict[int, int] = {}
@@ -46,6 +50,24 @@ class PrimitiveGeometry:
 
     def state_centres(self, state: LatticeState) -> np.ndarray:
         return self.cover.centers(self.state_vector(state), self.params)
+
+    def move_frames(self, move: Move) -> np.ndarray:
+        """World body-rectangle frames of ``move`` at its fine samples, (steps * fine_k + 1, 3, 4)."""
+        p = self.pset.primitives[move.primitive]
+        return p.body_frames + np.array([move.state[0] * self.res, move.state[1] * self.res, 0.0, 0.0])
+
+    def state_frames(self, state: LatticeState) -> np.ndarray:
+        return body_frames(self.state_vector(state), self.params)
+
+    def bodies_check(self):
+        """The exact check of conflicts in the grown-bodies model (an ExactCheck on occupancies
+        built with frames): at a fine sample where discs overlap, do the grown rectangles?"""
+        half = self.half
+
+        def check(a, b, fine: int) -> bool:
+            return bool(vehicles_overlap(a.frames[min(fine, a.end_fine)], b.frames[min(fine, b.end_fine)], half))
+
+        return check
 
     def wait_primitive(self, state: LatticeState) -> int | None:
         """The wait primitive from a rest state (None when it is not at rest or there is none)."""
@@ -92,15 +114,24 @@ def _lattice_state_of(lat, x: np.ndarray) -> LatticeState | None:
 
 
 def parked_clashes(geometry: "PrimitiveGeometry", states) -> list[tuple[int, int, float]]:
-    """Pairs (i, j, overlap in m) of lattice states whose vehicles, at rest there, overlap in the
-    planners' collision model (covering discs inflated by the margin)."""
-    return disc_clashes([geometry.state_centres(s) for s in states], geometry.radii)
+    """Pairs (i, j, disc overlap in m) of lattice states whose vehicles, at rest there, clash in the
+    planners' collision model (covering discs inflated by the margin; with exact bodies, the grown
+    body rectangles too)."""
+    centres = [geometry.state_centres(s) for s in states]
+    if getattr(geometry, "exact_bodies", False):
+        return disc_clashes(centres, geometry.radii, [geometry.state_frames(s) for s in states], geometry.half)
+    return disc_clashes(centres, geometry.radii)
 
 
 def planner_margin(planner) -> float:
     """The collision margin a single-agent planner uses between agents (0 when it has none)."""
     tables = getattr(planner, "tables", None)
     return float(getattr(tables, "margin", 0.0))
+
+
+def planner_exact_bodies(planner) -> bool:
+    """Whether a single-agent planner confirms disc overlaps with grown body rectangles."""
+    return bool(getattr(getattr(planner, "tables", None), "exact_bodies", False))
 
 
 # -- configuration classes: every primitive application through one configuration ------

@@ -46,7 +46,8 @@ class Occupancy:
     move_start: np.ndarray  # (M,) fine index at which each move starts
     bc: np.ndarray = field(init=False)  # (end_fine + 1, 2) bounding-circle centres
     br: np.ndarray = field(init=False)  # (end_fine + 1,) bounding-circle radii
-    states: np.ndarray | None = None  # (end_fine + 1, 9) for the exact check, optional
+    states: np.ndarray | None = None  # (end_fine + 1, 9) for the FCL check, optional
+    frames: np.ndarray | None = None  # (end_fine + 1, 3, 4) body rectangle frames, for the grown-bodies check
 
     def __post_init__(self) -> None:
         self.centres = np.ascontiguousarray(self.centres, dtype=float)
@@ -83,11 +84,13 @@ class Occupancy:
 
 
 def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence[Move],
-                    final_state: LatticeState, end_step: int, with_states: bool = False) -> Occupancy:
+                    final_state: LatticeState, end_step: int, with_states: bool = False,
+                    with_frames: bool = False) -> Occupancy:
     """Concatenate the per-move disc centres of a plan (moves must be contiguous in time).
 
     ``with_states``: also the full states at the fine samples (for the exact FCL check; the
-    geometry then needs ``move_states(move)`` and ``state_vector(state)``)."""
+    geometry then needs ``move_states(move)`` and ``state_vector(state)``); ``with_frames``: the
+    body rectangle frames (the geometry needs ``move_frames(move)`` and ``state_frames(state)``)."""
     k = geometry.fine_k
     pieces: list[np.ndarray] = []
     starts = []
@@ -115,4 +118,10 @@ def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence
         if moves and moves[0].step != 0:
             raise ValueError("exact checks need plans that start at step 0")
         occ.states = np.concatenate(xs, axis=0)
+    if with_frames:
+        if moves and moves[0].step != 0:
+            raise ValueError("exact checks need plans that start at step 0")
+        parts = [geometry.move_frames(m)[:-1] for m in moves]  # type: ignore[attr-defined]
+        parts.append(geometry.state_frames(final_state if moves else start)[None])  # type: ignore[attr-defined]
+        occ.frames = np.concatenate(parts, axis=0)
     return occ

@@ -119,6 +119,8 @@ class SearchContext:
         self.tasks = {a.name: a for a in problem.agents}
         self.order = [a.name for a in problem.agents]
         self.radii = np.asarray(problem.geometry.radii, dtype=float)
+        #: conflicts in the grown-bodies model (the geometry's exact check on occupancy frames)
+        self.bodies = bool(getattr(problem.geometry, "exact_bodies", False))
         self._serial = itertools.count()
         self._occ: OrderedDict[int, Occupancy] = OrderedDict()
         self._pairs: OrderedDict[tuple[int, int], Conflict | None] = OrderedDict()
@@ -192,7 +194,8 @@ class SearchContext:
         if occ is None:
             task = self.tasks[rec.agent]
             occ = build_occupancy(self.problem.geometry, task.start, rec.result.moves, rec.final,
-                                  rec.result.end_step, with_states=self.problem.exact is not None)
+                                  rec.result.end_step, with_states=self.problem.exact is not None and not self.bodies,
+                                  with_frames=self.bodies)
             self._occ[rec.serial] = occ
             if len(self._occ) > self.OCC_CACHE:
                 self._occ.popitem(last=False)
@@ -201,8 +204,9 @@ class SearchContext:
         return occ
 
     def obstacle(self, rec: PlanRecord) -> DynamicObstacle:
-        """``rec`` as another agent's dynamic obstacle, with its (cached) disc centres."""
-        return replace(rec.obstacle(), centres=self.occupancy(rec).centres)
+        """``rec`` as another agent's dynamic obstacle, with its (cached) disc centres and frames."""
+        occ = self.occupancy(rec)
+        return replace(rec.obstacle(), centres=occ.centres, frames=occ.frames)
 
     def conflict(self, a: PlanRecord, b: PlanRecord) -> Conflict | None:
         """First conflict of two plans, agents ordered as in the problem (cached)."""

@@ -8,7 +8,7 @@ from typing import Any
 
 from ompl_mamp.multi.cbs import CBSOptions, cbs
 from ompl_mamp.multi.conflicts import fcl_exact_check
-from ompl_mamp.multi.geometry import PrimitiveGeometry, planner_margin
+from ompl_mamp.multi.geometry import PrimitiveGeometry, planner_exact_bodies, planner_margin
 from ompl_mamp.multi.lns import LNSOptions, lns
 from ompl_mamp.multi.pbs import PBSOptions, pbs
 from ompl_mamp.multi.problem import AgentTask, MultiProblem, MultiResult
@@ -35,9 +35,16 @@ def make_options(multi: str, options: Any = None):
     return options
 
 
+#: How trucks are checked against each other: "bodies" (covering discs, confirmed with the body
+#: rectangles grown by the collision margin) or "discs" (the covering discs alone: the paper's model).
+COLLISION_MODELS = ("bodies", "discs")
+
+
 def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
-                  planner=None, exact: bool = False) -> MultiProblem:
+                  planner=None, exact: bool = False, collision: str = "bodies") -> MultiProblem:
     """The scenario as a MultiProblem: lattice start/goal states, one planner for the map."""
+    if collision not in COLLISION_MODELS:
+        raise ValueError(f"unknown collision model {collision!r}; choose one of {COLLISION_MODELS}")
     from ompl_mamp.single import make_planner, moves_to_trajectory
 
     if pset is None:
@@ -47,12 +54,13 @@ def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, param
     lat = pset.lattice
     scenario.check_lattice(lat)
     if planner is None:
-        planner = make_planner(single, scenario, pset, hlut, params)
+        planner = make_planner(single, scenario, pset, hlut, params, exact_bodies=collision == "bodies")
     z = lat.zero_velocity_index
     tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z))
              for a in scenario.agents]
-    geo = PrimitiveGeometry(pset, params, planner_margin(planner))
-    return MultiProblem(tasks, planner, geo, float(pset.t_s), fcl_exact_check(params) if exact else None,
+    geo = PrimitiveGeometry(pset, params, planner_margin(planner), planner_exact_bodies(planner))
+    check = geo.bodies_check() if geo.exact_bodies else fcl_exact_check(params) if exact else None
+    return MultiProblem(tasks, planner, geo, float(pset.t_s), check,
                         trajectory=lambda task, res: moves_to_trajectory(res.moves, pset, start=task.start))
 
 
@@ -66,18 +74,18 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
 
 def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limit: float = 100.0,
                 options: Any = None, *, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
-                planner=None, exact: bool = False) -> StepResult:
+                planner=None, exact: bool = False, collision: str = "bodies") -> StepResult:
     """Plan every agent of ``scenario``; the time limit covers building the planner too.
 
     Returns a StepResult with one AgentTrajectory per agent when solved; otherwise no
     trajectories, the reason in ``message`` and the search statistics in ``stats``.
     """
     t0 = time.monotonic()
-    problem = build_problem(scenario, single, pset, hlut, params, planner, exact)
+    problem = build_problem(scenario, single, pset, hlut, params, planner, exact, collision)
     res = run_multi(problem, multi, max(0.0, time_limit - (time.monotonic() - t0)), options)
     elapsed = time.monotonic() - t0
     stats = dict(res.stats)
-    stats.update(multi=multi, single=single, options=_opt_dict(make_options(multi, options)),
+    stats.update(multi=multi, single=single, options=_opt_dict(make_options(multi, options)), collision=collision,
                  setup_s=elapsed - res.time_s)
     if res.status != "solved":
         return StepResult(res.status, elapsed, None, {}, message=res.message, stats=stats)

@@ -21,6 +21,7 @@ from numba import njit
 
 from ompl_mamp.single._kernels import window_hit
 from ompl_mamp.single.kernel_args import INF_STEP
+from statespaces.geometry import boxes_overlap
 
 
 @njit(cache=True)
@@ -71,7 +72,9 @@ def near_steps(pr, dyn, p, ox, oy, d_lo, d_hi, mask):
 @njit(cache=True, inline="always")
 def discs_hit(pr, dyn, p, f, ox, oy, a, g):
     """Do the discs of primitive p at its fine sample f (started from (ox, oy)) touch the discs of
-    agent a at fine sample g? Body circles first (the bodies' discs are contiguous), then disc pairs."""
+    agent a at fine sample g? Body circles first (the bodies' discs are contiguous), then disc
+    pairs; with ``pr.exact`` a touching disc pair counts only when the two body rectangles, grown
+    by the margin, overlap too (the paper's model: discs alone)."""
     B = len(pr.body_off) - 1
     first = dyn.agent_off[a]
     for bp in range(B):
@@ -84,15 +87,28 @@ def discs_hit(pr, dyn, p, f, ox, oy, a, g):
             rr = cr + dyn.body_r[g, a, bo]
             if dx * dx + dy * dy >= rr * rr:
                 continue
-            for d in range(pr.body_off[bp], pr.body_off[bp + 1]):
-                px = pr.disc_centers[p, f, d, 0] + ox
-                py = pr.disc_centers[p, f, d, 1] + oy
-                for m in range(first + pr.body_off[bo], first + pr.body_off[bo + 1]):
-                    ex = px - dyn.centers[g, m, 0]
-                    ey = py - dyn.centers[g, m, 1]
-                    q = pr.disc_radius[d] + dyn.radius[m] + dyn.gap
-                    if ex * ex + ey * ey < q * q:
-                        return True
+            if _discs_pair_hit(pr, dyn, p, f, ox, oy, bp, first + pr.body_off[bo], first + pr.body_off[bo + 1], g):
+                if not pr.exact or boxes_overlap(
+                        pr.frames[p, f, bp, 0] + ox, pr.frames[p, f, bp, 1] + oy, pr.frames[p, f, bp, 2],
+                        pr.frames[p, f, bp, 3], pr.half[bp, 0], pr.half[bp, 1], dyn.frames[g, a, bo, 0],
+                        dyn.frames[g, a, bo, 1], dyn.frames[g, a, bo, 2], dyn.frames[g, a, bo, 3], pr.half[bo, 0],
+                        pr.half[bo, 1]):
+                    return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _discs_pair_hit(pr, dyn, p, f, ox, oy, bp, m0, m1, g):
+    """Does a disc of p's body bp at its fine sample f touch one of the obstacle discs m0..m1-1 at g?"""
+    for d in range(pr.body_off[bp], pr.body_off[bp + 1]):
+        px = pr.disc_centers[p, f, d, 0] + ox
+        py = pr.disc_centers[p, f, d, 1] + oy
+        for m in range(m0, m1):
+            ex = px - dyn.centers[g, m, 0]
+            ey = py - dyn.centers[g, m, 1]
+            q = pr.disc_radius[d] + dyn.radius[m] + dyn.gap
+            if ex * ex + ey * ey < q * q:
+                return True
     return False
 
 

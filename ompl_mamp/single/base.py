@@ -66,15 +66,17 @@ class DynamicObstacle:
     """Another agent's plan, to be avoided: occupies its vehicle's footprint along ``moves`` and
     stays parked at its last state forever after (it remains an obstacle).
 
-    ``centres`` (optional): the plan's covering-disc centres at every fine sample, (F, D, 2),
-    parked after the last one. When given, planners use them as they are (no recomputation from
-    the moves; and a plan that is not a sequence of lattice moves can be an obstacle too)."""
+    ``centres`` and ``frames`` (optional): the plan's covering-disc centres (F, D, 2) and body
+    rectangle frames (F, 3, 4) at every fine sample, parked after the last one. When given,
+    planners use them as they are (no recomputation from the moves; and a plan that is not a
+    sequence of lattice moves can be an obstacle too)."""
 
     name: str
     moves: tuple[Move, ...]
     final_state: LatticeState
     end_step: int
     centres: Any = field(default=None, compare=False, repr=False)
+    frames: Any = field(default=None, compare=False, repr=False)
 
 
 @dataclass

@@ -66,6 +66,9 @@ class PrimitiveArrays(NamedTuple):
     body_c: np.ndarray  # (P, max_fine, B, 2) bounding circle of each body's discs at every fine sample
     body_r: np.ndarray  # (P, max_fine, B)
     body_off: np.ndarray  # (B + 1,) discs of body b: body_off[b]:body_off[b+1]
+    frames: np.ndarray  # (P, max_fine, B, 4) body rectangle centre and cos/sin at every fine sample
+    half: np.ndarray  # (B, 2) half length and width of the body rectangles, grown by the margin
+    exact: bool  # confirm overlapping discs with the grown rectangles (False: discs only, as the paper)
 
 
 class StaticArrays(NamedTuple):
@@ -103,6 +106,7 @@ class DynamicArrays(NamedTuple):
     body_c: np.ndarray  # (F, A, B, 2) bounding circle of each body's discs at every fine sample
     body_r: np.ndarray  # (F, A, B)
     agent_end: np.ndarray  # (A,) each agent's own end step (parked from then on)
+    frames: np.ndarray  # (F, A, B, 4) body rectangle centre and cos/sin at every fine sample
 
 
 class ConstraintArrays(NamedTuple):

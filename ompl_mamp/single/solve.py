@@ -13,7 +13,7 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
 def solve_single(scenario, single: str = "lattice", time_limit: float = 100.0, *, pset=None, hlut=None,
-                 params: VehicleParams = DEFAULT_PARAMS) -> StepResult:
+                 params: VehicleParams = DEFAULT_PARAMS, collision: str = "bodies") -> StepResult:
     """Plan the scenario's one agent; the time limit covers building the planner too."""
     if pset is None:
         from primitives.store import load_default
@@ -24,7 +24,7 @@ def solve_single(scenario, single: str = "lattice", time_limit: float = 100.0, *
     if len(scenario.agents) != 1:
         raise ValueError("solve_single plans exactly one agent")
     t0 = time.monotonic()
-    planner = make_planner(single, scenario, pset, hlut, params)
+    planner = make_planner(single, scenario, pset, hlut, params, exact_bodies=collision == "bodies")
     a = scenario.agents[0]
     z = lat.zero_velocity_index
     start, goal = (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z)

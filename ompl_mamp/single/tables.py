@@ -19,10 +19,11 @@ import numpy as np
 
 from ompl_mamp import budget
 from ompl_mamp.collision.clearance import ClearanceGrid
-from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
+from ompl_mamp.collision.discs import parked_centers, parked_frames, plan_body_frames, plan_disc_centers
 from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
 from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
                                           StaticArrays)
+from statespaces.geometry import body_half_extents
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 
@@ -56,6 +57,9 @@ class MapTables:
     wait_id: np.ndarray  # (n_h,) id of the wait primitive from (h, v=0), -1 if none
     static_cache: np.ndarray  # (nx * ny * P,) int8: 0 unknown, 1 free, 2 blocked
     reverses: np.ndarray  # (P,) bool: the truck drives backwards somewhere in the primitive
+    #: agents against agents: overlapping discs are confirmed with the body rectangles grown by the
+    #: margin (True), or discs alone decide (False: the paper's model, more conservative)
+    exact_bodies: bool = True
 
     def dims(self) -> LatticeDims:
         return LatticeDims(self.nx, self.ny, self.n_h, self.n_v, self.zero_v, float(self.pset.lattice.resolution))
@@ -64,7 +68,8 @@ class MapTables:
         f = self.foot
         return PrimitiveArrays(self.start_offsets, self.dx, self.dy, self.end_h, self.end_v, self.n_steps, self.cost,
                                self.wait_id, self.reverses, self.k, self.disc_centers, self.disc_radius,
-                               self.step_bc, self.step_br, f.whole_c, f.whole_r, f.body_c, f.body_r, f.body_off)
+                               self.step_bc, self.step_br, f.whole_c, f.whole_r, f.body_c, f.body_r, f.body_off,
+                               self.pset.packed.body_frames, f.half, bool(self.exact_bodies))
 
     def static(self) -> StaticArrays:
         f = self.foot
@@ -117,6 +122,7 @@ class PrimitiveFootprints:
     body_c: np.ndarray  # (P, max_fine, B, 2) bounding circle of each body's discs at every fine sample
     body_r: np.ndarray  # (P, max_fine, B)
     body_off: np.ndarray  # (B + 1,) discs of body b: body_off[b]:body_off[b+1]
+    half: np.ndarray  # (B, 2) body rectangles' half length and width, grown by the margin
 
 
 _FOOTPRINTS: dict = {}
@@ -180,7 +186,7 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
     body_c, body_r = body_circles(pk.disc_centers, r, body_off)
     return PrimitiveFootprints(float(h), float(margin), reach, step_bc, step_br, bgx, bgy, off,
                                np.concatenate(gxs), np.concatenate(gys), np.concatenate(rs).astype(np.float32),
-                               whole_c, whole_r, body_c, body_r, body_off)
+                               whole_c, whole_r, body_c, body_r, body_off, body_half_extents(pset.params, margin))
 
 
 def disc_body_offsets(body: np.ndarray) -> np.ndarray:
@@ -207,7 +213,7 @@ def lattice_point_clearance(map_spec, nx: int, ny: int, res: float) -> np.ndarra
 
 
 def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, clearance_h: float = 0.25,
-                     cache_limit_bytes: int = 400_000_000) -> MapTables:
+                     cache_limit_bytes: int = 400_000_000, exact_bodies: bool = True) -> MapTables:
     lat = pset.lattice
     res = float(lat.resolution)
     grid = ClearanceGrid.for_map(map_spec, res, clearance_h)
@@ -229,17 +235,20 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
         budget.reserve(size, "the static-check cache")
     cache = np.zeros(size if size <= cache_limit_bytes else 1, dtype=np.int8)
     v1 = IX["v1"]
-    reverses = np.array([bool((np.asarray(pr.fine_x)[:, v1] < -1e-9).any()) for pr in pset.primitives])
+    reverses = np.array([bool((np.asarray(pr.fine_x)[:, v1] < -REVERSING).any()) for pr in pset.primitives])
     return MapTables(
         pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),
         scale=scale, margin=margin, start_offsets=pk.start_offsets, dx=pk.dx, dy=pk.dy, end_h=pk.end_heading,
         end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot=fp,
         lat_clear=lattice_point_clearance(map_spec, nx, ny, res),
         disc_centers=pk.disc_centers, disc_radius=np.asarray(pk.disc_radius, float), step_bc=fp.step_bc,
-        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses)
+        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses, exact_bodies=exact_bodies)
 
 
 # -- per request -----------------------------------------------------------------
+#: Speed (m/s) below which a primitive's sample does not count as reversing (numerical noise).
+REVERSING = 1e-3
+
 #: Steps per coarse time block of the dynamic obstacles (one bounding circle per agent and block).
 OBSTACLE_BLOCK = 8
 
@@ -259,6 +268,7 @@ class Obstacles:
     body_c: np.ndarray = None  # (F, A, B, 2) bounding circle of each body's discs at every fine sample
     body_r: np.ndarray = None  # (F, A, B)
     agent_end: np.ndarray = None  # (A,) each agent's own end step (parked from then on)
+    frames: np.ndarray = None  # (F, A, B, 4) body rectangle centre and cos/sin at every fine sample
 
     @property
     def count(self) -> int:
@@ -267,7 +277,7 @@ class Obstacles:
     def arrays(self, gap: float) -> DynamicArrays:
         return DynamicArrays(self.centers, self.radius, self.agent_off, self.step_bc, self.step_br, self.blk_c,
                              self.blk_r, OBSTACLE_BLOCK, int(self.end), float(gap), self.body_c, self.body_r,
-                             self.agent_end)
+                             self.agent_end, self.frames)
 
 
 def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> Obstacles:
@@ -279,25 +289,17 @@ def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> 
     end = max((int(o.end_step) for o in obstacles), default=0)
     F = end * k + 1
     centers = np.zeros((F, A * D, 2))
+    frames = np.zeros((F, A, 3, 4))
     for a, o in enumerate(obstacles):
-        own = getattr(o, "centres", None)
-        if own is not None:
-            own = np.asarray(own, dtype=float)
-            n = min(len(own), F)
-            centers[:n, a * D:(a + 1) * D] = own[:n]
-            centers[n:, a * D:(a + 1) * D] = own[-1]
-        elif o.moves:
-            centers[:, a * D:(a + 1) * D] = plan_disc_centers(list(o.moves), pset, int(o.end_step), end,
-                                                              tuple(o.final_state), tables.params)
-        else:
-            centers[:, a * D:(a + 1) * D] = parked_centers(tuple(o.final_state), pset.lattice, tables.params)
+        centers[:, a * D:(a + 1) * D] = _samples(o, "centres", plan_disc_centers, parked_centers, F, end, tables)
+        frames[:, a] = _samples(o, "frames", plan_body_frames, parked_frames, F, end, tables)
     radius = np.tile(tables.disc_radius, A)
     nb = end // OBSTACLE_BLOCK + 1
     B = len(tables.foot.body_off) - 1
     if A == 0:
         return Obstacles(centers, radius, np.zeros(1, np.int64), np.zeros((end + 1, 0, 2)), np.zeros((end + 1, 0)),
                          end, np.zeros((nb, 0, 2)), np.zeros((nb, 0)), np.zeros((F, 0, B, 2)), np.zeros((F, 0, B)),
-                         np.zeros(0, np.int64))
+                         np.zeros(0, np.int64), frames)
     # step s covers fine samples s k .. (s+1) k (clipped to the last one)
     idx = np.minimum(np.arange(end + 1)[:, None] * k + np.arange(k + 1)[None, :], F - 1)
     pts = centers[idx].reshape(end + 1, k + 1, A, D, 2).transpose(0, 2, 1, 3, 4).reshape(end + 1, A, -1, 2)
@@ -312,7 +314,19 @@ def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> 
     body_c, body_r = body_circles(centers.reshape(F, A, D, 2), tables.disc_radius, tables.foot.body_off)
     agent_end = np.array([int(o.end_step) for o in obstacles], dtype=np.int64)
     return Obstacles(centers, radius, np.arange(A + 1, dtype=np.int64) * D, bc, br, end, blk_c, blk_r,
-                     np.ascontiguousarray(body_c), np.ascontiguousarray(body_r), agent_end)
+                     np.ascontiguousarray(body_c), np.ascontiguousarray(body_r), agent_end, frames)
+
+
+def _samples(o: DynamicObstacle, attr: str, from_moves, parked, F: int, end: int, tables: MapTables) -> np.ndarray:
+    """An obstacle's per-fine-sample array (its own ``attr`` when given: padded parked), F samples."""
+    own = getattr(o, attr, None)
+    if own is not None:
+        own = np.asarray(own, dtype=float)
+        n = min(len(own), F)
+        return np.concatenate([own[:n], np.repeat(own[-1:], F - n, axis=0)])
+    if o.moves:
+        return from_moves(list(o.moves), tables.pset, int(o.end_step), end, tuple(o.final_state), tables.params)
+    return np.repeat(parked(tuple(o.final_state), tables.pset.lattice, tables.params)[None], F, axis=0)
 
 
 def _circles(pts: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
