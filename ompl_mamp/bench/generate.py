@@ -1,8 +1,8 @@
 """Random benchmark instances as in the paper: a W x H map (200 x 200 m), optional random
 obstacles (circles and rectangles), and per agent a start and a goal lattice pose (at rest,
 straight, one of the lattice's headings) with the exact bodies inside the map and clear of the
-obstacles, no two starts and no two goals overlapping (neither the exact bodies nor the planners'
-inflated covering discs: two goals that clash there can never both be reached), and every agent solvable alone (checked
+obstacles, no two starts and no two goals overlapping (neither the exact bodies nor the bodies
+grown by the planners' collision margin: two goals that clash there can never both be reached), and every agent solvable alone (checked
 with the single-agent lattice planner within a time limit).
 
 Deterministic from the master seed: instance i draws from its own numpy Generator seeded by
@@ -26,7 +26,7 @@ from ompl_mamp.files import write_text
 from ompl_mamp.obstacles import Circle, Obstacle, Rectangle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from primitives.lattice import Lattice
-from statespaces.geometry import disc_clashes, disc_cover
+from statespaces.geometry import body_frames, body_half_extents, disc_clashes, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 MANIFEST = "manifest.json"
@@ -99,8 +99,8 @@ def draw_obstacles(rng: np.random.Generator, width: float, height: float) -> tup
 
 class _Placer:
     """Checks of rest poses on one map: the exact bodies (ompl_mamp.validate.World: FCL, border),
-    and between two starts or two goals also the planners' collision model (covering discs
-    inflated by ``margin``): poses that clash there can never both be left or reached."""
+    and between two starts or two goals also the planners' collision model (covering discs and
+    body rectangles, grown by ``margin``): poses that clash there can never both be left or reached."""
 
     def __init__(self, map_spec: MapSpec, lattice: Lattice, params: VehicleParams, margin: float):
         from ompl_mamp.validate import GEOMETRY_TOL, World
@@ -110,6 +110,7 @@ class _Placer:
         self.cover = disc_cover(params)
         self.params = params
         self.radii = np.asarray(self.cover.radius, float) + margin
+        self.half = body_half_extents(params, margin)
         self.lattice = lattice
         self.nx = int(math.floor(map_spec.width / lattice.resolution))
         self.ny = int(math.floor(map_spec.height / lattice.resolution))
@@ -124,8 +125,9 @@ class _Placer:
     def free(self, x: np.ndarray, others: Iterable[np.ndarray]) -> bool:
         if self.world.outside(x[None])[0] > self.tol or self.world.obstacle_hits(x):
             return False
-        mine = self.cover.centers(x, self.params)
-        return not any(disc_clashes([mine, self.cover.centers(o, self.params)], self.radii)
+        mine, frame = self.cover.centers(x, self.params), body_frames(x, self.params)
+        return not any(disc_clashes([mine, self.cover.centers(o, self.params)], self.radii,
+                                    [frame, body_frames(o, self.params)], self.half)
                        or self.world.vehicle_overlap(x, o) is not None for o in others)
 
 

@@ -244,20 +244,23 @@ REJECTION_KINDS = (*GEOMETRY_KINDS, MODEL_CLASH)
 
 
 def model_clashes(scenario: Scenario, p: VehicleParams = DEFAULT_PARAMS) -> list[tuple[str, Problem]]:
-    """Starts (or goals) whose vehicles at rest do not overlap but whose covering discs, inflated by
-    the planners' collision margin, do: no step-1 plan can leave (or reach) both."""
+    """Starts (or goals) whose vehicles at rest do not overlap but whose bodies, grown by the
+    planners' collision margin, do: no step-1 plan can leave (or reach) both."""
     from primitives.store import load_default
 
+    margin = load_default().collision_margin
     cover = geometry.disc_cover(p)
-    radii = np.asarray(cover.radius, float) + load_default().collision_margin
+    radii = np.asarray(cover.radius, float) + margin
+    half = geometry.body_half_extents(p, margin)
     out = []
     for key in ("start", "goal"):
-        centres = [cover.centers(rest_state(*getattr(a, key)), p) for a in scenario.agents]
-        for i, j, depth in geometry.disc_clashes(centres, radii):
+        states = [rest_state(*getattr(a, key)) for a in scenario.agents]
+        centres = [cover.centers(x, p) for x in states]
+        for i, j, _ in geometry.disc_clashes(centres, radii, [geometry.body_frames(x, p) for x in states], half):
             a, b = scenario.agents[i], scenario.agents[j]
             out.append((MODEL_CLASH, Problem(scenario.source, f"agents[{j}].{key}",
                                              f"agent {b.name!r}: {key} too close to the {key} of agent {a.name!r} "
-                                             f"for the planners' collision model (discs overlap by {depth:.2f} m)")))
+                                             f"for the planners' collision model (the margin of {margin:.2f} m)")))
     return out
 
 
