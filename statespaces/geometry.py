@@ -145,6 +145,22 @@ def disc_cover(p: VehicleParams = DEFAULT_PARAMS) -> DiscCover:
     return DiscCover(np.array(bodies), np.array(offsets), np.array(radii))
 
 
+def grown_rect_excess(p: VehicleParams = DEFAULT_PARAMS, margin: float = 0.0) -> float:
+    """How far (m) the body rectangles grown by ``margin`` reach beyond their covering discs grown by
+    ``margin`` (at the corners): bounding circles made of the discs must be widened by this to
+    contain the grown rectangles."""
+    cover = disc_cover(p)
+    worst = 0.0
+    for b, rect in enumerate(body_rectangles(p)):
+        on = cover.body == b
+        offs, radii = cover.offset[on], cover.radius[on]
+        for cx in (rect.rear - margin, rect.front + margin):
+            cy = rect.width / 2 + margin
+            gap = (np.hypot(cx - offs, cy) - (radii + margin)).min()
+            worst = max(worst, float(gap))
+    return worst
+
+
 def disc_clashes(centres, radii: np.ndarray, frames=None, half: np.ndarray | None = None
                  ) -> list[tuple[int, int, float]]:
     """Pairs (i, j, disc overlap in m) of vehicles at rest that clash in the planners' collision

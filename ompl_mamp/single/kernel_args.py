@@ -68,7 +68,8 @@ class PrimitiveArrays(NamedTuple):
     body_off: np.ndarray  # (B + 1,) discs of body b: body_off[b]:body_off[b+1]
     frames: np.ndarray  # (P, max_fine, B, 4) body rectangle centre and cos/sin at every fine sample
     half: np.ndarray  # (B, 2) half length and width of the body rectangles, grown by the margin
-    exact: bool  # confirm overlapping discs with the grown rectangles (False: discs only, as the paper)
+    half_r: np.ndarray  # (B,) circumradius of those grown rectangles
+    exact: bool  # trucks against trucks with the grown rectangles (False: the covering discs, as the paper)
 
 
 class StaticArrays(NamedTuple):
@@ -107,6 +108,19 @@ class DynamicArrays(NamedTuple):
     body_r: np.ndarray  # (F, A, B)
     agent_end: np.ndarray  # (A,) each agent's own end step (parked from then on)
     frames: np.ndarray  # (F, A, B, 4) body rectangle centre and cos/sin at every fine sample
+
+
+class ParkedMemo(NamedTuple):
+    """Per request: is primitive p from a lattice point free of agent a parked there for good?
+    A hash map (``_kernels.hash_get``) of (cell * P + p) * A + a -> 1 free / 2 blocked."""
+
+    keys: np.ndarray  # -1: empty; capacity a power of two
+    vals: np.ndarray
+    used: np.ndarray  # (1,) keys stored (no more once a quarter of the capacity is used)
+
+
+def new_parked_memo(capacity: int = 1 << 16) -> ParkedMemo:
+    return ParkedMemo(np.full(capacity, -1, np.int64), np.zeros(capacity, np.int64), np.zeros(1, np.int64))
 
 
 class ConstraintArrays(NamedTuple):

@@ -22,12 +22,12 @@ from numba import njit
 
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import search_arrays as SA
-from ompl_mamp.single._intervals import move_free, near_steps
+from ompl_mamp.single._intervals import dynamic_args, move_free, near_args, near_steps
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.heuristic import h_value
 from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, N_SLOTS, S_EXPANDED, S_HASH, S_HEAP,
-                                          S_NODES, S_RESULT)
+                                          S_NODES, S_RESULT, new_parked_memo)
 from ompl_mamp.single.query import prepare
 from ompl_mamp.single.tables import MapTables
 from ompl_mamp.single.trajectory import finished
@@ -57,10 +57,12 @@ def _h(heur, goal, ix, iy, ih, iv, t):
 
 
 @njit(cache=True)
-def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, max_succ, cnt):
+def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt):
     P = len(pr.dx)
     T1 = t_cap + 1
     n_agents = len(dyn.agent_off) - 1
+    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)  # read once (see _intervals: why)
+    memo_keys, memo_vals, memo_used = memo.keys, memo.vals, memo.used
     while budget > 0:
         if st[S_HEAP] == 0:
             return EMPTY_OPEN
@@ -111,9 +113,9 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
                 continue
             if n_agents > 0:
                 ox, oy = ix * dims.res, iy * dims.res
-                if near_steps(pr, dyn, p, ox, oy, t, t, near) > 0:
+                if near_steps(p, ox, oy, t, t, near, *nargs) > 0:
                     cnt[K.C_DYN] += 1
-                    if not move_free(pr, dyn, p, ox, oy, t, near):
+                    if not move_free(p, ox, oy, t, near, ix * dims.ny + iy, memo_keys, memo_vals, memo_used, *dargs):
                         continue
             if v == K.EMPTY:
                 v = st[S_NODES]
@@ -184,10 +186,11 @@ class LatticeAStar:
         search = _Search()
         search.add_root(q.start_key * (q.t_cap + 1), q.start_key, float(_h(self.heur, q.goal, *start, 0)))
         near = np.zeros(max(q.obstacles.count, 1), dtype=np.int64)
+        memo = new_parked_memo()
 
         def kernel(chunk: int) -> int:
             return _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, q.dyn,
-                        q.cons, self.heur, q.goal, q.t_cap, near, self.max_succ, self.counters)
+                        q.cons, self.heur, q.goal, q.t_cap, near, memo, self.max_succ, self.counters)
 
         status = drive(request, kernel, lambda: int(search.st[S_EXPANDED]), lambda: search.grow(self.max_succ * 64),
                        search.nbytes, self.policy)

@@ -38,12 +38,12 @@ from numba import njit
 
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import search_arrays as SA
-from ompl_mamp.single._intervals import free_departures, near_steps, rest_until
+from ompl_mamp.single._intervals import dynamic_args, free_departures, near_args, near_steps, rest_until
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.heuristic import h_value
 from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, INF_STEP, N_SLOTS, S_EXPANDED,
-                                          S_HASH, S_HEAP, S_NODES, S_RESULT)
+                                          S_HASH, S_HEAP, S_NODES, S_RESULT, new_parked_memo)
 from ompl_mamp.single.query import prepare
 from ompl_mamp.single.tables import MapTables
 from ompl_mamp.single.trajectory import finished
@@ -160,9 +160,12 @@ def _add(nodes, op, st, goal, sk, lo, hi, ahi, base, h, par, prim, key):
 
 @njit(cache=True)
 def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, window, near, out_lo, out_hi,
-         max_new, cnt):
+         memo, max_new, cnt):
     n_prims = len(pr.dx)
     n_states = dims.nx * dims.ny * dims.nh * dims.nv
+    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)  # read once (see _intervals: why)
+    memo_keys, memo_vals, memo_used = memo.keys, memo.vals, memo.used
+    sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi = cons.sc_key, cons.sc_lo, cons.sc_hi, cons.pc_key, cons.pc_lo, cons.pc_hi
     w = goal.w_step
     quiet = len(dyn.agent_off) == 1 and len(cons.sc_key) == 0 and len(cons.pc_key) == 0
     while budget > 0:
@@ -224,9 +227,11 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
                 out_hi[0] = d_hi
                 m = 1
             else:
-                n_near = near_steps(pr, dyn, p, ox, oy, d_lo, d_hi, near)
+                n_near = near_steps(p, ox, oy, d_lo, d_hi, near, *nargs)
                 cnt[K.C_DYN] += d_hi - d_lo + 1
-                m = free_departures(pr, dyn, cons, p, ox, oy, sk, sk2, d_lo, d_hi, n_prims, near, n_near, out_lo, out_hi)
+                m = free_departures(p, ox, oy, sk, sk2, d_lo, d_hi, n_prims, near, n_near, out_lo, out_hi,
+                                    ix * dims.ny + iy, memo_keys, memo_vals, memo_used, sc_key, sc_lo, sc_hi, pc_key,
+                                    pc_lo, pc_hi, *dargs)
             hval = -1.0
             for j in range(m):
                 a1 = out_lo[j] + n
@@ -235,7 +240,8 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
                 if rest and quiet:
                     top = INF_STEP
                 elif rest:
-                    top = rest_until(pr, dyn, cons, p, ox, oy, a2, sk2, pr.wait_id[pr.end_h[p]], n_prims)
+                    top = rest_until(p, ox, oy, a2, sk2, pr.wait_id[pr.end_h[p]], n_prims, sc_key, sc_lo, sc_hi, pc_key,
+                                     pc_lo, pc_hi, *dargs)
                 # time-dependent part (arrivals before t_cap): cut by explored intervals at no higher base
                 head = K.hash_get(op.hk, op.hv, sk2)
                 lo_c = a1
@@ -340,8 +346,10 @@ class LatticeSIPP:
         rest = start[3] == tb.zero_v
         if rest:
             wait_p = int(tb.wait_id[start[2]])
-            hi0 = int(rest_until(self.prims, q.dyn, q.cons, wait_p, start[0] * self.dims.res,
-                                 start[1] * self.dims.res, 0, q.start_key, wait_p, tb.n_prims))
+            c = q.cons
+            hi0 = int(rest_until(wait_p, start[0] * self.dims.res, start[1] * self.dims.res, 0, q.start_key, wait_p,
+                                 tb.n_prims, c.sc_key, c.sc_lo, c.sc_hi, c.pc_key, c.pc_lo, c.pc_hi,
+                                 *dynamic_args(self.prims, q.dyn)))
         else:
             hi0 = 0
         n_states = tb.nx * tb.ny * tb.n_h * tb.n_v
@@ -352,11 +360,12 @@ class LatticeSIPP:
             _add(*root, q.t_cap, int(INF_STEP) if rest else q.t_cap, 0, 0.0, h0, -1, ROOT, q.start_key + n_states)
         near = np.zeros(max(q.obstacles.count, 1), dtype=np.int64)
         out_lo, out_hi = np.zeros(self.window + 2, np.int64), np.zeros(self.window + 2, np.int64)
+        memo = new_parked_memo()
         max_new = 4 * self.max_succ
 
         def kernel(chunk: int) -> int:
             return _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, q.dyn, q.cons,
-                        self.heur, q.goal, q.t_cap, self.window, near, out_lo, out_hi, max_new, self.counters)
+                        self.heur, q.goal, q.t_cap, self.window, near, out_lo, out_hi, memo, max_new, self.counters)
 
         status = drive(request, kernel, lambda: int(search.st[S_EXPANDED]), lambda: search.grow(max_new * 64),
                        search.nbytes, self.policy)

@@ -41,7 +41,7 @@ def prepare(request: PlanRequest, tables: MapTables) -> Query | None:
     w_step = float(tb.params.time_weight) * float(tb.pset.t_s)
     gq = GoalQuery(tb.state_key(goal), int(ok), int(goal[0]), int(goal[1]), int(goal[2]), w_step,
                    max(1.0, float(request.suboptimality)), bool(request.forward_only))
-    return Query(sk0, obs, obs.arrays(2 * tb.margin), cons, gq, max(obs.end, ctab.last_step + 1, 0))
+    return Query(sk0, obs, obs.arrays(tb.agent_gap), cons, gq, max(obs.end, ctab.last_step + 1, 0))
 
 
 def inside(s, tb: MapTables) -> bool:

@@ -23,7 +23,7 @@ from ompl_mamp.collision.discs import parked_centers, parked_frames, plan_body_f
 from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
 from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
                                           StaticArrays)
-from statespaces.geometry import body_half_extents
+from statespaces.geometry import body_half_extents, grown_rect_excess
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 
@@ -69,13 +69,22 @@ class MapTables:
         return PrimitiveArrays(self.start_offsets, self.dx, self.dy, self.end_h, self.end_v, self.n_steps, self.cost,
                                self.wait_id, self.reverses, self.k, self.disc_centers, self.disc_radius,
                                self.step_bc, self.step_br, f.whole_c, f.whole_r, f.body_c, f.body_r, f.body_off,
-                               self.pset.packed.body_frames, f.half, bool(self.exact_bodies))
+                               self.pset.packed.body_frames, f.half, np.hypot(f.half[:, 0], f.half[:, 1]),
+                               bool(self.exact_bodies))
 
     def static(self) -> StaticArrays:
         f = self.foot
         return StaticArrays(self.static_cache, self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br,
                             f.step_foot_off, f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, float(self.margin),
                             self.clearance.grid)
+
+    @property
+    def agent_gap(self) -> float:
+        """The extra distance two agents' disc-based bounding circles need: twice the margin, and in
+        the grown-bodies model also twice the grown rectangles' reach beyond the discs (there the
+        circles only prefilter; the rectangles decide)."""
+        extra = grown_rect_excess(self.params, self.margin) if self.exact_bodies else 0.0
+        return 2 * (self.margin + extra)
 
     @property
     def n_prims(self) -> int:
@@ -393,11 +402,11 @@ def goal_ok_step(goal: LatticeState, obstacles: Obstacles, cons: ConstraintTable
         if m.any():
             ok = max(ok, int(cons.pc_hi[m].max()) + 1)
     if obstacles.count:
-        from ompl_mamp.single._intervals import last_touch
+        from ompl_mamp.single._intervals import dynamic_args, last_touch
 
         res = float(tables.pset.lattice.resolution)
-        last = int(last_touch(tables.prims(), obstacles.arrays(2 * tables.margin), int(w), goal[0] * res,
-                              goal[1] * res))
+        dargs = dynamic_args(tables.prims(), obstacles.arrays(tables.agent_gap))
+        last = int(last_touch(int(w), goal[0] * res, goal[1] * res, *dargs))
         if last >= INF_STEP:
             return -1
         if last >= 0:
