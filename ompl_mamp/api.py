@@ -1,12 +1,21 @@
-"""The top-level Python API: ``plan(scenario, multi, single, improve, time_limit) -> Solution``."""
+"""The top-level Python API: ``plan(scenario, multi, single, improve, time_limit) -> Solution``.
+
+It composes the planning layers, and it is all the commands (ompl_mamp.commands) use of them:
+the planner names, the validator, the vehicle parameters and the builders of the shipped data
+(docs/design.md, "Layers")."""
 
 from __future__ import annotations
 
 import time
 from typing import Any
 
+from pathlib import Path
+
 from ompl_mamp import budget
+from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
+from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS
 from ompl_mamp.solution import Solution, StepResult
+from ompl_mamp.validate import validate
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
@@ -21,7 +30,7 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
          improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
          pset=None, hlut=None, start: float | None = None, collision: str = "bodies") -> Solution:
     """Step 1 (CBS, PBS or LNS over a single-agent planner) and, with ``improve``, step 2 (the
-    multi-phase OCP, when ompl_mamp.improve is installed). Status 'improved', 'initial' (step 1
+    multi-phase OCP). Status 'improved', 'initial' (step 1
     only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'.
 
     ``collision``: how step 1 checks trucks against each other, "bodies" (covering discs confirmed
@@ -40,10 +49,8 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     sol = Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config,
                    status="initial" if step.status == "solved" else "failed", initial=step, improved=None)
     if improve and step.status == "solved":
-        try:
-            from ompl_mamp.improve import improve_solution
-        except ImportError:
-            return sol
+        from ompl_mamp.improve import improve_solution  # CasADi: loaded when step 2 runs
+
         limit = time_limit if improve_time_limit is None else improve_time_limit
         sol = improve_solution(sol, scenario, params, limit)
         sol.config = {**sol.config, **config}
@@ -70,4 +77,32 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
             return StepResult(status, time.monotonic() - t0, None, {},
                               message=f"step 1 stopped{f' while {phase}' if phase else ''}: {what}")
 
-__all__ = ["plan", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE"]
+
+def load_primitives(path: str | Path | None = None):
+    """The primitive set in ``path`` (with its own lattice and vehicle), or the shipped one."""
+    from primitives.store import load, load_default
+
+    return load(path, params=None, lattice=None) if path else load_default()
+
+
+def build_primitives(out: str | Path | None = None, workers: int = 2, seed: int = 0, progress: bool = True,
+                     select: list[int] | None = None) -> dict:
+    """Optimise the primitive set into ``out`` (default: the shipped file); the build's report."""
+    from primitives.build import build
+    from primitives.store import DEFAULT_PATH
+
+    return build(out or DEFAULT_PATH, workers=workers, seed=seed, progress=progress, select=select)
+
+
+def build_hlut(pset, rho: int, out: str | Path | None = None, progress: bool = True):
+    """(table, path): the heuristic lookup table of ``pset`` over a ``rho`` m square, written to
+    ``out`` (default: the user cache, where the planners look)."""
+    from primitives.hlut import build_hlut as build, cached_path
+
+    table = build(pset, rho, progress=progress)
+    return table, table.save(out or cached_path(pset.key(), rho))
+
+
+__all__ = ["plan", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS", "SINGLE_KINDS",
+           "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives", "build_primitives",
+           "build_hlut"]

@@ -130,12 +130,6 @@ class Solution:
     def load(cls, path: str | Path) -> "Solution":
         return load_solution(path)
 
-    def plot(self, path: str | Path, truck: bool = False) -> Path:
-        """Picture of the plan (both steps) over its own scenario; see ompl_mamp.viz."""
-        from ompl_mamp.viz import plot_solution
-
-        return plot_solution(self, path, truck)
-
 
 def _jsonable(o: Any) -> Any:
     if isinstance(o, np.generic):

@@ -161,14 +161,6 @@ def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams
     return out
 
 
-def plot_solution(solution, out: str | Path, truck: bool = False) -> Path:
-    """Solution.plot: the solution carries its scenario and vehicle."""
-    from ompl_mamp.scenario import Scenario
-
-    p = VehicleParams.from_dict(solution.vehicle) if solution.vehicle else DEFAULT_PARAMS
-    return plot(Scenario.from_dict(solution.scenario, "<solution>", p), solution, out, p, truck)
-
-
 def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, fps: int = 10,
             max_frames: int = 150, dpi: int = 80) -> Path:
     """GIF of every vehicle moving through ``step``; parked agents stay at their goals.

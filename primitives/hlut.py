@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from ompl_mamp.errors import Problem, UserError
+from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice
 from primitives.store import PrimitiveSet
 from statespaces.tractor_trailer import VehicleParams
@@ -155,8 +155,8 @@ class HLUT:
         return bool(np.all(np.abs(m) <= a.half))
 
     def save(self, path: str | Path) -> Path:
-        """Write atomically (ompl_mamp.files), with the table's SHA-256 in the metadata."""
-        from ompl_mamp.files import output
+        """Write atomically (mamp_base.files), with the table's SHA-256 in the metadata."""
+        from mamp_base.files import output
 
         path = Path(path)
         try:
@@ -173,9 +173,9 @@ class HLUT:
 
     @classmethod
     def load(cls, path: str | Path, key: str | None = None) -> "HLUT":
-        """Read and check an HLUT file (ompl_mamp.inputs.load_npz: every problem at once);
+        """Read and check an HLUT file (mamp_base.inputs.load_npz: every problem at once);
         CorruptFile when its table does not match its checksum, UserError for anything else."""
-        from ompl_mamp.inputs import Schema, load_npz
+        from mamp_base.inputs import Schema, load_npz
 
         fix = "rebuild it with `ompl-mamp hlut build`"
         fields = {"rho": int, "key": str, "lattice": dict, "fallback_scale": float}
@@ -191,7 +191,7 @@ class HLUT:
             table = arrays["table"]
         src = str(path)
         if "sha256" in meta and digest(table, full=True) != meta["sha256"]:
-            from ompl_mamp.files import CorruptFile
+            from mamp_base.files import CorruptFile
 
             raise CorruptFile(Problem(src, "table", "checksum mismatch: the file is damaged", fix))
         if key is not None and meta["key"] != key:
@@ -421,7 +421,7 @@ def _load_checked(path: Path, key: str, then: str) -> HLUT:
     (stderr), removed so that it is rebuilt, and raised as the UserError it is."""
     import logging
 
-    from ompl_mamp.files import CorruptFile
+    from mamp_base.files import CorruptFile
 
     try:
         return HLUT.load(path, key)

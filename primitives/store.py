@@ -42,7 +42,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ompl_mamp.errors import Problem, UserError
+from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice, Symmetry
 from statespaces.geometry import body_frames, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rk4_step
@@ -412,7 +412,7 @@ def save(path: str | Path, lattice: Lattice, params: VehicleParams, recs: Sequen
         "cells": np.concatenate([r.swept_cells for r in recs]),
         "terminal": np.concatenate([r.terminal_cells for r in recs]).astype(np.int64),
     }
-    from ompl_mamp.files import output
+    from mamp_base.files import output
 
     with output(path, "primitive set") as tmp:  # atomic: a kill leaves the old file or the new one
         _write_npz_deterministic(tmp, arrays)
@@ -438,14 +438,14 @@ _SCHEMA_KEYS = {"vehicle": dict, "lattice": dict, "fine_k": int, "primitives": l
 
 
 def _schema():
-    from ompl_mamp.inputs import Schema
+    from mamp_base.inputs import Schema
 
     return Schema(FORMAT, _SCHEMA_KEYS, arrays={"x": 2, "u": 2, "fine_x": 2, "cells": 2, "terminal": 2})
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:
-    """The checked metadata of a primitive-set file (ompl_mamp.inputs.load_npz)."""
-    from ompl_mamp.inputs import load_npz
+    """The checked metadata of a primitive-set file (mamp_base.inputs.load_npz)."""
+    from mamp_base.inputs import load_npz
 
     return load_npz(path, "primitive-set", _schema(), _FIX)[0]
 
@@ -454,10 +454,10 @@ def load(path: str | Path = DEFAULT_PATH, params: VehicleParams | None = DEFAULT
          lattice: Lattice | None = None) -> PrimitiveSet:
     """Load a primitive-set file made for ``params`` and ``lattice`` (None: accept the file's own).
 
-    Every problem of the file is one line of a UserError (ompl_mamp.inputs); a file for other
+    Every problem of the file is one line of a UserError (mamp_base.inputs); a file for other
     vehicle parameters or another lattice raises UserError too.
     """
-    from ompl_mamp.inputs import load_npz
+    from mamp_base.inputs import load_npz
 
     path = Path(path)
     meta, arrays = load_npz(path, "primitive-set", _schema(), _FIX)

@@ -271,8 +271,8 @@ class TractorTrailerSetup:
         self.ss.setPlanner(planner)
         return planner
 
-    def trajectory(self):
-        """The solution path as an AgentTrajectory (re-simulated, cost integrated)."""
+    def trajectory(self) -> SampledPath:
+        """The solution path, sampled (re-simulated, cost integrated)."""
         return path_to_trajectory(self.ss.getSolutionPath(), self.params, self.step, self.substeps)
 
 
@@ -336,17 +336,26 @@ def path_controls(path: oc.PathControl, step: float) -> tuple[np.ndarray, np.nda
     return x0, np.array(rows, dtype=float).reshape(-1, 2)
 
 
-def path_to_trajectory(path: oc.PathControl, params: VehicleParams = DEFAULT_PARAMS, step: float = 0.5,
-                       substeps: int = 10):
-    """An oc.PathControl as an AgentTrajectory: samples every ``step`` s, ZOH controls, states
-    re-simulated from the path's start (so x and u are consistent), cost = integral of the
-    model's running cost (PathControl.cost() is 0 in the wheel)."""
-    from ompl_mamp.solution import AgentTrajectory  # the data model only (no planning code)
+@dataclass(frozen=True)
+class SampledPath:
+    """Samples t (n,), states x (n, NX), ZOH controls u (n-1, NU) and the cost: the fields of
+    ompl_mamp.solution.AgentTrajectory, which is built from them (``AgentTrajectory(t, x, u, cost)``)."""
 
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    cost: float
+
+
+def path_to_trajectory(path: oc.PathControl, params: VehicleParams = DEFAULT_PARAMS, step: float = 0.5,
+                       substeps: int = 10) -> SampledPath:
+    """An oc.PathControl sampled every ``step`` s, ZOH controls, states re-simulated from the
+    path's start (so x and u are consistent), cost = integral of the model's running cost
+    (PathControl.cost() is 0 in the wheel)."""
     x0, controls = path_controls(path, step)
     xs, cost = simulate(x0, controls, step, params, substeps)
     t = np.arange(len(xs)) * step
-    return AgentTrajectory(t, xs, controls, cost)
+    return SampledPath(t, xs, controls, float(cost))
 
 
 def path_residual(path: oc.PathControl, step: float = 0.5, params: VehicleParams = DEFAULT_PARAMS,
@@ -362,7 +371,7 @@ def path_residual(path: oc.PathControl, step: float = 0.5, params: VehicleParams
     return float(np.abs(diff).max())
 
 
-__all__ = ["NX", "PoseGoal", "Propagator", "TractorTrailerSetup", "ValidityChecker", "XYProjection", "alloc_state",
-           "array_to_state", "control_to_array", "keep_alive", "make_control_space", "make_simple_setup",
+__all__ = ["NX", "PoseGoal", "Propagator", "SampledPath", "TractorTrailerSetup", "ValidityChecker", "XYProjection",
+           "alloc_state", "array_to_state", "control_to_array", "keep_alive", "make_control_space", "make_simple_setup",
            "make_state_space", "path_controls", "path_residual", "path_to_trajectory", "planner_start_states",
            "seed", "set_log_level", "state_to_array"]

@@ -1,4 +1,4 @@
-"""Pictures: what is drawn where (artists and their data), the GIF's frames, Solution.plot."""
+"""Pictures: what is drawn where (artists and their data), the GIF's frames, the PNG file."""
 
 from __future__ import annotations
 
@@ -64,11 +64,11 @@ def test_truck_paths_optional(plan):
     plt.close("all")
 
 
-def test_solution_plot_writes_png(plan, tmp_path):
+def test_plot_writes_png(plan, tmp_path):
     from PIL import Image
 
     scen, sol = plan
-    out = sol.plot(tmp_path / "plan.png")
+    out = viz.plot(scen, sol, tmp_path / "plan.png")
     im = Image.open(out)
     assert im.format == "PNG" and im.size[0] > im.size[1]  # an 80 x 30 map is drawn wide
 

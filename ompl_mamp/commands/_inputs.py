@@ -10,7 +10,7 @@ def load_inputs(scenario_path: str, solution_path: str | None, extra: list[Probl
     carries them. Raises one UserError listing the problems of both files (and ``extra``)."""
     from ompl_mamp.scenario import Scenario
     from ompl_mamp.solution import load_solution
-    from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+    from ompl_mamp.api import DEFAULT_PARAMS, VehicleParams
 
     problems: list[Problem] = list(extra or [])
     scenario = solution = None
@@ -51,7 +51,7 @@ def load_solution_step(solution_path: str, step_name: str | None = None):
     scenario is the one the solution carries."""
     from ompl_mamp.scenario import Scenario
     from ompl_mamp.solution import load_solution
-    from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+    from ompl_mamp.api import DEFAULT_PARAMS, VehicleParams
 
     solution = load_solution(solution_path)
     try:

@@ -8,9 +8,8 @@ import argparse
 import time
 from pathlib import Path
 
+from ompl_mamp.api import MULTI_KINDS, SINGLE_KINDS
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import MULTI_KINDS
-from ompl_mamp.single import PLANNER_KINDS
 
 DEFAULT_EXAMPLE = "crossing4.yaml"
 
@@ -37,7 +36,7 @@ def register(subparsers) -> None:
                                           "browser) and DIR/solution.json.")
     p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default: ./demo-out)")
     p.add_argument("--multi", choices=MULTI_KINDS, default="cbs", help="multi-agent planner (default: cbs)")
-    p.add_argument("--single", choices=PLANNER_KINDS, default="lattice", help="single-agent planner (default: lattice)")
+    p.add_argument("--single", choices=SINGLE_KINDS, default="lattice", help="single-agent planner (default: lattice)")
     p.add_argument("--no-improve", action="store_true", help="step 1 only")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="time limit of each step")
     p.set_defaults(func=run)
@@ -45,9 +44,8 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_mamp import viz
-    from ompl_mamp.api import plan
+    from ompl_mamp.api import plan, validate
     from ompl_mamp.scenario import Scenario
-    from ompl_mamp.validate import validate
     from ompl_mamp.viewer import write_page
 
     if not (args.time_limit > 0):

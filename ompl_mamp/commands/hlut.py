@@ -20,15 +20,13 @@ def register(subparsers) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from primitives.hlut import build_hlut, cached_path
-    from primitives.store import load, load_default
+    from ompl_mamp.api import build_hlut, load_primitives
 
     if args.rho < 2:
         raise UserError(Problem("", "--rho", f"must be at least 2 m, got {args.rho}", "use --rho 200"))
-    pset = load(args.primitives, params=None, lattice=None) if args.primitives else load_default()
+    pset = load_primitives(args.primitives)
     t0 = time.perf_counter()
-    h = build_hlut(pset, args.rho, progress=True)
-    path = h.save(args.out or cached_path(pset.key(), args.rho))
+    h, path = build_hlut(pset, args.rho, args.out)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB), table {h.table.shape}, "
           f"{time.perf_counter() - t0:.1f} s")
     return 0

@@ -28,8 +28,7 @@ def register(subparsers) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from primitives.build import build
-    from primitives.store import DEFAULT_PATH
+    from ompl_mamp.api import build_primitives
 
     if args.workers < 1:
         raise UserError(Problem("", "--workers", f"must be at least 1, got {args.workers}", "use --workers 2"))
@@ -37,8 +36,8 @@ def _build(args: argparse.Namespace) -> int:
         select = None if args.only is None else [int(i) for i in args.only.split(",")]
     except ValueError:
         raise UserError(Problem("", "--only", f"expected comma-separated maneuver indices, got {args.only!r}")) from None
-    rep = build(args.out or DEFAULT_PATH, workers=args.workers, seed=args.seed, progress=not args.no_progress,
-                select=select)
+    rep = build_primitives(args.out, workers=args.workers, seed=args.seed, progress=not args.no_progress,
+                           select=select)
     print(f"wrote {rep['path']} ({rep['bytes'] / 1e6:.2f} MB): {rep['class_primitives']} class primitives, "
           f"fine_k={rep['fine_k']} (max disc displacement {rep['max_fine_displacement']:.3f} m)")
     o = rep["ocp"]
@@ -66,9 +65,9 @@ def primitives_json(pset) -> dict:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from primitives.store import load, load_default
+    from ompl_mamp.api import load_primitives
 
-    pset = load(args.file, params=None, lattice=None) if args.file else load_default()
+    pset = load_primitives(args.file)
     if args.json:
         json.dump(primitives_json(pset), sys.stdout)
         sys.stdout.write("\n")

@@ -10,10 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from ompl_mamp.api import DEFAULT_MULTI, DEFAULT_SINGLE
+from ompl_mamp.api import COLLISION_MODELS, DEFAULT_MULTI, DEFAULT_SINGLE, MULTI_KINDS, SINGLE_KINDS
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
-from ompl_mamp.single import PLANNER_KINDS
 
 
 def register(subparsers) -> None:
@@ -22,7 +20,7 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML or JSON)")
     p.add_argument("--multi", choices=MULTI_KINDS, default=DEFAULT_MULTI,
                    help=f"multi-agent planner (several agents; default {DEFAULT_MULTI})")
-    p.add_argument("--single", choices=PLANNER_KINDS, default=DEFAULT_SINGLE,
+    p.add_argument("--single", choices=SINGLE_KINDS, default=DEFAULT_SINGLE,
                    help=f"single-agent planner (default {DEFAULT_SINGLE})")
     p.add_argument("--collision", choices=COLLISION_MODELS, default="bodies",
                    help="trucks against trucks in step 1: covering discs confirmed with the grown body rectangles "

@@ -22,8 +22,7 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from ompl_mamp.commands._inputs import load_inputs
     from ompl_mamp.scenario import Scenario
-    from ompl_mamp.validate import validate
-    from statespaces.tractor_trailer import DEFAULT_PARAMS
+    from ompl_mamp.api import DEFAULT_PARAMS, validate
 
     scenario, solution, params = load_inputs(args.scenario, args.solution)
     if params != DEFAULT_PARAMS:

@@ -224,10 +224,8 @@ def _wound(pose, theta_ref: float) -> np.ndarray:
 
 
 def _validate(scenario, step, p):
-    try:
-        from ompl_mamp.validate import validate
-    except ImportError:  # pragma: no cover - the validator ships with the package
-        return None
+    from ompl_mamp.validate import validate
+
     return validate(scenario, step, p)
 
 
