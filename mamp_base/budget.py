@@ -41,7 +41,8 @@ import os
 import re
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator
+from typing import Any
+from collections.abc import Callable, Iterator
 
 #: Seconds between two RSS reads (reading /proc/self/statm costs a few microseconds).
 MEMORY_POLL_EVERY = 0.05

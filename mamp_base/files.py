@@ -21,7 +21,7 @@ import os
 import stat
 import sys
 from pathlib import Path
-from typing import Iterator
+from collections.abc import Iterator
 
 from mamp_base.errors import Problem, UserError
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -182,7 +182,7 @@ def trajectory_to_path(si: oc.SpaceInformation, traj) -> oc.PathControl:
     return path
 
 
-def add_lattice_planner(setup: "osp.TractorTrailerSetup", map_spec: Any = None, single: Any = None,
+def add_lattice_planner(setup: osp.TractorTrailerSetup, map_spec: Any = None, single: Any = None,
                         **kw: Any) -> LatticePlanner:
     """A LatticePlanner on ``setup`` (its propagation step should equal the lattice t_s)."""
     planner = LatticePlanner(setup.si, map_spec, single, params=setup.params, **kw)

@@ -12,7 +12,8 @@ import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -68,7 +69,7 @@ class Scenario:
 
     # -- files ------------------------------------------------------------
     @classmethod
-    def load(cls, path: str | Path, params: VehicleParams = DEFAULT_PARAMS) -> "Scenario":
+    def load(cls, path: str | Path, params: VehicleParams = DEFAULT_PARAMS) -> Scenario:
         """Read a YAML or JSON scenario file; UserError listing every problem."""
         from ompl_mamp import budget
 
@@ -79,7 +80,7 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, d: Any, source: str = "<scenario>", params: VehicleParams = DEFAULT_PARAMS,
-                  default_name: str = "scenario") -> "Scenario":
+                  default_name: str = "scenario") -> Scenario:
         """Build and validate; UserError listing every problem (structure first, then geometry)."""
         parser = _Parser(source)
         scenario = parser.scenario(d, default_name)
@@ -183,7 +184,7 @@ class DocumentChecker:
             self.bad(where, f"must be a finite number, got {v}")
             return None
         if positive and v <= 0:
-            self.bad(where, f"must be positive, got {v:g}", f"use a size > 0")
+            self.bad(where, f"must be positive, got {v:g}", "use a size > 0")
             return None
         return v
 

@@ -44,7 +44,7 @@ class AgentTrajectory:
         return {"t": self.t.tolist(), "x": self.x.tolist(), "u": self.u.tolist(), "cost": self.cost}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "AgentTrajectory":
+    def from_dict(cls, d: dict[str, Any]) -> AgentTrajectory:
         return cls(d["t"], d["x"], d["u"], d["cost"])
 
 
@@ -75,7 +75,7 @@ class StepResult:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "StepResult":
+    def from_dict(cls, d: dict[str, Any]) -> StepResult:
         return cls(status=d["status"], time_s=float(d.get("time_s", 0.0)), cost=d.get("cost"),
                    agents={k: AgentTrajectory.from_dict(a) for k, a in d.get("agents", {}).items()},
                    message=d.get("message"), stats=d.get("stats") or {})
@@ -111,7 +111,7 @@ class Solution:
                 "improved": self.improved.to_dict() if self.improved else None}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Solution":
+    def from_dict(cls, d: dict[str, Any]) -> Solution:
         if d.get("format") != FORMAT:
             raise ValueError(f"not an {FORMAT} file (format is {d.get('format')!r})")
         return cls(scenario=d.get("scenario") or {}, vehicle=d.get("vehicle") or {}, config=d.get("config") or {},
@@ -127,7 +127,7 @@ class Solution:
         write_text(path, json.dumps(self.to_dict(), allow_nan=False, default=_jsonable), "solution")
 
     @classmethod
-    def load(cls, path: str | Path) -> "Solution":
+    def load(cls, path: str | Path) -> Solution:
         return load_solution(path)
 
 

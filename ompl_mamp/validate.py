@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -127,7 +128,7 @@ class FineTrajectory:
     x_last: np.ndarray
 
     @classmethod
-    def build(cls, t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> "FineTrajectory":
+    def build(cls, t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> FineTrajectory:
         dt = np.diff(t)
         n = np.maximum(1, np.ceil(dt / RK4_MAX_STEP - 1e-9)).astype(int)
         off = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(int)

@@ -172,7 +172,7 @@ class HLUT:
         return path
 
     @classmethod
-    def load(cls, path: str | Path, key: str | None = None) -> "HLUT":
+    def load(cls, path: str | Path, key: str | None = None) -> HLUT:
         """Read and check an HLUT file (mamp_base.inputs.load_npz: every problem at once);
         CorruptFile when its table does not match its checksum, UserError for anything else."""
         from mamp_base.inputs import Schema, load_npz

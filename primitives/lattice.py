@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -85,7 +86,7 @@ class Lattice:
                           self.velocities[iv])
 
     # -- symmetry -----------------------------------------------------------
-    def symmetries(self) -> Iterator["Symmetry"]:
+    def symmetries(self) -> Iterator[Symmetry]:
         for mirror in (False, True):
             for rot in range(4):
                 yield Symmetry(self, rot, mirror)
@@ -107,7 +108,7 @@ class Lattice:
                 "velocities": list(self.velocities), "t_s": self.t_s}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Lattice":
+    def from_dict(cls, d: dict[str, Any]) -> Lattice:
         return cls(resolution=float(d["resolution"]),
                    heading_vectors=tuple(tuple(int(c) for c in v) for v in d["heading_vectors"]),
                    velocities=tuple(float(v) for v in d["velocities"]), t_s=float(d["t_s"]))

@@ -16,7 +16,7 @@ v1 >= 0, reverse ones v1 <= 0.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,7 @@ class ManeuverSettings:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "ManeuverSettings":
+    def from_dict(cls, d: dict[str, Any]) -> ManeuverSettings:
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 

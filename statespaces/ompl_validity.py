@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -90,7 +91,7 @@ class ObstacleShape:
     vertices: np.ndarray | None  # (n, 2) for polygons, None for circles
 
     @classmethod
-    def of(cls, o: Any) -> "ObstacleShape":
+    def of(cls, o: Any) -> ObstacleShape:
         if hasattr(o, "radius") and hasattr(o, "center"):
             return cls(np.asarray(o.center, dtype=float), float(o.radius), None)
         v = np.asarray(o.outline(), dtype=float)

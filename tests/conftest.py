@@ -13,7 +13,7 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 from dataclasses import dataclass  # noqa: E402
-from typing import Sequence  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

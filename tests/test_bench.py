@@ -4,8 +4,6 @@ the same rows as the local executor."""
 
 from __future__ import annotations
 
-import json
-import os
 import signal
 import sqlite3
 import subprocess

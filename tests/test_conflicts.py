@@ -3,7 +3,6 @@ and an exact separating-axis test of the body rectangles, on simulated vehicle m
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 
 import fcl
-import numpy as np
 import pytest
 
 from ompl_mamp.bench.generate import OBSTACLE_SIZE, OBSTACLES_PER_40000

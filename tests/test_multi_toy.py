@@ -57,7 +57,7 @@ def brute_force(planner: GridPlanner, agents) -> float:
     n = len(agents)
     s = np.linspace(0, 1, K + 1)
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def pair_hit(a0, a1, b0, b1):
         ta = np.array(a0)[None] + s[:, None] * (np.array(a1) - np.array(a0))[None]
         tb = np.array(b0)[None] + s[:, None] * (np.array(b1) - np.array(b0))[None]

@@ -9,7 +9,6 @@ With the shipped primitive set present, the real lattice A* is exercised as well
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import DT, Drive, make_plan, straight_drive
+from conftest import DT, Drive, make_plan
 
 from ompl_mamp import validate as V
 from ompl_mamp.obstacles import Circle

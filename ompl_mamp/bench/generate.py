@@ -16,9 +16,9 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -65,7 +65,7 @@ class Rejections:
     timeout: int = 0      # the lattice planner found no plan within check_time_limit
     maps: int = 0         # maps abandoned because an agent could not be placed
 
-    def add(self, other: "Rejections") -> None:
+    def add(self, other: Rejections) -> None:
         for k, v in asdict(other).items():
             setattr(self, k, getattr(self, k) + v)
 

@@ -43,7 +43,7 @@ class PlannerConfig:
                 f"options = {self.options};")
 
     @classmethod
-    def parse(cls, text: str, where: str = "--planners") -> "PlannerConfig":
+    def parse(cls, text: str, where: str = "--planners") -> PlannerConfig:
         name = text.strip().lower()
         improve = name.endswith(IMPROVE_SUFFIX)
         if improve:

@@ -13,7 +13,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from statistics import mean
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from ompl_mamp.bench.db import CRASH, TIMEOUT, read_runs
 from ompl_mamp.bench.planners import PlannerConfig

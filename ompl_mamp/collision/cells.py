@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numba import njit
@@ -45,7 +45,7 @@ class CellGrid:
         return (np.asarray(i) + self.pad) * self.ncy + (np.asarray(j) + self.pad)
 
     @classmethod
-    def build(cls, map_spec, nx: int, ny: int, res: float, pad: int) -> "CellGrid":
+    def build(cls, map_spec, nx: int, ny: int, res: float, pad: int) -> CellGrid:
         i = np.arange(-pad, nx + pad)
         j = np.arange(-pad, ny + pad)
         d = distance_field(map_spec.width, map_spec.height, map_spec.obstacles, i * res, j * res, "the SIPP cell grid")

@@ -76,14 +76,14 @@ class ClearanceGrid:
 
     @classmethod
     def build(cls, width: float, height: float, obstacles: tuple[Obstacle, ...] | list = (),
-              h: float = 0.25) -> "ClearanceGrid":
+              h: float = 0.25) -> ClearanceGrid:
         nx, ny = int(math.ceil(width / h - 1e-9)), int(math.ceil(height / h - 1e-9))
         d = distance_field(width, height, obstacles, (np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h,
                            "the clearance grid")
         return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
 
     @classmethod
-    def for_map(cls, map_spec, resolution: float = 1.0, target_h: float = 0.25) -> "ClearanceGrid":
+    def for_map(cls, map_spec, resolution: float = 1.0, target_h: float = 0.25) -> ClearanceGrid:
         """A grid whose cell side divides the lattice resolution (integer cell shifts)."""
         h = resolution / max(1, round(resolution / target_h))
         return cls.build(map_spec.width, map_spec.height, tuple(map_spec.obstacles), h)

@@ -7,7 +7,7 @@ parked at its final state forever, so queries past the end repeat the parked dis
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -35,7 +35,7 @@ class BlockType:
     d: ca.SX = field(repr=False, default=None)
 
     @classmethod
-    def create(cls, name: str, nz: int, nq: int, nd: int, fun) -> "BlockType":
+    def create(cls, name: str, nz: int, nq: int, nd: int, fun) -> BlockType:
         """``fun(z, q, d) -> (g or None, f or None)`` on SX symbols."""
         z, q, d = ca.SX.sym("z", nz), ca.SX.sym("q", nq), ca.SX.sym("d", nd)
         g, f = fun(z, q, d)

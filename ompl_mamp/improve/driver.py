@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,7 @@ from ompl_mamp.improve.phases import PhasePlan, make_phases, resample
 from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
 from ompl_mamp.solution import AgentTrajectory, Solution, StepResult
 from statespaces import geometry
-from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rest_state, rk4_step, simulate
+from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rest_state, rk4_step
 
 
 @dataclass

@@ -35,7 +35,6 @@ import numpy as np
 
 from ompl_mamp.improve.blocks import BlockNLP, BlockType
 from ompl_mamp.improve.phases import PhasePlan
-from ompl_mamp.improve.shapes import ObstacleModel
 from statespaces import geometry
 from statespaces.tractor_trailer import IX, NU, NX, VehicleParams, rk4_step
 
@@ -102,7 +101,7 @@ class Layout:
     nw: int = 0
 
     @classmethod
-    def create(cls, plan: PhasePlan, n_normals: int) -> "Layout":
+    def create(cls, plan: PhasePlan, n_normals: int) -> Layout:
         last = plan.node_offsets[1:]
         xs, us, off = [], [], 0
         for K in last:
@@ -252,13 +251,13 @@ class BuiltOcp:
     border_radius: np.ndarray  # per border row pair: disc radius + margin
     poly_normal_idx: list  # per poly group: (R, 2) variable indices of n
     build_s: float
-    deadline: "Deadline"
+    deadline: Deadline
     hull_rows: slice = field(default_factory=lambda: slice(0, 0))  # pairs (alpha, v1) per interval
     p_circles: slice = field(default_factory=lambda: slice(0, 0))
     p_polys: list = field(default_factory=list)  # per piece: slice into p
 
 
-_CACHE: "OrderedDict[Shape, BuiltOcp]" = OrderedDict()
+_CACHE: OrderedDict[Shape, BuiltOcp] = OrderedDict()
 CACHE_SIZE = 8
 
 

@@ -27,7 +27,7 @@ class ObstacleModel:
     source: tuple[int, ...]  # obstacle index of each polygon piece
 
     @classmethod
-    def from_obstacles(cls, obstacles) -> "ObstacleModel":
+    def from_obstacles(cls, obstacles) -> ObstacleModel:
         circles, polys, source = [], [], []
         for k, ob in enumerate(obstacles):
             if isinstance(ob, Circle):

@@ -30,7 +30,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from dataclasses import dataclass
-from typing import Iterator
+from collections.abc import Iterator
 
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
@@ -62,18 +62,18 @@ class CBSOptions:
         return self.window == 0 or self.window_mode != "plan"
 
     @classmethod
-    def paper(cls) -> "CBSOptions":
+    def paper(cls) -> CBSOptions:
         """As in the paper: single-time constraints, first conflict, no improvements."""
         return cls()
 
     @classmethod
-    def sound(cls) -> "CBSOptions":
+    def sound(cls) -> CBSOptions:
         """The improvements that keep CBS optimal (sum of costs over the lattice)."""
         return cls(prioritize=True, bypass=True, window=20, window_mode="move", equivalent=True,
                    tiebreak_conflicts=True)
 
     @classmethod
-    def improved(cls) -> "CBSOptions":
+    def improved(cls) -> CBSOptions:
         """The fastest measured configuration: bounded-suboptimal (w = 2) focal search with the
         avoiding low level, configuration-class constraints with aggressive time windows (as long
         as the other agent's plan still collides, up to 100 s), bypassing and conflict
@@ -88,7 +88,7 @@ class _Link:
 
     __slots__ = ("constraint", "next")
 
-    def __init__(self, constraints: tuple[Constraint, ...], nxt: "_Link | None"):
+    def __init__(self, constraints: tuple[Constraint, ...], nxt: _Link | None):
         self.constraint = constraints
         self.next = nxt
 
@@ -210,8 +210,8 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                 open_.push(child, next(counter))
         if opt.complete:
             return ctx.finish("infeasible", None, "CBS open list exhausted: no conflict-free plan exists on the lattice")
-        return ctx.finish("failed", None, f"CBS open list exhausted under aggressive time windows (window_mode "
-                                          f"'plan', which may lose completeness): no proof that no plan exists")
+        return ctx.finish("failed", None, "CBS open list exhausted under aggressive time windows (window_mode "
+                                          "'plan', which may lose completeness): no proof that no plan exists")
     except (BudgetExceeded, MemoryError) as e:
         open_ = None  # noqa: F841 - free the open list before the report is built
         status, message = stopped("CBS", e)

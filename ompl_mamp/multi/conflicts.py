@@ -14,7 +14,8 @@ rectangles (discs cover the bodies, so disc hits are a superset of body hits).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence, Union
+from typing import Union
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

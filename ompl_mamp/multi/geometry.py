@@ -113,7 +113,7 @@ def _lattice_state_of(lat, x: np.ndarray) -> LatticeState | None:
     return None
 
 
-def parked_clashes(geometry: "PrimitiveGeometry", states) -> list[tuple[int, int, float]]:
+def parked_clashes(geometry: PrimitiveGeometry, states) -> list[tuple[int, int, float]]:
     """Pairs (i, j, disc overlap in m) of lattice states whose vehicles, at rest there, clash in the
     planners' collision model (covering discs inflated by the margin; with exact bodies, the grown
     body rectangles too)."""

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
-from typing import Sequence
+from collections.abc import Sequence
 
 from ompl_mamp import budget
 from ompl_mamp.metrics import gear_report
@@ -50,11 +50,11 @@ class LNSOptions:
     keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
 
     @classmethod
-    def paper(cls) -> "LNSOptions":
+    def paper(cls) -> LNSOptions:
         return cls()
 
     @classmethod
-    def improved(cls) -> "LNSOptions":
+    def improved(cls) -> LNSOptions:
         return cls()
 
 

@@ -11,7 +11,8 @@ state forever, so an occupancy is extended by repeating its last sample.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence
+from typing import Protocol
+from collections.abc import Sequence
 
 import numpy as np
 

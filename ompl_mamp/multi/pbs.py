@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Iterator
+from collections.abc import Iterator
 
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
@@ -26,18 +26,18 @@ class PBSOptions:
     node_limit: int = 1_000_000
 
     @classmethod
-    def paper(cls) -> "PBSOptions":
+    def paper(cls) -> PBSOptions:
         return cls()
 
     @classmethod
-    def improved(cls) -> "PBSOptions":
+    def improved(cls) -> PBSOptions:
         return cls()
 
 
 class _Pair:
     __slots__ = ("hi", "lo", "next")
 
-    def __init__(self, hi: str, lo: str, nxt: "_Pair | None"):
+    def __init__(self, hi: str, lo: str, nxt: _Pair | None):
         self.hi, self.lo, self.next = hi, lo, nxt
 
 

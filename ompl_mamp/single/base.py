@@ -9,7 +9,8 @@ A lattice state is (ix, iy, ih, iv): grid cell, heading index, velocity-level in
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence, Union
+from typing import Any, Protocol, Union
+from collections.abc import Sequence
 
 from ompl_mamp.solution import AgentTrajectory
 

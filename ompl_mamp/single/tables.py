@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -48,7 +48,7 @@ class MapTables:
     end_v: np.ndarray
     n_steps: np.ndarray
     cost: np.ndarray
-    foot: "PrimitiveFootprints"  # static-check tables (map independent, memoised)
+    foot: PrimitiveFootprints  # static-check tables (map independent, memoised)
     lat_clear: np.ndarray  # (nx, ny) exact clearance of every lattice point (early accept)
     disc_centers: np.ndarray  # (P, max_fine, D, 2)
     disc_radius: np.ndarray  # (D,)
