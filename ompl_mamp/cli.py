@@ -49,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="ompl-mamp", description="Multi-agent motion planning for tractor-trailers.")
     parser.add_argument("--version", action="version", version=f"ompl-mamp {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log lines on stderr (-v info, -vv debug)")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more log lines on stderr (-v info, -vv debug)")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default=None, help="log level (default warning)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     import ompl_mamp.commands as commands

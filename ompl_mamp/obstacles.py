@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -60,4 +60,4 @@ class Polygon:
         return geometry.ccw(np.asarray(self.vertices, dtype=float))
 
 
-Obstacle = Union[Circle, Rectangle, Polygon]
+Obstacle = Circle | Rectangle | Polygon

@@ -67,7 +67,7 @@ class LatticePlanner(ob.Planner):
     # -- OMPL interface ----------------------------------------------------------------
     def setup(self) -> None:
         super().setup()
-        self.single  # build now, so a Benchmark does not time the table construction
+        _ = self.single  # build now, so a Benchmark does not time the table construction
 
     def clear(self) -> None:
         super().clear()

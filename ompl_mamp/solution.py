@@ -217,7 +217,8 @@ def _solution_problems(d: Any, need_scenario: bool = True) -> list[tuple[str, st
         for name, a in agents.items():
             out.extend(_trajectory_problems(a, f"{key}.agents.{name}"))
     if status in ("improved", "initial") and not isinstance(d.get(status), dict):
-        out.append((status, f"status is {status!r} but that step is missing", f"add the {status!r} step or fix the status"))
+        out.append((status, f"status is {status!r} but that step is missing",
+                    f"add the {status!r} step or fix the status"))
     return out
 
 

@@ -53,7 +53,8 @@ _OTHER = [i for i in range(NX) if i not in (*_POS, _ANGLE)]
 
 @dataclass(frozen=True)
 class Violation:
-    kind: str  # start, goal, time, dynamics, state_bound, control_bound, cost, total_cost, map_border, obstacle, collision, ...
+    # start, goal, time, dynamics, state_bound, control_bound, cost, total_cost, map_border, obstacle, collision, ...
+    kind: str
     agent: str | None
     time: float
     amount: float
@@ -363,7 +364,8 @@ def _agent_checks(name: str, spec, traj, p: VehicleParams, rep: ValidationReport
     if len(u):
         from statespaces.tractor_trailer import CONTROL_NAMES
 
-        v.extend(_bounds("control_bound", name, u, t[:-1], ulo, uhi, CONTROL_NAMES, CONTROL_BOUND_TOL, "on an interval"))
+        v.extend(_bounds("control_bound", name, u, t[:-1], ulo, uhi, CONTROL_NAMES, CONTROL_BOUND_TOL,
+                         "on an interval"))
     fine = FineTrajectory.build(t, x, u, p)
     cost = float(fine.costs.sum())
     if len(u):
@@ -414,7 +416,8 @@ def validate(scenario, step, params: VehicleParams = DEFAULT_PARAMS, check_dt: f
         total = sum(rep.costs.values())
         if not math.isfinite(step.cost) or abs(step.cost - total) > COST_REL_TOL * max(1.0, abs(total)):
             v.append(Violation("total_cost", None, 0.0, abs(step.cost - total),
-                               f"reported total cost {step.cost:.6g} but the agents' integrals of l sum to {total:.6g}"))
+                               f"reported total cost {step.cost:.6g} but the agents' integrals of l sum to "
+                               f"{total:.6g}"))
     if usable:
         _geometry_checks(scenario, usable, [step.agents[n].t for n in usable], params, check_dt, rep)
     rep.time_s = _time.perf_counter() - t_start

@@ -162,7 +162,8 @@ def build(out: str | Path, *, params: VehicleParams = DEFAULT_PARAMS, lattice: L
     dropped: list[str] = []
     totals = {"solves": 0, "failed": 0, "rejected": 0}
     for i, m in enumerate(all_m):
-        if select is not None and i not in set(select) and not (mirror_of[i] is not None and mirror_of[i] in set(select)):
+        if select is not None and i not in set(select) and not (mirror_of[i] is not None
+                                                                and mirror_of[i] in set(select)):
             continue
         src = mirror_of[i]
         if src is None:

@@ -261,12 +261,12 @@ def _heap_pop(hk, hv, n):
     hk[0], hv[0] = hk[n], hv[n]
     i = 0
     while True:
-        l = 2 * i + 1
-        if l >= n:
+        child = 2 * i + 1
+        if child >= n:
             break
-        c = l
-        if l + 1 < n and hk[l + 1] < hk[l]:
-            c = l + 1
+        c = child
+        if child + 1 < n and hk[child + 1] < hk[child]:
+            c = child + 1
         if hk[i] <= hk[c]:
             break
         hk[c], hk[i] = hk[i], hk[c]

@@ -46,7 +46,7 @@ def plot_start(pset: PrimitiveSet, heading: int = 0, out: str | Path = "primitiv
     for ax in np.atleast_1d(axes):
         ax.set_xlim(lo, hi)
         ax.set_ylim(lo, hi)
-    fig.suptitle("Time-synchronous motion primitives: semitrailer-axle paths (t_s = %g s)" % pset.t_s)
+    fig.suptitle(f"Time-synchronous motion primitives: semitrailer-axle paths (t_s = {pset.t_s:g} s)")
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

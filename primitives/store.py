@@ -3,10 +3,11 @@
 A file holds the primitives of the heading-class representatives only (``heading_classes()``,
 e.g. headings 0, 1, 2) with everything planners need precomputed: the states every t_s, the
 ZOH controls, the states at the fine collision samples (every t_s / k, from RK4
-re-integration of each t_s interval from its stored sample, not interpolation), the swept grid cells with their time spans, and the
-cells occupied at rest at the end state. Loading expands them to every start heading with
-the lattice symmetries (exact: rotations by 90 degrees and mirrors map grid cells to grid
-cells), so a file is small and the expanded set is consistent by construction.
+re-integration of each t_s interval from its stored sample, not interpolation), the swept grid
+cells with their time spans, and the cells occupied at rest at the end state. Loading expands
+them to every start heading with the lattice symmetries (exact: rotations by 90 degrees and
+mirrors map grid cells to grid cells), so a file is small and the expanded set is consistent
+by construction.
 
 Conventions (planners rely on these):
 

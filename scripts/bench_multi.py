@@ -134,13 +134,14 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         if r["status"] == "solved":
             both[(r["maps"], r["planner"], r["agents"])][r["index"]][r["config"]] = r
-    extra = ["", "| map | planner | n | both solved | mean cost paper | mean cost improved | mean t paper | mean t improved |",
+    extra = ["", "| map | planner | n | both solved | mean cost paper | mean cost improved | mean t paper "
+                 "| mean t improved |",
              "|---|---|---|---|---|---|---|---|"]
     for key in sorted(both):
         pairs = [v for v in both[key].values() if "paper" in v and "improved" in v]
         if not pairs:
             continue
-        m = lambda conf, f: sum(p[conf][f] for p in pairs) / len(pairs)  # noqa: E731
+        m = lambda conf, f, pairs=pairs: sum(p[conf][f] for p in pairs) / len(pairs)  # noqa: E731
         extra.append(f"| {key[0]} | {key[1]} | {key[2]} | {len(pairs)} | {m('paper', 'cost'):.1f} | "
                      f"{m('improved', 'cost'):.1f} | {m('paper', 'search_s'):.2f} | {m('improved', 'search_s'):.2f} |")
     max_rss = max((r.get("rss_mb", 0) for r in rows), default=0)

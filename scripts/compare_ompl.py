@@ -66,7 +66,7 @@ def run_problem(scen: Scenario, args, out: Path) -> Path:
         bench.addPlanner(p)
     bench.benchmark(ot.Request(args.time_limit, 4096.0, args.runs, 0.05, False, False, False))
     data = bench.getRecordedExperimentData()
-    for pi, pl in enumerate(data.planners):
+    for pl in data.planners:
         short = pl.name.split("_", 1)[-1]
         for j, c in enumerate(costs.get(short, costs.get(pl.name, []))):
             if j < len(pl.runs):
@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     tool = shutil.which("ompl_benchmark_statistics")
     cmd = [tool] if tool else [sys.executable, "-m", "ompl.ompl_benchmark_statistics"]
     subprocess.run([*cmd, *map(str, logs), "-d", str(db)], check=True, capture_output=True)
-    print(f"{'problem':14s} {'planner':22s} {'runs':>4s} {'solved':>6s} {'approx':>6s} {'time s':>7s} {'cost':>9s}")  # cost: mean model cost of exact and approximate paths
+    # cost: mean model cost of exact and approximate paths
+    print(f"{'problem':14s} {'planner':22s} {'runs':>4s} {'solved':>6s} {'approx':>6s} {'time s':>7s} {'cost':>9s}")
     for e, p, n, solved, approx, t, cost in summarize(db):
         print(f"{e:14s} {p:22s} {n:4d} {solved:6.2f} {approx or 0:6.2f} {t:7.3f} "
               f"{cost if cost is not None else float('nan'):9.2f}")

@@ -90,10 +90,12 @@ def test_import_command_writes_a_bench_set(tmp_path, capsys):
     m = json.loads((out / "manifest.json").read_text())
     assert m["rejected"] == {"instances": 3, "map_border": 1, "obstacle": 1, "overlap": 1, "model_overlap": 0}
     reasons = {Path(r["source"]).name: (r["kinds"], " ".join(r["reasons"])) for r in m["rejected_instances"]}
-    assert reasons["map_ex10.yaml"][0] == ["map_border"] and "sticks 0.81 m out of the map" in reasons["map_ex10.yaml"][1]
+    assert reasons["map_ex10.yaml"][0] == ["map_border"]
+    assert "sticks 0.81 m out of the map" in reasons["map_ex10.yaml"][1]
     assert reasons["map_ex1.yaml"][0] == ["obstacle"] and "agents[0].start" in reasons["map_ex1.yaml"][1]
     assert reasons["map_ex3.yaml"][0] == ["overlap"] and "agents[1].start" in reasons["map_ex3.yaml"][1]
-    assert [Path(r["source"]).name for r in m["rejected_instances"]] == ["map_ex1.yaml", "map_ex3.yaml", "map_ex10.yaml"]
+    rejected = [Path(r["source"]).name for r in m["rejected_instances"]]
+    assert rejected == ["map_ex1.yaml", "map_ex3.yaml", "map_ex10.yaml"]
     assert (m["count"], m["agents"], m["size"], m["config"]["scale"]) == (1, 2, [350.0, 350.0], 7.0)
     iset = find_instances(out)
     assert [f.name for f in iset.files] == ["map_ex2.yaml"] and iset.name == "set"

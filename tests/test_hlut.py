@@ -71,7 +71,8 @@ def test_consistency_along_primitives(hlut, pset):
     checked = 0
     for _ in range(300):
         s = (int(rng.integers(-4, 5)), int(rng.integers(-4, 5)), int(rng.integers(0, 16)), int(rng.integers(0, 3)))
-        g = (int(rng.integers(-half + 4, half - 4)), int(rng.integers(-half + 4, half - 4)), int(rng.integers(0, 16)), iz)
+        g = (int(rng.integers(-half + 4, half - 4)), int(rng.integers(-half + 4, half - 4)),
+             int(rng.integers(0, 16)), iz)
         hs = hlut.h(s, g)
         if not math.isfinite(hs):
             continue

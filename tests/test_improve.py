@@ -24,7 +24,8 @@ def test_block_derivatives_match_casadi():
     rng = np.random.default_rng(0)
 
     def blk(z, q, d):  # shared variable z[1] between instances, a parameter and data
-        return ca.vertcat(ca.sin(z[0]) * z[1] ** 2 + q[0] * z[2], z[0] * z[2] - d[0]), ca.exp(0.1 * z[0] * z[1]) + z[2] ** 2
+        return (ca.vertcat(ca.sin(z[0]) * z[1] ** 2 + q[0] * z[2], z[0] * z[2] - d[0]),
+                ca.exp(0.1 * z[0] * z[1]) + z[2] ** 2)
 
     bt = BlockType.create("t", 3, 1, 1, blk)
     nw, npar = 7, 2
@@ -142,7 +143,8 @@ def _check_improved(case, time_limit=60.0):
     specs = {a.name: a for a in sc.agents}
     for name, tr in out.step.agents.items():  # every stored interval is reproduced by its own control
         assert np.array_equal(tr.x[0], specs[name].start_state)
-        ends = [simulate(x, u[None], h, DEFAULT_PARAMS, OcpConfig().substeps) for x, u, h in zip(tr.x, tr.u, np.diff(tr.t))]
+        ends = [simulate(x, u[None], h, DEFAULT_PARAMS, OcpConfig().substeps)
+                for x, u, h in zip(tr.x, tr.u, np.diff(tr.t))]
         assert np.allclose([e[0][-1] for e in ends], tr.x[1:], atol=1e-6)
         assert sum(e[1] for e in ends) == pytest.approx(tr.cost, rel=1e-9)
     assert out.step.stats["iterations"] > 0 and out.step.stats["J1"] == pytest.approx(case.initial.cost)
@@ -192,7 +194,8 @@ def test_garbage_warm_start_falls_back():
     bad = case.initial.agents["t0"]
     x = bad.x.copy()
     x[3, 4] = math.nan
-    garbage = StepResult("solved", 0.0, agents={**case.initial.agents, "t0": AgentTrajectory(bad.t, x, bad.u, bad.cost)})
+    garbage = StepResult("solved", 0.0,
+                         agents={**case.initial.agents, "t0": AgentTrajectory(bad.t, x, bad.u, bad.cost)})
     res = _fallback(case, garbage)
     assert res.status == "error" and "malformed" in res.message and "t0" in res.message
     missing = StepResult("solved", 0.0, agents={"t1": case.initial.agents["t1"]})

@@ -76,7 +76,8 @@ def four(pset):
                                              ("c", (45, 48, 4), (45, 6, 4)), ("d", (66, 48, 4), (66, 6, 4))])
 
 
-CASES = {"crossing": crossing, "head-on": head_on, "goal-block": goal_block, "narrow": narrow, "three": three, "four": four}
+CASES = {"crossing": crossing, "head-on": head_on, "goal-block": goal_block, "narrow": narrow, "three": three,
+         "four": four}
 
 
 def _planner_cache():
@@ -188,7 +189,8 @@ def test_equivalent_applications_are_the_same_motion(pset):
 
     geo = PrimitiveGeometry(pset)
     k = pset.fine_k
-    cruise = [p for p in pset.primitives if p.kind == "straight" and p.start_v == p.end_v != pset.lattice.zero_velocity_index]
+    cruise = [p for p in pset.primitives
+              if p.kind == "straight" and p.start_v == p.end_v != pset.lattice.zero_velocity_index]
     long_ = max(cruise, key=lambda p: p.n_steps)
     m = Move(10, (30, 30, long_.start_heading, long_.start_v), long_.id)
     fine = m.step * k + (long_.n_steps * k) // 2 + 1

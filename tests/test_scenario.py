@@ -82,7 +82,7 @@ def test_shipped_examples_are_valid_lattice_scenarios(name):
     s = Scenario.load(EXAMPLES / f"{name}.yaml")
     s.check_lattice(Lattice())
     for a in s.agents:  # starts and goals keep the whole vehicle well inside
-        for x, y, th in (a.start, a.goal):
+        for x, y, _ in (a.start, a.goal):
             assert min(x, y, s.map.width - x, s.map.height - y) >= 12
     if name == "crossing4":
         assert len(s.agents) == 4 and s.map.width == s.map.height == 80 and 1 <= len(s.map.obstacles) <= 2

@@ -57,7 +57,7 @@ def _check(map_spec, pset, results: dict):
     step = StepResult("solved", 0.0, None, {n: r.trajectory for n, (_, _, r) in results.items()})
     rep = validate(sc, step, pset.params)
     assert rep.ok, rep.summary()
-    for n, (_, _, r) in results.items():
+    for _, _, r in results.values():
         assert r.cost == pytest.approx(r.trajectory.cost)
         assert r.end_step == len(r.trajectory.t) - 1
 

@@ -42,10 +42,10 @@ def test_figure_draws_bodies_obstacles_and_paths(plan):
                     assert np.allclose(match[0].get_facecolor()[:3], color[:3])
     assert sum(np.allclose(p.get_xy()[:4], o.outline()[:4]) for p in polys for o in scen.map.obstacles) == 2
     # trailer-axle paths: dashed for step 1, solid for step 2, from start to goal
-    lines = [l for l in ax.lines if len(l.get_xdata()) > 2]
-    assert sorted(l.get_linestyle() for l in lines) == ["-", "-", "--", "--"]
-    for l in lines:
-        xy = np.column_stack([l.get_xdata(), l.get_ydata()])
+    lines = [line for line in ax.lines if len(line.get_xdata()) > 2]
+    assert sorted(line.get_linestyle() for line in lines) == ["-", "-", "--", "--"]
+    for line in lines:
+        xy = np.column_stack([line.get_xdata(), line.get_ydata()])
         name = "a" if np.isclose(xy[0, 1], 10.0) else "b"
         tr = sol.initial.agents[name]
         np.testing.assert_allclose(xy[0], tr.x[0, :2])
@@ -60,7 +60,7 @@ def test_truck_paths_optional(plan):
     scen, sol = plan
     n0 = len(viz.figure(scen, sol).axes[0].lines)
     fig = viz.figure(scen, sol, truck=True)
-    assert len(fig.axes[0].lines) == n0 + 4 and sum(l.get_linestyle() == ":" for l in fig.axes[0].lines) == 4
+    assert len(fig.axes[0].lines) == n0 + 4 and sum(line.get_linestyle() == ":" for line in fig.axes[0].lines) == 4
     plt.close("all")
 
 

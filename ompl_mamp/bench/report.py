@@ -278,9 +278,10 @@ def _legend(ax, series: Sequence[tuple[str, str]], markers: Sequence[tuple[str, 
     """Compact legend: one entry per colour (series), per marker (step) and per line style (map)."""
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], color=c, lw=2, label=l) for c, l in series]
-    handles += [Line2D([], [], color="0.3", marker=m, ls="none", label=l) for m, l in markers]
-    handles += [Line2D([], [], color="0.3", ls=ls, label=l) for ls, l in (("-", "obstacle-free"), ("--", "obstacles"))]
+    handles = [Line2D([], [], color=c, lw=2, label=text) for c, text in series]
+    handles += [Line2D([], [], color="0.3", marker=m, ls="none", label=text) for m, text in markers]
+    handles += [Line2D([], [], color="0.3", ls=ls, label=text)
+                for ls, text in (("-", "obstacle-free"), ("--", "obstacles"))]
     ax.legend(handles=handles, fontsize=8, loc="best")
 
 
@@ -379,7 +380,7 @@ def figure_boxplots(res: Results, path: Path) -> bool:
             ax.set_title(map_label)
             ax.grid(alpha=0.3, axis="y")
             if handles:
-                ax.legend([h for h, _ in handles], [l for _, l in handles], fontsize=7)
+                ax.legend([h for h, _ in handles], [text for _, text in handles], fontsize=7)
     fig.suptitle("Step 1 on the problems each planner solved")
     fig.tight_layout()
     with output(path, "figure") as tmp:

@@ -35,7 +35,8 @@ def _build(args: argparse.Namespace) -> int:
     try:
         select = None if args.only is None else [int(i) for i in args.only.split(",")]
     except ValueError:
-        raise UserError(Problem("", "--only", f"expected comma-separated maneuver indices, got {args.only!r}")) from None
+        raise UserError(Problem("", "--only", f"expected comma-separated maneuver indices, got {args.only!r}")) \
+            from None
     rep = build_primitives(args.out, workers=args.workers, seed=args.seed, progress=not args.no_progress,
                            select=select)
     print(f"wrote {rep['path']} ({rep['bytes'] / 1e6:.2f} MB): {rep['class_primitives']} class primitives, "

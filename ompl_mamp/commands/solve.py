@@ -79,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
     status = StatusLine()
     try:
-        with budget.address_space_cap(limit), budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=cli.START):
+        with budget.address_space_cap(limit), budget.run(time_limit=args.time_limit + t2, memory_limit=limit,
+                                                         on_progress=status, start=cli.START):
             with budget.run(time_limit=args.time_limit, start=cli.START, step="step 1", phase="loading"):
                 try:
                     scenario = Scenario.load(args.scenario)

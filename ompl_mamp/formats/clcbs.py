@@ -433,7 +433,8 @@ def instance_document(scenario: Scenario, scale: float = DEFAULT_SCALE, p: Vehic
         agents.append({"start": [round(float(v), 6) for v in start], "name": keys[a.name],
                        "goal": [round(float(v), 6) for v in goal]})
     return {"agents": agents,
-            "map": {"dimensions": [_int_if_whole(scenario.map.width / scale), _int_if_whole(scenario.map.height / scale)],
+            "map": {"dimensions": [_int_if_whole(scenario.map.width / scale),
+                                   _int_if_whole(scenario.map.height / scale)],
                     "obstacles": points}}
 
 

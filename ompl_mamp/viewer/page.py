@@ -71,7 +71,8 @@ def page_data(scenario, solution, p: VehicleParams = DEFAULT_PARAMS, reports: di
                                  "time_s": step.time_s, "message": step.message, "agents": {}}
         if name in solved:
             rep = reports.get(name) or validate(scenario, step, p)
-            entry["validation"] = {"ok": rep.ok, "summary": rep.summary(), "violations": [str(v) for v in rep.violations]}
+            entry["validation"] = {"ok": rep.ok, "summary": rep.summary(),
+                                   "violations": [str(v) for v in rep.violations]}
             for a in scenario.agents:
                 tr = step.agents.get(a.name)
                 if tr is None:
