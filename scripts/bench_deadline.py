@@ -7,6 +7,11 @@ limit. The goal: at most 10 % over.
 
 Cases: step 1 on 1000 agents (CBS stops at the deadline), 10^5 obstacles (loading stopped at
 the deadline), crossing4 with step 2 limited to 1 s (bound: both limits).
+
+Then, in this process and on the same busy cores, the library's own bounds (they were timing
+asserts in the unit tests): each single-agent planner on a map cut by a wall (no plan exists,
+so only the deadline or the proof stops it; ``--planner-limits``, after one warm-up call that
+compiles the kernels) and the exact validator on 5 agents x 200 s (goal: under 10 s).
 """
 
 from __future__ import annotations
@@ -32,11 +37,55 @@ def _spin(stop) -> None:
         x += 1
 
 
+def planner_rows(limits: list[float], repeats: int) -> list[tuple[str, float, float, list[float]]]:
+    """(case, limit, bound, wall times) of PlanRequest.deadline in each single-agent planner."""
+    from ompl_mamp.obstacles import Rectangle
+    from ompl_mamp.scenario import MapSpec
+    from ompl_mamp.single import PLANNER_KINDS, make_planner
+    from ompl_mamp.single.base import PlanRequest
+    from primitives.store import load_default
+
+    pset = load_default()
+    z = pset.lattice.zero_velocity_index
+    start, goal = (10, 10, 2, z), (45, 45, 2, z)
+    wall = MapSpec(80.0, 60.0, (Rectangle((40.0, 30.0), (3.0, 61.0), 0.0),))
+    rows = []
+    for kind in PLANNER_KINDS:
+        planner = make_planner(kind, wall, pset)
+        planner.plan(PlanRequest("a", start, goal, deadline=time.monotonic() + 600.0))  # compile, build tables
+        for limit in limits:
+            walls, statuses = [], set()
+            for _ in range(repeats):
+                t0 = time.monotonic()
+                statuses.add(planner.plan(PlanRequest("a", start, goal, deadline=t0 + limit)).status)
+                walls.append(time.monotonic() - t0)
+            rows.append((f"{kind} on a walled map ({'/'.join(sorted(statuses))})", limit, limit, walls))
+    return rows
+
+
+def validator_row(repeats: int) -> tuple[str, float, float, list[float]]:
+    """(case, -, bound, wall times) of the exact validator on 5 agents x 200 s on parallel lanes."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from conftest import lanes  # the plan of tests/test_validate.py::test_validates_five_agents_200s
+
+    from ompl_mamp.validate import validate
+
+    scen, step = lanes(5, 196.0)
+    walls = []
+    for _ in range(repeats):
+        t0 = time.monotonic()
+        assert validate(scen, step).ok
+        walls.append(time.monotonic() - t0)
+    return "validate: 5 agents x 200 s", float("nan"), 10.0, walls
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--limits", type=float, nargs="+", default=[5.0, 10.0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--busy", type=int, default=os.cpu_count() or 2, help="spinning processes (default: one per core)")
+    ap.add_argument("--planner-limits", type=float, nargs="+", default=[0.05, 0.3, 20.0],
+                    help="deadlines of the single-agent planners (s)")
     args = ap.parse_args()
     stop = mp.Event()
     spinners = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(args.busy)]
@@ -66,6 +115,7 @@ def main() -> int:
                                        capture_output=True, env={**os.environ, "MPLBACKEND": "Agg"})
                         walls.append(time.perf_counter() - t0)
                     rows.append((name, limit, budget, walls))
+        library = [*planner_rows(args.planner_limits, args.repeats), validator_row(args.repeats)]
     finally:
         stop.set()
         for s in spinners:
@@ -78,6 +128,13 @@ def main() -> int:
         over = max(walls) / bound - 1
         worst = max(worst, over)
         print(f"| {name} | {limit:g} | {bound:.1f} | {statistics.median(walls):.2f}, {max(walls):.2f} | {over:+.1%} |")
+    print("\nIn the library (wall time of the call):\n")
+    print("| case | deadline (s) | bound (s) | wall time: median, max (s) | max over the bound |")
+    print("| --- | ---: | ---: | ---: | ---: |")
+    for name, limit, bound, walls in library:
+        over = max(walls) / bound - 1
+        worst = max(worst, over)
+        print(f"| {name} | {limit:g} | {bound:g} | {statistics.median(walls):.3f}, {max(walls):.3f} | {over:+.1%} |")
     print(f"\nworst: {worst:+.1%} (goal: at most +10 %)")
     return 0 if worst <= 0.10 else 1
 

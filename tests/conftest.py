@@ -88,11 +88,14 @@ def two_lane_plan() -> tuple[Scenario, StepResult]:
     return make_plan([Drive("a", (5.0, 10.0, 0.0), 30.0), Drive("b", (5.0, 20.0, 0.0), 20.0)], (80.0, 30.0))
 
 
+def lanes(n: int, cruise_s: float) -> tuple[Scenario, StepResult]:
+    """N agents on separate parallel lanes (10 m apart) driving east for cruise_s seconds."""
+    length = 0.8 * (cruise_s + 4 * DT) + 40
+    return make_plan([Drive(f"t{i}", (5.0, 10.0 + 10 * i, 0.0), cruise_s) for i in range(n)],
+                     (length, 10.0 * n + 10))
+
+
 @pytest.fixture
 def lanes_plan():
-    """Factory for N agents on separate parallel lanes (10 m apart) driving east for cruise_s seconds."""
-    def build(n: int, cruise_s: float) -> tuple[Scenario, StepResult]:
-        length = 0.8 * (cruise_s + 4 * DT) + 40
-        return make_plan([Drive(f"t{i}", (5.0, 10.0 + 10 * i, 0.0), cruise_s) for i in range(n)],
-                         (length, 10.0 * n + 10))
-    return build
+    """Factory of :func:`lanes` plans."""
+    return lanes

@@ -134,8 +134,7 @@ def test_plot_and_demo_write_pictures(tmp_path, capsys):
 def test_installed_console_script(tmp_path):
     """The entry point of the installed distribution (not just the module) works end to end."""
     exe = Path(sys.executable).with_name("ompl-mamp")
-    if not exe.exists():
-        pytest.skip("ompl-mamp console script not installed next to this python")
+    assert exe.exists(), f"no ompl-mamp console script next to {sys.executable}: pip install '.[test]' first"
     sf, pf = write_plan(tmp_path)
     ok = subprocess.run([exe, "validate", sf, pf], capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stdout + ok.stderr

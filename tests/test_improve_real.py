@@ -1,4 +1,4 @@
-"""Step 2 on real step-1 plans (CBS over lattice A*); skipped without the default primitive set."""
+"""Step 2 on real step-1 plans (CBS over lattice A*, the shipped primitive set)."""
 
 from __future__ import annotations
 
@@ -8,16 +8,12 @@ from ompl_mamp.improve import improve
 from ompl_mamp.obstacles import Circle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from ompl_mamp.validate import validate
-
-store = pytest.importorskip("primitives.store")
+from primitives import store
 
 
 @pytest.fixture(scope="module")
 def pset():
-    try:
-        return store.load_default()
-    except Exception as err:  # pragma: no cover - depends on the shipped set
-        pytest.skip(f"no default primitive set: {err}")
+    return store.load_default()
 
 
 def _pose(pset, x, y, ih):

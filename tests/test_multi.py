@@ -18,8 +18,7 @@ from ompl_mamp.obstacles import Rectangle
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from ompl_mamp.single import make_planner
 from ompl_mamp.validate import validate
-
-store = pytest.importorskip("primitives.store")
+from primitives import store
 
 SINGLES = ("lattice", "sipp-ip")
 LIMIT = 20.0
@@ -27,10 +26,7 @@ LIMIT = 20.0
 
 @pytest.fixture(scope="module")
 def pset():
-    try:
-        return store.load_default()
-    except Exception as err:  # pragma: no cover - the shipped set is part of the package
-        pytest.skip(f"no default primitive set: {err}")
+    return store.load_default()
 
 
 def pose(pset, x, y, ih):
@@ -136,15 +132,12 @@ def _alone_cost(sc, single, pset) -> float:
 
 
 @pytest.mark.parametrize("case", ["narrow", "three"])
-def test_cbs_never_returns_an_invalid_plan(case, pset):
-    """On harder cases CBS may run out of time; whatever it calls solved must validate."""
+def test_cbs_solves_the_harder_cases(case, pset):
+    """The improved CBS solves the harder cases (1-3 s here) and its plans validate."""
     sc = CASES[case](pset)
-    step = solve_multi(sc, "cbs", "lattice", 4.0, "improved", pset=pset, planner=_get(sc, "lattice", pset))
-    assert step.status in ("solved", "timeout")
-    if step.status == "solved":
-        _check_solved(sc, step, pset)
-    else:
-        assert not step.agents and step.cost is None and step.stats["best_conflicts"] >= 1
+    step = solve_multi(sc, "cbs", "lattice", LIMIT, "improved", pset=pset, planner=_get(sc, "lattice", pset))
+    assert step.status == "solved", step.message
+    _check_solved(sc, step, pset)
 
 
 def _pp_costs(problem, order):

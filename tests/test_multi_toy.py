@@ -150,7 +150,7 @@ def test_cbs_matches_joint_brute_force(seed):
     for opt in (CBSOptions.paper(), CBSOptions.sound(), CBSOptions(window=8)):
         r = cbs(problem(planner, agents, geo), 30.0, opt)
         if bf == float("inf"):
-            assert r.status in ("infeasible", "timeout")
+            assert r.status == "infeasible", r.message  # an agent alone has no plan: proven at once
             continue
         assert r.status == "solved", (r.status, r.message)
         assert r.cost == pytest.approx(bf)

@@ -10,7 +10,7 @@ With the shipped primitive set present, the real lattice A* is exercised as well
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 
 import numpy as np
 import pytest
@@ -99,7 +99,7 @@ def test_simple_setup_exact_solution_is_valid(exact_goal):
     assert all(abs(path.getControlDuration(i) - T_S) < 1e-12 for i in range(path.getControlCount()))
     # the PathControl is the model: re-simulating its controls reproduces its states
     assert osp.path_residual(path, T_S) < 1e-9
-    traj = setup.trajectory()
+    traj = AgentTrajectory(*astuple(setup.trajectory()))
     rep = validate(scen, StepResult("solved", 0.0, agents={"a": traj}))
     assert rep.ok, rep.summary() + "\n" + "\n".join(map(str, rep.violations))
     assert planner.runs[-1].cost == pytest.approx(rep.costs["a"], rel=1e-9)
@@ -118,10 +118,7 @@ def test_statuses_non_lattice_infeasible_and_timeout():
     assert setup.ss.solve(1.0).getStatus() == ob.PlannerStatus.INFEASIBLE
     assert not setup.ss.haveSolutionPath()
     setup, planner = _setup(_scenario(), StraightPlanner(slow=True))
-    t0 = time.perf_counter()
-    status = setup.ss.solve(0.3)
-    took = time.perf_counter() - t0
-    assert status.getStatus() == ob.PlannerStatus.TIMEOUT and 0.28 < took < 1.5, took
+    assert setup.ss.solve(0.3).getStatus() == ob.PlannerStatus.TIMEOUT
 
 
 def test_trajectory_to_path_round_trip():
@@ -199,7 +196,6 @@ def test_benchmark_log_with_rrt_and_custom_metric(tmp_path):
 def test_real_lattice_astar_inside_benchmark_with_rrt(tmp_path):
     """The real lattice A* (shipped primitives, HLUT) as an OMPL planner: in a Benchmark next to
     oc.RRT it solves exactly, and its PathControl re-simulates to itself and validates exactly."""
-    pytest.importorskip("primitives.store")
     from ompl_mamp.single import make_planner
 
     scen = Scenario("east", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (30.0, 15.0, 0.0))])
@@ -207,7 +203,7 @@ def test_real_lattice_astar_inside_benchmark_with_rrt(tmp_path):
     assert setup.ss.solve(10.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     path = setup.ss.getSolutionPath()
     assert osp.path_residual(path, T_S) < 1e-6
-    traj = setup.trajectory()
+    traj = AgentTrajectory(*astuple(setup.trajectory()))
     rep = validate(scen, StepResult("solved", 0.0, agents={"a": traj}))
     assert rep.ok, rep.summary()
     assert planner.runs[-1].cost == pytest.approx(rep.costs["a"], rel=1e-6)

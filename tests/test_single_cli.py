@@ -76,10 +76,9 @@ def test_solve_two_agents_improves_by_default(tmp_path, capsys, multi):
     assert main(["solve", str(path), "--multi", multi, "--time-limit", "30", "--out", str(out)]) == 0
     sol = Solution.load(out)
     assert sol.config["multi"] == multi and sol.initial.status == "solved" and sol.improved is not None
-    assert sol.status in ("improved", "initial")
-    if sol.status == "improved":
-        assert sol.improved.cost <= sol.initial.cost + 1e-6
-    for step in ("initial", sol.status):
+    assert sol.status == "improved", sol.improved.message  # 120.4 -> 110.9 (CBS and PBS alike)
+    assert sol.improved.cost < sol.initial.cost
+    for step in ("initial", "improved"):
         assert main(["validate", str(path), str(out), "--step", step]) == 0
     capsys.readouterr()
     assert main(["solve", str(path), "--multi", multi, "--no-improve", "--out", str(out)]) == 0

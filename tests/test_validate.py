@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import time
 
 import numpy as np
 import pytest
@@ -195,15 +194,12 @@ def test_start_pose_off(two_lane_plan):
     assert rep.kinds() == {"start", "goal"}
 
 
-def test_speed_five_agents_200s(lanes_plan):
+def test_validates_five_agents_200s(lanes_plan):
+    """A long plan validates (its time: scripts/bench_deadline.py, goal under 10 s)."""
     scen, step = lanes_plan(5, 196.0)
     assert max(tr.t[-1] for tr in step.agents.values()) == pytest.approx(200.0)
-    t0 = time.perf_counter()
     rep = V.validate(scen, step)
-    elapsed = time.perf_counter() - t0
-    print(f"\nvalidate: 5 agents x 200 s plan, {rep.grid_points} common times: {elapsed:.2f} s")
     assert rep.ok, rep.violations[:3]
-    assert elapsed < 10.0
 
 
 def test_agent_already_at_its_goal_is_an_obstacle(two_lane_plan):
