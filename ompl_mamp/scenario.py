@@ -96,9 +96,6 @@ class Scenario:
         return {"name": self.name, "map": self.map.to_dict(), "agents": [a.to_dict() for a in self.agents]}
 
     # -- queries ----------------------------------------------------------
-    def agent_names(self) -> list[str]:
-        return [a.name for a in self.agents]
-
     def check_lattice(self, lattice) -> None:
         """UserError naming the nearest lattice pose for every start/goal that is not one.
 

@@ -445,13 +445,6 @@ def _schema():
     return Schema(FORMAT, _SCHEMA_KEYS, arrays={"x": 2, "u": 2, "fine_x": 2, "cells": 2, "terminal": 2})
 
 
-def read_meta(path: str | Path) -> dict[str, Any]:
-    """The checked metadata of a primitive-set file (mamp_base.inputs.load_npz)."""
-    from mamp_base.inputs import load_npz
-
-    return load_npz(path, "primitive-set", _schema(), _FIX)[0]
-
-
 def load(path: str | Path = DEFAULT_PATH, params: VehicleParams | None = DEFAULT_PARAMS,
          lattice: Lattice | None = None) -> PrimitiveSet:
     """Load a primitive-set file made for ``params`` and ``lattice`` (None: accept the file's own).

@@ -49,14 +49,6 @@ class LNSOptions:
     node_limit: int = 1_000_000  # PP passes + improvement rounds
     keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
 
-    @classmethod
-    def paper(cls) -> LNSOptions:
-        return cls()
-
-    @classmethod
-    def improved(cls) -> LNSOptions:
-        return cls()
-
 
 @dataclass
 class _Fleet:

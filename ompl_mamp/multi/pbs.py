@@ -25,14 +25,6 @@ from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, Searc
 class PBSOptions:
     node_limit: int = 1_000_000
 
-    @classmethod
-    def paper(cls) -> PBSOptions:
-        return cls()
-
-    @classmethod
-    def improved(cls) -> PBSOptions:
-        return cls()
-
 
 class _Pair:
     __slots__ = ("hi", "lo", "next")
