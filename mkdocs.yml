@@ -5,6 +5,7 @@ docs_dir: docs
 strict: true
 nav:
   - Home: index.md
+  - Design: design.md
   - Plan viewer: viewer.md
   - File formats: formats.md
   - API reference: api.md

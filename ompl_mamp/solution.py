@@ -1,4 +1,4 @@
-"""Solution model: per-agent trajectories of step 1 and step 2, saved as DESIGN.md JSON."""
+"""Solution model: per-agent trajectories of step 1 and step 2, saved as JSON (docs/design.md)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Where the vehicle is: body poses, body rectangles, covering discs, FCL objects.
 
-The geometry chain (DESIGN.md): dolly axle = trailer axle + L3 (cos th3, sin th3);
+The geometry chain (docs/design.md): dolly axle = trailer axle + L3 (cos th3, sin th3);
 hitch = dolly axle + L2 (cos th2, sin th2); truck rear axle = hitch + M1 (cos th1, sin th1),
 with th2 = th3 + beta3 and th1 = th2 + beta2.
 """
@@ -163,7 +163,7 @@ def disc_clashes(centres, radii: np.ndarray, frames=None, half: np.ndarray | Non
 
 # -- FCL ---------------------------------------------------------------------
 #: Height of the extruded 2-D shapes. Tall, so that FCL's penetration depth of
-#: thin boxes (their z-extent) never dominates (NOTES.md).
+#: thin boxes (their z-extent) never dominates (docs/design.md).
 FCL_HEIGHT = 1000.0
 
 

@@ -7,7 +7,7 @@ RealVectorStateSpace(6) (beta3, beta2, alpha, omega, v1, a1; bounds from
 ``control_bounds``. The propagator is ``tractor_trailer.rk4_step`` (compiled, see
 ``statespaces.compiled``); validity is ``ompl_validity.StaticChecker`` (FCL or discs).
 
-The wheel's traps (reference/NOTES.md) are wrapped here once:
+The wheel's traps (docs/design.md, "OMPL") are wrapped here once:
 - states come only from ``allocState``/``cloneState`` and are never freed by hand;
 - a planner reads its start through ``getPlannerInputStates().nextStart()`` and copies it
   into numpy at once (``planner_start_states``), never ``pdef.getStartState(i)``;

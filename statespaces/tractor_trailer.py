@@ -131,7 +131,7 @@ def _join(parts: Sequence, like: Any):
 
 # -- the model -------------------------------------------------------------
 def dynamics(x: Any, u: Any, p: VehicleParams = DEFAULT_PARAMS):
-    """State derivative x' = f(x, u) (NOTES.md: with the cos(beta2) factor in x3', y3')."""
+    """State derivative x' = f(x, u) (docs/design.md: with the cos(beta2) factor in x3', y3')."""
     m = _ops(x)
     _, _, th3, b3, b2, al, om, v1, a1 = _split(x, NX)
     u_om, u_a = _split(u, NU)

@@ -49,7 +49,7 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def primitives_json(pset) -> dict:
-    """The DESIGN.md `primitives show --json` document."""
+    """The `primitives show --json` document (docs/design.md)."""
     lat = pset.lattice
     heads, vel, res = lat.headings, lat.velocities, lat.resolution
     out = []

@@ -4,7 +4,7 @@ The OCP's block functions (one RK4 interval's Jacobian and Hessian, one disc pai
 are evaluated hundreds of times per IPOPT iteration; compiled they run 3-8x faster
 than CasADi's SX virtual machine. Only these small functions are compiled (seconds,
 once per vehicle parameter set, cached in ``cache_dir()`` by a hash of the C source),
-never the whole NLP (NOTES.md: that does not finish). Without a C compiler, or if
+never the whole NLP (docs/design.md: that does not finish). Without a C compiler, or if
 compiling fails, the SX functions are used as they are.
 """
 

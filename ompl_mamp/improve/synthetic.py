@@ -69,7 +69,7 @@ def step(trajs: dict[str, AgentTrajectory]) -> StepResult:
 
 @dataclass(frozen=True)
 class Case:
-    """A scenario (as a plain dict in the DESIGN.md format) and a step-1 plan for it."""
+    """A scenario (as a plain dict in the scenario format, docs/design.md) and a step-1 plan for it."""
 
     scenario: dict
     initial: StepResult

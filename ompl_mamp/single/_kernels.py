@@ -1,7 +1,7 @@
 """numba kernels shared by the planners: binary heap, open-addressing hash map, static and
 dynamic collision checks of one primitive, constraint look-ups and the heuristic.
 
-Everything works on flat arrays so the A* loop runs compiled (NOTES.md: ~20x over heapq).
+Everything works on flat arrays so the A* loop runs compiled (docs/design.md: ~20x over heapq).
 """
 
 from __future__ import annotations

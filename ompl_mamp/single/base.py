@@ -103,7 +103,7 @@ class PlanRequest:
 class PlanResult:
     status: str  # one of PLAN_STATUSES
     moves: list[Move] = field(default_factory=list)
-    trajectory: AgentTrajectory | None = None  # samples every t_s, DESIGN.md shape
+    trajectory: AgentTrajectory | None = None  # samples every t_s, docs/design.md shape
     cost: float = float("inf")
     end_step: int = 0  # arrival step at the goal; parked there afterwards
     expansions: int = 0

@@ -1,4 +1,4 @@
-"""Plans as the DESIGN.md trajectory: samples every t_s, ZOH controls, cost = integral of l."""
+"""Plans as the docs/design.md trajectory: samples every t_s, ZOH controls, cost = integral of l."""
 
 from __future__ import annotations
 
