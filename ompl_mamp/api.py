@@ -7,9 +7,8 @@ the planner names, the validator, the vehicle parameters and the builders of the
 from __future__ import annotations
 
 import time
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 from ompl_mamp import budget
 from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
@@ -30,8 +29,8 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
          improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
          pset=None, hlut=None, start: float | None = None, collision: str = "bodies") -> Solution:
     """Step 1 (CBS, PBS or LNS over a single-agent planner) and, with ``improve``, step 2 (the
-    multi-phase OCP). Status 'improved', 'initial' (step 1
-    only, or step 2 failed and the feasible step-1 plan is kept) or 'failed'.
+    multi-phase OCP). Status 'improved', 'initial' (step 1 only, or step 2 failed and the
+    feasible step-1 plan is kept) or 'failed'.
 
     ``collision``: how step 1 checks trucks against each other, "bodies" (covering discs confirmed
     with the body rectangles grown by the margin) or "discs" (the paper's discs alone).
