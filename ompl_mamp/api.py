@@ -66,7 +66,8 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
             if len(scenario.agents) == 1:
                 from ompl_mamp.single.solve import solve_single
 
-                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params, collision=collision)
+                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params,
+                                    collision=collision)
             return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params,
                                collision=collision)
         except (budget.BudgetExceeded, MemoryError) as err:

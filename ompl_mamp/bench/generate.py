@@ -2,8 +2,9 @@
 obstacles (circles and rectangles), and per agent a start and a goal lattice pose (at rest,
 straight, one of the lattice's headings) with the exact bodies inside the map and clear of the
 obstacles, no two starts and no two goals overlapping (neither the exact bodies nor the bodies
-grown by the planners' collision margin: two goals that clash there can never both be reached), and every agent solvable alone (checked
-with the single-agent lattice planner within a time limit).
+grown by the planners' collision margin: two goals that clash there can never both be
+reached), and every agent solvable alone (checked with the single-agent lattice planner within
+a time limit).
 
 Deterministic from the master seed: instance i draws from its own numpy Generator seeded by
 ``SeedSequence(seed, spawn_key=(agents, obstacles, i))``, so it is the same whatever ``count``
