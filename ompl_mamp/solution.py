@@ -1,4 +1,4 @@
-"""Solution model: per-agent trajectories of step 1 and step 2, saved as DESIGN.md JSON."""
+"""Solution model: per-agent trajectories of step 1 and step 2, saved as JSON (docs/design.md)."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ class AgentTrajectory:
         return {"t": self.t.tolist(), "x": self.x.tolist(), "u": self.u.tolist(), "cost": self.cost}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "AgentTrajectory":
+    def from_dict(cls, d: dict[str, Any]) -> AgentTrajectory:
         return cls(d["t"], d["x"], d["u"], d["cost"])
 
 
@@ -75,7 +75,7 @@ class StepResult:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "StepResult":
+    def from_dict(cls, d: dict[str, Any]) -> StepResult:
         return cls(status=d["status"], time_s=float(d.get("time_s", 0.0)), cost=d.get("cost"),
                    agents={k: AgentTrajectory.from_dict(a) for k, a in d.get("agents", {}).items()},
                    message=d.get("message"), stats=d.get("stats") or {})
@@ -111,7 +111,7 @@ class Solution:
                 "improved": self.improved.to_dict() if self.improved else None}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Solution":
+    def from_dict(cls, d: dict[str, Any]) -> Solution:
         if d.get("format") != FORMAT:
             raise ValueError(f"not an {FORMAT} file (format is {d.get('format')!r})")
         return cls(scenario=d.get("scenario") or {}, vehicle=d.get("vehicle") or {}, config=d.get("config") or {},
@@ -127,14 +127,8 @@ class Solution:
         write_text(path, json.dumps(self.to_dict(), allow_nan=False, default=_jsonable), "solution")
 
     @classmethod
-    def load(cls, path: str | Path) -> "Solution":
+    def load(cls, path: str | Path) -> Solution:
         return load_solution(path)
-
-    def plot(self, path: str | Path, truck: bool = False) -> Path:
-        """Picture of the plan (both steps) over its own scenario; see ompl_mamp.viz."""
-        from ompl_mamp.viz import plot_solution
-
-        return plot_solution(self, path, truck)
 
 
 def _jsonable(o: Any) -> Any:
@@ -223,7 +217,8 @@ def _solution_problems(d: Any, need_scenario: bool = True) -> list[tuple[str, st
         for name, a in agents.items():
             out.extend(_trajectory_problems(a, f"{key}.agents.{name}"))
     if status in ("improved", "initial") and not isinstance(d.get(status), dict):
-        out.append((status, f"status is {status!r} but that step is missing", f"add the {status!r} step or fix the status"))
+        out.append((status, f"status is {status!r} but that step is missing",
+                    f"add the {status!r} step or fix the status"))
     return out
 
 

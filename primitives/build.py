@@ -13,7 +13,8 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -161,7 +162,8 @@ def build(out: str | Path, *, params: VehicleParams = DEFAULT_PARAMS, lattice: L
     dropped: list[str] = []
     totals = {"solves": 0, "failed": 0, "rejected": 0}
     for i, m in enumerate(all_m):
-        if select is not None and i not in set(select) and not (mirror_of[i] is not None and mirror_of[i] in set(select)):
+        if select is not None and i not in set(select) and not (mirror_of[i] is not None
+                                                                and mirror_of[i] in set(select)):
             continue
         src = mirror_of[i]
         if src is None:

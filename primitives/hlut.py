@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from ompl_mamp.errors import Problem, UserError
+from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice
 from primitives.store import PrimitiveSet
 from statespaces.tractor_trailer import VehicleParams
@@ -155,8 +155,8 @@ class HLUT:
         return bool(np.all(np.abs(m) <= a.half))
 
     def save(self, path: str | Path) -> Path:
-        """Write atomically (ompl_mamp.files), with the table's SHA-256 in the metadata."""
-        from ompl_mamp.files import output
+        """Write atomically (mamp_base.files), with the table's SHA-256 in the metadata."""
+        from mamp_base.files import output
 
         path = Path(path)
         try:
@@ -172,10 +172,10 @@ class HLUT:
         return path
 
     @classmethod
-    def load(cls, path: str | Path, key: str | None = None) -> "HLUT":
-        """Read and check an HLUT file (ompl_mamp.inputs.load_npz: every problem at once);
+    def load(cls, path: str | Path, key: str | None = None) -> HLUT:
+        """Read and check an HLUT file (mamp_base.inputs.load_npz: every problem at once);
         CorruptFile when its table does not match its checksum, UserError for anything else."""
-        from ompl_mamp.inputs import Schema, load_npz
+        from mamp_base.inputs import Schema, load_npz
 
         fix = "rebuild it with `ompl-mamp hlut build`"
         fields = {"rho": int, "key": str, "lattice": dict, "fallback_scale": float}
@@ -191,7 +191,7 @@ class HLUT:
             table = arrays["table"]
         src = str(path)
         if "sha256" in meta and digest(table, full=True) != meta["sha256"]:
-            from ompl_mamp.files import CorruptFile
+            from mamp_base.files import CorruptFile
 
             raise CorruptFile(Problem(src, "table", "checksum mismatch: the file is damaged", fix))
         if key is not None and meta["key"] != key:
@@ -261,12 +261,12 @@ def _heap_pop(hk, hv, n):
     hk[0], hv[0] = hk[n], hv[n]
     i = 0
     while True:
-        l = 2 * i + 1
-        if l >= n:
+        child = 2 * i + 1
+        if child >= n:
             break
-        c = l
-        if l + 1 < n and hk[l + 1] < hk[l]:
-            c = l + 1
+        c = child
+        if child + 1 < n and hk[child + 1] < hk[child]:
+            c = child + 1
         if hk[i] <= hk[c]:
             break
         hk[c], hk[i] = hk[i], hk[c]
@@ -421,7 +421,7 @@ def _load_checked(path: Path, key: str, then: str) -> HLUT:
     (stderr), removed so that it is rebuilt, and raised as the UserError it is."""
     import logging
 
-    from ompl_mamp.files import CorruptFile
+    from mamp_base.files import CorruptFile
 
     try:
         return HLUT.load(path, key)

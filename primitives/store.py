@@ -3,10 +3,11 @@
 A file holds the primitives of the heading-class representatives only (``heading_classes()``,
 e.g. headings 0, 1, 2) with everything planners need precomputed: the states every t_s, the
 ZOH controls, the states at the fine collision samples (every t_s / k, from RK4
-re-integration of each t_s interval from its stored sample, not interpolation), the swept grid cells with their time spans, and the
-cells occupied at rest at the end state. Loading expands them to every start heading with
-the lattice symmetries (exact: rotations by 90 degrees and mirrors map grid cells to grid
-cells), so a file is small and the expanded set is consistent by construction.
+re-integration of each t_s interval from its stored sample, not interpolation), the swept grid
+cells with their time spans, and the cells occupied at rest at the end state. Loading expands
+them to every start heading with the lattice symmetries (exact: rotations by 90 degrees and
+mirrors map grid cells to grid cells), so a file is small and the expanded set is consistent
+by construction.
 
 Conventions (planners rely on these):
 
@@ -38,11 +39,12 @@ import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from ompl_mamp.errors import Problem, UserError
+from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice, Symmetry
 from statespaces.geometry import body_frames, disc_cover
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, NU, NX, VehicleParams, rk4_step
@@ -412,7 +414,7 @@ def save(path: str | Path, lattice: Lattice, params: VehicleParams, recs: Sequen
         "cells": np.concatenate([r.swept_cells for r in recs]),
         "terminal": np.concatenate([r.terminal_cells for r in recs]).astype(np.int64),
     }
-    from ompl_mamp.files import output
+    from mamp_base.files import output
 
     with output(path, "primitive set") as tmp:  # atomic: a kill leaves the old file or the new one
         _write_npz_deterministic(tmp, arrays)
@@ -438,26 +440,19 @@ _SCHEMA_KEYS = {"vehicle": dict, "lattice": dict, "fine_k": int, "primitives": l
 
 
 def _schema():
-    from ompl_mamp.inputs import Schema
+    from mamp_base.inputs import Schema
 
     return Schema(FORMAT, _SCHEMA_KEYS, arrays={"x": 2, "u": 2, "fine_x": 2, "cells": 2, "terminal": 2})
-
-
-def read_meta(path: str | Path) -> dict[str, Any]:
-    """The checked metadata of a primitive-set file (ompl_mamp.inputs.load_npz)."""
-    from ompl_mamp.inputs import load_npz
-
-    return load_npz(path, "primitive-set", _schema(), _FIX)[0]
 
 
 def load(path: str | Path = DEFAULT_PATH, params: VehicleParams | None = DEFAULT_PARAMS,
          lattice: Lattice | None = None) -> PrimitiveSet:
     """Load a primitive-set file made for ``params`` and ``lattice`` (None: accept the file's own).
 
-    Every problem of the file is one line of a UserError (ompl_mamp.inputs); a file for other
+    Every problem of the file is one line of a UserError (mamp_base.inputs); a file for other
     vehicle parameters or another lattice raises UserError too.
     """
-    from ompl_mamp.inputs import load_npz
+    from mamp_base.inputs import load_npz
 
     path = Path(path)
     meta, arrays = load_npz(path, "primitive-set", _schema(), _FIX)

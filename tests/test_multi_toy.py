@@ -57,7 +57,7 @@ def brute_force(planner: GridPlanner, agents) -> float:
     n = len(agents)
     s = np.linspace(0, 1, K + 1)
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def pair_hit(a0, a1, b0, b1):
         ta = np.array(a0)[None] + s[:, None] * (np.array(a1) - np.array(a0))[None]
         tb = np.array(b0)[None] + s[:, None] * (np.array(b1) - np.array(b0))[None]
@@ -150,7 +150,7 @@ def test_cbs_matches_joint_brute_force(seed):
     for opt in (CBSOptions.paper(), CBSOptions.sound(), CBSOptions(window=8)):
         r = cbs(problem(planner, agents, geo), 30.0, opt)
         if bf == float("inf"):
-            assert r.status in ("infeasible", "timeout")
+            assert r.status == "infeasible", r.message  # an agent alone has no plan: proven at once
             continue
         assert r.status == "solved", (r.status, r.message)
         assert r.cost == pytest.approx(bf)

@@ -2,8 +2,9 @@
 obstacles (circles and rectangles), and per agent a start and a goal lattice pose (at rest,
 straight, one of the lattice's headings) with the exact bodies inside the map and clear of the
 obstacles, no two starts and no two goals overlapping (neither the exact bodies nor the bodies
-grown by the planners' collision margin: two goals that clash there can never both be reached), and every agent solvable alone (checked
-with the single-agent lattice planner within a time limit).
+grown by the planners' collision margin: two goals that clash there can never both be
+reached), and every agent solvable alone (checked with the single-agent lattice planner within
+a time limit).
 
 Deterministic from the master seed: instance i draws from its own numpy Generator seeded by
 ``SeedSequence(seed, spawn_key=(agents, obstacles, i))``, so it is the same whatever ``count``
@@ -16,9 +17,9 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class Rejections:
     timeout: int = 0      # the lattice planner found no plan within check_time_limit
     maps: int = 0         # maps abandoned because an agent could not be placed
 
-    def add(self, other: "Rejections") -> None:
+    def add(self, other: Rejections) -> None:
         for k, v in asdict(other).items():
             setattr(self, k, getattr(self, k) + v)
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
-from typing import Sequence
+from collections.abc import Sequence
 
 from ompl_mamp import budget
 from ompl_mamp.metrics import gear_report
@@ -48,14 +48,6 @@ class LNSOptions:
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
     keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
-
-    @classmethod
-    def paper(cls) -> "LNSOptions":
-        return cls()
-
-    @classmethod
-    def improved(cls) -> "LNSOptions":
-        return cls()
 
 
 @dataclass

@@ -9,7 +9,8 @@ A lattice state is (ix, iy, ih, iv): grid cell, heading index, velocity-level in
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence, Union
+from typing import Any, Protocol, Union
+from collections.abc import Sequence
 
 from ompl_mamp.solution import AgentTrajectory
 
@@ -102,7 +103,7 @@ class PlanRequest:
 class PlanResult:
     status: str  # one of PLAN_STATUSES
     moves: list[Move] = field(default_factory=list)
-    trajectory: AgentTrajectory | None = None  # samples every t_s, DESIGN.md shape
+    trajectory: AgentTrajectory | None = None  # samples every t_s, docs/design.md shape
     cost: float = float("inf")
     end_step: int = 0  # arrival step at the goal; parked there afterwards
     expansions: int = 0

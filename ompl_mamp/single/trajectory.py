@@ -1,9 +1,9 @@
-"""Plans as the DESIGN.md trajectory: samples every t_s, ZOH controls, cost = integral of l."""
+"""Plans as the docs/design.md trajectory: samples every t_s, ZOH controls, cost = integral of l."""
 
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
