@@ -3,9 +3,12 @@ other code, to measure a low-level technique on and off (same expansions = same 
 
     python scripts/low_level_calls.py capture SCENARIO CALLS.pkl [--time-limit S]
     python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N]
+    python scripts/low_level_calls.py spread SCENARIO... [--time-limit S] [--no-track-cache] [--single S]
 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
-``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs.
+``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs;
+``spread`` runs LNS on each scenario and prints the distribution of its constrained calls' times
+(``--no-track-cache``: the other agents' tracks rebuilt for every call, as before the cache).
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import dataclasses
 import pickle
 import time
 
+import numpy as np
+
 from ompl_mamp.multi.solve import build_problem, run_multi
 from ompl_mamp.scenario import Scenario
 from ompl_mamp.single import _kernels as K
@@ -22,10 +27,13 @@ from ompl_mamp.single import _kernels as K
 COUNTERS = [n for n in dir(K) if n.startswith("C_")]
 
 
-def capture(scenario: str, out: str, limit: float) -> None:
-    prob = build_problem(Scenario.load(scenario), "lattice")
+def logged_run(scenario: str, limit: float, track_cache: bool = True, single: str = "lattice"):
+    """One LNS run with every constrained low-level call logged: (s, expansions, status, request, counters)."""
+    prob = build_problem(Scenario.load(scenario), single)
     planner, log = prob.planner, []
     plan = planner.plan
+    if not track_cache:
+        planner.tracks = None
 
     def logged(req):
         c0, t = planner.counters.copy(), time.monotonic()
@@ -35,7 +43,11 @@ def capture(scenario: str, out: str, limit: float) -> None:
         return res
 
     planner.plan = logged
-    res = run_multi(prob, "lns", limit)
+    return run_multi(prob, "lns", limit), log
+
+
+def capture(scenario: str, out: str, limit: float) -> None:
+    res, log = logged_run(scenario, limit)
     print(res.status, "first plan after", res.stats.get("first_solution_s"), "s")
     log.sort(key=lambda x: -x[0])
     for dt, e, s, req, c in log[:8]:
@@ -63,6 +75,20 @@ def replay(scenario: str, calls: str, slowest: int) -> None:
     print(f"total: then {then:.2f} s, now {now:.2f} s")
 
 
+def spread(scenarios: list[str], limit: float, track_cache: bool, single: str) -> None:
+    times, expansions = [], []
+    for sc in scenarios:
+        res, log = logged_run(sc, limit, track_cache, single)
+        times += [x[0] for x in log]
+        expansions += [x[1] for x in log]
+        print(f"{sc}: {res.status}, {len(log)} calls, first plan after {res.stats.get('first_solution_s')} s")
+    t, e = np.array(times), np.array(expansions)
+    print(f"{len(t)} constrained calls; percentile: time [ms], expansions")
+    for q in (10, 25, 50, 75, 90, 99):
+        print(f"  p{q}: {1000 * np.percentile(t, q):.1f} ms, {np.percentile(e, q):.0f}")
+    print(f"expansions per second over all calls: {e.sum() / t.sum():.0f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -74,8 +100,15 @@ def main() -> None:
     r.add_argument("scenario")
     r.add_argument("calls")
     r.add_argument("--slowest", type=int, default=10)
+    d = sub.add_parser("spread")
+    d.add_argument("scenarios", nargs="+")
+    d.add_argument("--time-limit", type=float, default=30.0)
+    d.add_argument("--no-track-cache", action="store_true")
+    d.add_argument("--single", default="lattice", help="the low level (default: lattice)")
     a = ap.parse_args()
-    if a.cmd == "capture":
+    if a.cmd == "spread":
+        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single)
+    elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:
         replay(a.scenario, a.calls, a.slowest)

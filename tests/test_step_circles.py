@@ -10,7 +10,7 @@ import pytest
 from ompl_mamp.scenario import MapSpec
 from ompl_mamp.single import make_planner
 from ompl_mamp.single.base import DynamicObstacle, PlanRequest
-from ompl_mamp.single.tables import build_obstacles
+from ompl_mamp.single.obstacle_tracks import build_obstacles
 from primitives import store
 
 

@@ -33,6 +33,7 @@ from ompl_mamp.single._intervals import dynamic_args, move_free, near_args, near
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.distance2d import goal_distances
+from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.heuristic import goal_h, h_value
 from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, N_SLOTS, S_EXPANDED, S_HASH, S_HEAP,
                                           S_NODES, S_RESULT, new_parked_memo)
@@ -210,6 +211,7 @@ class LatticeAStar:
         self.dims, self.prims, self.static = tables.dims(), tables.prims(), tables.static()
         self.max_succ = int(np.diff(tables.start_offsets).max())
         self.distances = goal_distances(tables, heur)
+        self.tracks = TrackCache()  # other agents' plans come back call after call
         #: Instrumentation, summed over plan() calls (slots: _kernels.C_*).
         self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
 
@@ -222,7 +224,7 @@ class LatticeAStar:
 
     def plan(self, request: PlanRequest) -> PlanResult:
         t0 = time.monotonic()
-        q = prepare(request, self.tables, self.distances)
+        q = prepare(request, self.tables, self.distances, self.tracks)
         if q is None:
             return PlanResult("infeasible", time_s=time.monotonic() - t0)
         start = tuple(request.start)

@@ -11,7 +11,8 @@ from ompl_mamp.single._kernels import window_hit
 from ompl_mamp.single.base import PlanRequest
 from ompl_mamp.single.distance2d import NO_DISTANCE, GoalDistances
 from ompl_mamp.single.kernel_args import ConstraintArrays, DynamicArrays, GoalQuery
-from ompl_mamp.single.tables import MapTables, Obstacles, build_constraints, build_obstacles, goal_ok_step
+from ompl_mamp.single.obstacle_tracks import TrackCache, build_obstacles
+from ompl_mamp.single.tables import MapTables, Obstacles, build_constraints, goal_ok_step
 
 
 @dataclass
@@ -25,15 +26,17 @@ class Query:
     t_cap: int
 
 
-def prepare(request: PlanRequest, tables: MapTables, distances: GoalDistances | None = None) -> Query | None:
+def prepare(request: PlanRequest, tables: MapTables, distances: GoalDistances | None = None,
+            tracks: TrackCache | None = None) -> Query | None:
     """The request's kernel inputs; None when it is infeasible on its face (a state outside the
     lattice, a goal not at rest, a goal taken for good, a start that breaks a constraint).
-    ``distances``: the map's obstacle-aware goal distances, when the planner uses them."""
+    ``distances``: the map's obstacle-aware goal distances, when the planner uses them;
+    ``tracks``: the planner's cache of other agents' tracks."""
     tb = tables
     start, goal = tuple(request.start), tuple(request.goal)
     if not (inside(start, tb) and inside(goal, tb)) or goal[3] != tb.zero_v:
         return None
-    obs = build_obstacles(request.obstacles, tb)
+    obs = build_obstacles(request.obstacles, tb, tracks)
     ctab = build_constraints(request.constraints, tb, request.agent)
     ok = goal_ok_step(goal, obs, ctab, tb)
     sk0 = tb.state_key(start)

@@ -20,8 +20,7 @@ import numpy as np
 
 from ompl_mamp import budget
 from ompl_mamp.collision.clearance import ClearanceGrid
-from ompl_mamp.collision.discs import parked_centers, parked_frames, plan_body_frames, plan_disc_centers
-from ompl_mamp.single.base import Constraint, DynamicObstacle, LatticeState, PrimitiveConstraint, StateConstraint
+from ompl_mamp.single.base import Constraint, LatticeState, PrimitiveConstraint, StateConstraint
 from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
                                           StaticArrays)
 from statespaces.geometry import body_half_extents, grown_rect_excess
@@ -174,7 +173,7 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
         n = int(pk.n_steps[p])
         c = pk.disc_centers[p, 1: n * k + 1]  # (n k, D, 2); sample 0 = the start state, checked before
         reach[p] = float((np.linalg.norm(pk.disc_centers[p, : n * k + 1], axis=-1) + r).max()) + margin
-        whole_c[p], whole_r[p] = _circles(pk.disc_centers[p, : n * k + 1].reshape(-1, 2), np.tile(r, n * k + 1))
+        whole_c[p], whole_r[p] = bounding_circles(pk.disc_centers[p, : n * k + 1].reshape(-1, 2), np.tile(r, n * k + 1))
         s = c.reshape(n, k * D, 2)
         lo, hi = s.min(axis=1), s.max(axis=1)
         cc = (lo + hi) / 2
@@ -221,7 +220,7 @@ def disc_body_offsets(body: np.ndarray) -> np.ndarray:
 
 def body_circles(centres: np.ndarray, radius: np.ndarray, body_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounding circles of each body's discs: centres (..., D, 2) -> (..., B, 2), (..., B)."""
-    parts = [_circles(centres[..., a:b, :], radius[a:b]) for a, b in zip(body_off[:-1], body_off[1:])]
+    parts = [bounding_circles(centres[..., a:b, :], radius[a:b]) for a, b in zip(body_off[:-1], body_off[1:])]
     return np.stack([c for c, _ in parts], axis=-2), np.stack([r for _, r in parts], axis=-1)
 
 
@@ -318,61 +317,7 @@ class Obstacles:
                              self.agent_end, self.frames, self.step_body_c, self.step_body_r)
 
 
-def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables) -> Obstacles:
-    """Every other agent's discs on one fine time grid, with per-step and per-block bounding circles.
-    An obstacle's ``centres`` (fine disc centres, parked after the last) are used as given when set."""
-    k = tables.k
-    D = len(tables.disc_radius)
-    A = len(obstacles)
-    end = max((int(o.end_step) for o in obstacles), default=0)
-    F = end * k + 1
-    centers = np.zeros((F, A * D, 2))
-    # body frames only for the grown-bodies model (a mixed fleet's obstacles come as discs only)
-    frames = np.zeros((F, A, tables.pset.packed.body_frames.shape[2], 4) if tables.exact_bodies else (1, A, 1, 4))
-    for a, o in enumerate(obstacles):
-        centers[:, a * D:(a + 1) * D] = _samples(o, "centres", plan_disc_centers, parked_centers, F, end, tables)
-        if tables.exact_bodies:
-            frames[:, a] = _samples(o, "frames", plan_body_frames, parked_frames, F, end, tables)
-    radius = np.tile(tables.disc_radius, A)
-    nb = end // OBSTACLE_BLOCK + 1
-    B = len(tables.foot.body_off) - 1
-    if A == 0:
-        return Obstacles(centers, radius, np.zeros(1, np.int64), np.zeros((end + 1, 0, 2)), np.zeros((end + 1, 0)),
-                         end, np.zeros((nb, 0, 2)), np.zeros((nb, 0)), np.zeros((F, 0, B, 2)), np.zeros((F, 0, B)),
-                         np.zeros(0, np.int64), frames, np.zeros((end + 1, 0, B, 2)), np.zeros((end + 1, 0, B)))
-    # step s covers fine samples s k .. (s+1) k (clipped to the last one)
-    idx = np.minimum(np.arange(end + 1)[:, None] * k + np.arange(k + 1)[None, :], F - 1)
-    pts = centers[idx].reshape(end + 1, k + 1, A, D, 2).transpose(0, 2, 1, 3, 4).reshape(end + 1, A, -1, 2)
-    rad = np.tile(tables.disc_radius, k + 1)
-    bc, br = _circles(pts, rad)
-    pad = nb * OBSTACLE_BLOCK - (end + 1)
-    sc = np.concatenate([bc, np.repeat(bc[-1:], pad, axis=0)]).reshape(nb, OBSTACLE_BLOCK, A, 2)
-    sr = np.concatenate([br, np.repeat(br[-1:], pad, axis=0)]).reshape(nb, OBSTACLE_BLOCK, A)
-    lo, hi = (sc - sr[..., None]).min(axis=1), (sc + sr[..., None]).max(axis=1)
-    blk_c = (lo + hi) / 2
-    blk_r = (np.linalg.norm(sc - blk_c[:, None], axis=-1) + sr).max(axis=1)
-    body_c, body_r = body_circles(centers.reshape(F, A, D, 2), tables.disc_radius, tables.foot.body_off)
-    agent_end = np.array([int(o.end_step) for o in obstacles], dtype=np.int64)
-    sbc, sbr = step_body_circles(centers[idx].reshape(end + 1, k + 1, A, D, 2).transpose(2, 0, 1, 3, 4),
-                                 tables.disc_radius, tables.foot.body_off)  # (A, end + 1, B, ...)
-    return Obstacles(centers, radius, np.arange(A + 1, dtype=np.int64) * D, bc, br, end, blk_c, blk_r,
-                     np.ascontiguousarray(body_c), np.ascontiguousarray(body_r), agent_end, frames,
-                     np.ascontiguousarray(sbc.transpose(1, 0, 2, 3)), np.ascontiguousarray(sbr.transpose(1, 0, 2)))
-
-
-def _samples(o: DynamicObstacle, attr: str, from_moves, parked, F: int, end: int, tables: MapTables) -> np.ndarray:
-    """An obstacle's per-fine-sample array (its own ``attr`` when given: padded parked), F samples."""
-    own = getattr(o, attr, None)
-    if own is not None:
-        own = np.asarray(own, dtype=float)
-        n = min(len(own), F)
-        return np.concatenate([own[:n], np.repeat(own[-1:], F - n, axis=0)])
-    if o.moves:
-        return from_moves(list(o.moves), tables.pset, int(o.end_step), end, tuple(o.final_state), tables.params)
-    return np.repeat(parked(tuple(o.final_state), tables.pset.lattice, tables.params)[None], F, axis=0)
-
-
-def _circles(pts: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def bounding_circles(pts: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounding circles of disc sets ``pts`` (..., N, 2) with radii ``radius`` (N,): box middle, farthest rim."""
     c = (pts.min(axis=-2) + pts.max(axis=-2)) / 2
     r = (np.linalg.norm(pts - c[..., None, :], axis=-1) + radius).max(axis=-1)
