@@ -71,11 +71,16 @@ class GoalDistances:
         self.scale = cost_per_cell / OCTILE_EXCESS if enabled else 0.0
         self._free = lat_clear >= axle_half_width - res * math.sqrt(0.5) if enabled else None
         self._fields: dict[tuple[int, int], np.ndarray] = {}
+        #: steer searches to goals beyond the table by the pulled-in goal (heuristic.beyond_table)
+        self.pull_far_goals = table_half > 0
+
+    def beyond(self, start, goal) -> bool:
+        return max(abs(goal[0] - start[0]), abs(goal[1] - start[1])) > self.table_half
 
     def used_for(self, start, goal) -> bool:
         """Only for goals beyond the table from the start: nearer ones get the table's exact
         obstacle-free cost (on 350 m maps the field never changed a search: docs/results/fleet.md)."""
-        return self.enabled and max(abs(goal[0] - start[0]), abs(goal[1] - start[1])) > self.table_half
+        return self.enabled and self.beyond(start, goal)
 
     def field(self, gx: int, gy: int) -> np.ndarray:
         if not self.enabled:

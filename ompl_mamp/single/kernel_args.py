@@ -151,3 +151,4 @@ class GoalQuery(NamedTuple):
     forward_only: bool  # skip primitives in which the truck reverses
     dist: np.ndarray  # (nx, ny) float32 obstacle-aware 2-D distance to the goal in cells (distance2d)
     dist_scale: float  # cost per cell of ``dist``; 0: not used
+    far: bool  # the goal lies beyond the table: steer by the pulled-in goal (heuristic.beyond_table)

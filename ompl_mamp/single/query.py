@@ -47,7 +47,8 @@ def prepare(request: PlanRequest, tables: MapTables, distances: GoalDistances | 
     use = distances is not None and distances.used_for(start, goal)
     gq = GoalQuery(tb.state_key(goal), int(ok), int(goal[0]), int(goal[1]), int(goal[2]), w_step,
                    max(1.0, float(request.suboptimality)), bool(request.forward_only),
-                   distances.field(goal[0], goal[1]) if use else NO_DISTANCE, distances.scale if use else 0.0)
+                   distances.field(goal[0], goal[1]) if use else NO_DISTANCE, distances.scale if use else 0.0,
+                   distances is not None and distances.pull_far_goals and distances.beyond(start, goal))
     return Query(sk0, obs, obs.arrays(tb.agent_gap), cons, gq, max(obs.end, ctab.last_step + 1, 0))
 
 
