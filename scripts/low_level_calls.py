@@ -2,11 +2,12 @@
 other code, to measure a low-level technique on and off (same expansions = same search).
 
     python scripts/low_level_calls.py capture SCENARIO CALLS.pkl [--time-limit S]
-    python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N]
+    python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N] [--no-track-cache]
     python scripts/low_level_calls.py spread SCENARIO... [--time-limit S] [--no-track-cache] [--single S]
 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
-``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs;
+``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs
+(or all of them in call order, and the totals);
 ``spread`` runs LNS on each scenario and prints the distribution of its constrained calls' times
 (``--no-track-cache``: the other agents' tracks rebuilt for every call, as before the cache).
 """
@@ -23,6 +24,7 @@ import numpy as np
 from ompl_mamp.multi.solve import build_problem, run_multi
 from ompl_mamp.scenario import Scenario
 from ompl_mamp.single import _kernels as K
+from ompl_mamp.single.obstacle_tracks import TrackCache
 
 COUNTERS = [n for n in dir(K) if n.startswith("C_")]
 
@@ -49,30 +51,39 @@ def logged_run(scenario: str, limit: float, track_cache: bool = True, single: st
 def capture(scenario: str, out: str, limit: float) -> None:
     res, log = logged_run(scenario, limit)
     print(res.status, "first plan after", res.stats.get("first_solution_s"), "s")
-    log.sort(key=lambda x: -x[0])
-    for dt, e, s, req, c in log[:8]:
+    for dt, e, s, req, c in sorted(log, key=lambda x: -x[0])[:8]:
         print(f"{dt:.3f} s, {e} expansions ({e / dt:.0f}/s), {s}, {len(req.obstacles)} other trucks, "
               f"w {req.suboptimality}", {n: int(c[getattr(K, n)]) for n in COUNTERS})
     with open(out, "wb") as f:
-        pickle.dump([(dt, e, s, req) for dt, e, s, req, _ in log], f)
+        pickle.dump([(dt, e, s, req) for dt, e, s, req, _ in log], f)  # in call order
 
 
-def replay(scenario: str, calls: str, slowest: int) -> None:
+def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = True) -> None:
+    """The ``slowest`` captured calls again (None: all of them, in call order, as the coordinator
+    made them: the track cache sees the same sequence)."""
     planner = build_problem(Scenario.load(scenario), "lattice").planner
     with open(calls, "rb") as f:
-        log = sorted(pickle.load(f), key=lambda x: -x[0])[:slowest]
+        log = pickle.load(f)
+    if slowest is not None:
+        log = sorted(log, key=lambda x: -x[0])[:slowest]
     if not log:
         return
     planner.plan(dataclasses.replace(log[-1][3], deadline=time.monotonic() + 100))  # compile first
-    then = now = 0.0
+    planner.tracks = TrackCache() if track_cache else None
+    then, now = [], []
     for dt, e, s, req in log:
         c0, t = planner.counters.copy(), time.monotonic()
         res = planner.plan(dataclasses.replace(req, deadline=t + 100))
         d, c = time.monotonic() - t, planner.counters - c0
-        then, now = then + dt, now + d
-        print(f"then {dt:.3f} s / {e} {s}; now {d:.3f} s / {res.expansions} {res.status}, cost "
-              f"{res.cost if res.moves else None}, dynamic checks {c[K.C_DYN]}, successors {c[K.C_SUCC]}")
-    print(f"total: then {then:.2f} s, now {now:.2f} s")
+        then.append(dt)
+        now.append(d)
+        if slowest is not None:
+            print(f"then {dt:.3f} s / {e} {s}; now {d:.3f} s / {res.expansions} {res.status}, cost "
+                  f"{res.cost if res.moves else None}, dynamic checks {c[K.C_DYN]}, successors {c[K.C_SUCC]}")
+        elif res.expansions != e:
+            print(f"a different search: {e} expansions then, {res.expansions} now")
+    print(f"{len(log)} calls, total: then {sum(then):.2f} s, now {sum(now):.2f} s; now p50 "
+          f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms")
 
 
 def spread(scenarios: list[str], limit: float, track_cache: bool, single: str) -> None:
@@ -99,7 +110,8 @@ def main() -> None:
     r = sub.add_parser("replay")
     r.add_argument("scenario")
     r.add_argument("calls")
-    r.add_argument("--slowest", type=int, default=10)
+    r.add_argument("--slowest", type=int, help="the N slowest calls (default: all, in call order)")
+    r.add_argument("--no-track-cache", action="store_true")
     d = sub.add_parser("spread")
     d.add_argument("scenarios", nargs="+")
     d.add_argument("--time-limit", type=float, default=30.0)
@@ -111,7 +123,7 @@ def main() -> None:
     elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:
-        replay(a.scenario, a.calls, a.slowest)
+        replay(a.scenario, a.calls, a.slowest, not a.no_track_cache)
 
 
 if __name__ == "__main__":
