@@ -176,9 +176,10 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
 
 
 class _Search:
-    """Node and open-list arrays of one search (growable)."""
+    """Node and open-list arrays of one search (growable). They start small: most calls expand a
+    few hundred nodes, and zeroing room for 65536 took two thirds of a 16-expansion call."""
 
-    def __init__(self, cap: int = 1 << 16):
+    def __init__(self, cap: int = 1 << 12):
         self.st = np.zeros(N_SLOTS, dtype=np.int64)
         self.nodes = SA.new_nodes(Nodes, cap, _NODE_TYPES)
         self.open = SA.new_open(cap)
