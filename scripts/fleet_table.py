@@ -56,7 +56,10 @@ def cell(runs: list[sqlite3.Row]) -> dict:
             "J1": statistics.mean(r["J1"] for r in ok) if ok else None,
             "J1_first": statistics.mean(r["J1_first"] if r["J1_first"] is not None else r["J1"] for r in ok)
             if ok else None, "mem": max((r["memory"] or 0) for r in runs) if runs else None,
-            "calls": sum(hist), "p50": hist_quantile(hist, 0.5), "p99": hist_quantile(hist, 0.99)}
+            "calls": sum(hist), "p50": hist_quantile(hist, 0.5), "p99": hist_quantile(hist, 0.99),
+            "gears": sum(r["gear_changes"] or 0 for r in ok),
+            "solo_gears": sum(r["solo_gear_changes"] or 0 for r in ok),
+            "more_gears": sum((r["gear_changes"] or 0) > (r["solo_gear_changes"] or 0) for r in ok)}
 
 
 def fmt(v, spec: str = ".2f", none: str = "-") -> str:
@@ -113,6 +116,15 @@ def main() -> None:
         out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | " + " | ".join(
             f"{statistics.mean(s[i] for i in common):.1f} ({len(common)})" if r else "-"
             for s, r in zip(solved, ran)) + " |")
+    out += ["", "**Gear changes** (forward/reverse switches) of the solved runs' plans over all trucks, against "
+            "the same trucks' solo plans, and the runs with more than their solo plans.", "",
+            "| Map | N | run | solved | gear changes | solo plans | runs with more |", "|---|---|---|---|---|---|---|"]
+    for c in cells:
+        for label, bc in columns:
+            s = cell(bc.get(c, []))
+            if s["solved"]:
+                out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | {label} | {s['solved']} | {s['gears']} | "
+                           f"{s['solo_gears']} | {s['more_gears']} |")
     text = "\n".join(out)
     print(text)
     if args.out:
