@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ompl_mamp.collision.cells import FOREVER, CellGrid, merge_spans
-from ompl_mamp.collision.clearance import ClearanceGrid, signed_distance
+from ompl_mamp.collision.clearance import ClearanceGrid, distance_field, signed_distance
 from ompl_mamp.obstacles import Circle, Polygon, Rectangle
 from ompl_mamp.scenario import MapSpec
 
@@ -67,6 +67,18 @@ def test_clearance_is_lower_bound_of_exact_distance():
     far = out & (exact > 0.2)
     assert np.all(lower[far] >= exact[far] - 2 * 0.25 / math.sqrt(2) - 0.03)
     assert np.isneginf(g.clearance(np.array([[-0.1, 5.0], [40.2, 5.0]]))).all()
+
+
+def test_capped_distance_field_is_the_exact_one_cut_at_the_cap():
+    """Evaluating each obstacle only near its bounding box gives min(exact, cap) everywhere."""
+    obs = (Circle((30.0, 20.0), 3.0), Rectangle((80.0, 50.0), (10.0, 4.0), 0.6),
+           Polygon(((10.0, 60.0), (25.0, 62.0), (18.0, 75.0))), Circle((95.0, 5.0), 1.0))
+    xs, ys = np.linspace(0.3, 99.7, 120), np.linspace(0.1, 79.9, 90)
+    exact = distance_field(100.0, 80.0, obs, xs, ys, "test")
+    for cap in (2.0, 7.5, 40.0):
+        capped = distance_field(100.0, 80.0, obs, xs, ys, "test", cap=cap)
+        np.testing.assert_allclose(capped, np.minimum(exact, cap), atol=1e-12)
+    assert exact.max() > 7.5 and exact.min() < 0  # the caps cut something, and insides stay negative
 
 
 def test_disc_check_conservative():

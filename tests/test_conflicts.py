@@ -10,7 +10,7 @@ import pytest
 
 from ompl_mamp.multi.conflicts import (PARKED, fcl_exact_check, first_overlap, last_overlap_at_rest,
                                        overlap_window, pair_conflict, piece_overlaps)
-from ompl_mamp.multi.occupancy import build_occupancy
+from ompl_mamp.multi.occupancy import Occupancy, build_occupancy
 from ompl_mamp.single.base import Move
 from statespaces.geometry import disc_cover, rectangle_corners
 from statespaces.tractor_trailer import DEFAULT_PARAMS as P, rest_state, simulate
@@ -146,13 +146,15 @@ def test_conflict_reports_moves_states_and_parking():
     assert c.step == c.fine // K
     # a vehicle at rest against a plan: the last overlapping sample, inf if it overlaps the parked end
     cl = COVER.centers(long_, P)
+    bare = Occupancy(b.moves, b.final_state, b.end_step, b.k, b.centres, b.move_start)  # no bounding circles
     for pose in ((-30.0, 0.0, 0.0), (-30.0, 4.0, 0.5), (-20.0, -6.0, 1.0), (0.0, 0.0, 0.0), (0.0, 30.0, 0.0)):
         rest = COVER.centers(rest_state(*pose), P)
         hits = [f for f in range(len(cl)) if any(
             math.dist(rest[i], cl[f, j]) < COVER.radius[i] + COVER.radius[j]
             for i in range(COVER.count) for j in range(COVER.count))]
         expect = float("inf") if hits and hits[-1] == len(cl) - 1 else (float(hits[-1]) if hits else -1.0)
-        assert last_overlap_at_rest(rest, b, COVER.radius) == expect
+        assert last_overlap_at_rest(rest, b, COVER.radius) == expect  # through the bounding circles
+        assert last_overlap_at_rest(rest, bare, COVER.radius) == expect  # disc by disc
     del rng
 
 

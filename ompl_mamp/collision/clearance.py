@@ -50,24 +50,60 @@ def signed_distance(obstacle: Obstacle, px: np.ndarray, py: np.ndarray) -> np.nd
     raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
 
 
-def distance_field(width: float, height: float, obstacles, xs: np.ndarray, ys: np.ndarray, what: str) -> np.ndarray:
-    """(len(xs), len(ys)) exact signed distance of every grid point (xs[i], ys[j]) to the nearest
-    obstacle or map border, under the run budget (ompl_mamp.budget): the memory is reserved
-    before it is allocated and the deadline is polled between obstacles, so a huge map or
-    100,000 obstacles end in a reported out_of_memory or timeout instead of a hang."""
+def distance_field(width: float, height: float, obstacles, xs: np.ndarray, ys: np.ndarray, what: str,
+                   cap: float | None = None) -> np.ndarray:
+    """(len(xs), len(ys)) exact signed distance of every grid point (xs[i], ys[j]) (sorted) to the
+    nearest obstacle or map border, under the run budget (ompl_mamp.budget): the memory is
+    reserved before it is allocated and the deadline is polled between obstacles, so a huge map
+    or 100,000 obstacles end in a reported out_of_memory or timeout instead of a hang.
+
+    ``cap``: distances above it are returned as ``cap`` (still a lower bound), and each obstacle
+    is evaluated only within ``cap`` of its bounding box: on a 700 m map with 100 obstacles the
+    whole-grid evaluation took 53 s."""
     xs, ys = np.asarray(xs, float), np.asarray(ys, float)
     budget.reserve(6 * 8 * len(xs) * len(ys), f"{what} ({len(xs)} x {len(ys)} points)")
     px, py = np.meshgrid(xs, ys, indexing="ij")
     d = np.minimum(np.minimum(px, width - px), np.minimum(py, height - py))
+    if cap is not None:
+        np.minimum(d, cap, out=d)
     for ob in obstacles:
         budget.check()
-        np.minimum(d, signed_distance(ob, px, py), out=d)
+        if cap is None:
+            np.minimum(d, signed_distance(ob, px, py), out=d)
+            continue
+        (x0, y0), (x1, y1) = bounding_box(ob)
+        i0, i1 = np.searchsorted(xs, x0 - cap), np.searchsorted(xs, x1 + cap, side="right")
+        j0, j1 = np.searchsorted(ys, y0 - cap), np.searchsorted(ys, y1 + cap, side="right")
+        if i0 < i1 and j0 < j1:
+            w = d[i0:i1, j0:j1]
+            np.minimum(w, signed_distance(ob, px[i0:i1, j0:j1], py[i0:i1, j0:j1]), out=w)
     return d
+
+
+def bounding_box(obstacle: Obstacle) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((x_min, y_min), (x_max, y_max)) of an obstacle."""
+    if isinstance(obstacle, Circle):
+        (cx, cy), r = obstacle.center, obstacle.radius
+        return (cx - r, cy - r), (cx + r, cy + r)
+    if isinstance(obstacle, Rectangle):
+        (cx, cy), half = obstacle.center, math.hypot(*obstacle.size) / 2
+        return (cx - half, cy - half), (cx + half, cy + half)
+    if isinstance(obstacle, Polygon):
+        v = np.asarray(obstacle.vertices, dtype=float)
+        return tuple(v.min(axis=0)), tuple(v.max(axis=0))
+    raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
+
+
+#: clearances above this (m) are stored as it (still lower bounds): the largest free distance any
+#: check asks of the grid is a step's bounding-circle radius plus the margin, under 12 m for the
+#: shipped models (a larger one would only be refused, never wrongly accepted)
+CLEARANCE_CAP = 32.0
 
 
 @dataclass
 class ClearanceGrid:
-    """grid[i, j]: lower bound of the free distance of every point of cell [i h, (i+1) h) x [j h, (j+1) h)."""
+    """grid[i, j]: lower bound of the free distance of every point of cell [i h, (i+1) h) x [j h, (j+1) h)
+    (at most CLEARANCE_CAP)."""
 
     grid: np.ndarray  # (nx, ny) float32
     h: float
@@ -79,7 +115,7 @@ class ClearanceGrid:
               h: float = 0.25) -> ClearanceGrid:
         nx, ny = int(math.ceil(width / h - 1e-9)), int(math.ceil(height / h - 1e-9))
         d = distance_field(width, height, obstacles, (np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h,
-                           "the clearance grid")
+                           "the clearance grid", cap=CLEARANCE_CAP)
         return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
 
     @classmethod

@@ -184,11 +184,20 @@ def piece_overlaps(piece: np.ndarray, fine0: int, other: Occupancy, radii: np.nd
 
 def last_overlap_at_rest(centres: np.ndarray, other: Occupancy, radii: np.ndarray) -> float:
     """Last fine sample at which a vehicle resting with discs ``centres`` (D, 2) overlaps ``other``;
-    -1 if never, inf if it overlaps ``other`` parked (forever)."""
-    diff = centres[None, :, None, :] - other.centres[:, None, :, :]
+    -1 if never, inf if it overlaps ``other`` parked (forever). Only the samples whose bounding
+    circle meets the resting vehicle's are checked disc by disc (a 25-truck fleet's ordering on a
+    700 m map spent 34 s here without that)."""
+    samples = np.arange(len(other.centres))
+    if other.br.any():  # bounding circles set (Occupancy.set_radii)
+        c = centres.mean(axis=0)
+        r = float((np.linalg.norm(centres - c, axis=1) + radii).max())
+        d = other.bc - c
+        samples = np.flatnonzero(np.einsum("ij,ij->i", d, d) < (r + other.br) ** 2)
+        if samples.size == 0:
+            return -1.0
+    diff = centres[None, :, None, :] - other.centres[samples][:, None, :, :]
     r2 = (radii[:, None] + radii[None, :]) ** 2
-    hit = ((diff * diff).sum(-1) < r2).any(axis=(1, 2))
-    if hit[-1]:
+    hit = samples[((diff * diff).sum(-1) < r2).any(axis=(1, 2))]
+    if hit.size and hit[-1] == len(other.centres) - 1:
         return float("inf")
-    nz = np.flatnonzero(hit)
-    return float(nz[-1]) if nz.size else -1.0
+    return float(hit[-1]) if hit.size else -1.0
