@@ -2,7 +2,8 @@
 the first plan, cost, memory and the distribution of constrained low-level call times, per map
 and fleet size, with the paper's CBS and the issue's targets beside them.
 
-    python scripts/fleet_table.py --run "LABEL=DB:PLANNER" [--run ...] [--out FILE.md]
+    python scripts/fleet_table.py --run "LABEL=DB:PLANNER" [--run ...] [--sets generated|clcbs]
+        [--time-limit S] [--out FILE.md]
 
 Each ``--run`` names one column: the runs of configuration PLANNER (e.g. lns-lattice) in DB.
 """
@@ -19,12 +20,14 @@ from ompl_mamp.multi.problem import CALL_BINS
 
 #: The paper's CBS (Fig. 4 / Table data, 100 s limit, out of 100): (agents, obstacles) -> solved %
 PAPER_CBS = {(2, 0): 86, (3, 0): 82, (4, 0): 71, (5, 0): 49, (2, 1): 75, (3, 1): 49, (4, 1): 32, (5, 1): 13}
-#: issue 10's success targets at 30 s: (agents, obstacles) -> %
-TARGETS = {(3, 0): 95, (3, 1): 95, (5, 0): 90, (5, 1): 80, (10, 0): 80, (10, 1): 60}
+#: issue 10's success targets: (agents, obstacles) -> %, on the generated sets (30 s) and on CL-CBS's
+#: instances (60 s; 25 agents: map100by100 at scale 3.5)
+TARGETS = {"generated": {(3, 0): 95, (3, 1): 95, (5, 0): 90, (5, 1): 80, (10, 0): 80, (10, 1): 60},
+           "clcbs": {(10, 0): 95, (10, 1): 95, (20, 0): 80, (20, 1): 80, (25, 0): 50, (25, 1): 50}}
 
 
 def rows(db: str, planner: str) -> list[sqlite3.Row]:
-    con = sqlite3.connect(db)
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)  # a wrong path fails instead of making a DB
     con.row_factory = sqlite3.Row
     return con.execute("select r.* from runs r join plannerConfigs p on p.id = r.plannerid where p.name = ?",
                        (planner,)).fetchall()
@@ -69,8 +72,12 @@ def fmt(v, spec: str = ".2f", none: str = "-") -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", action="append", required=True, metavar="LABEL=DB:PLANNER")
+    ap.add_argument("--sets", choices=sorted(TARGETS), default="generated", help="whose targets (and paper figures)")
+    ap.add_argument("--time-limit", type=float, default=30.0, help="the runs' limit, for the caption")
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
+    targets = TARGETS[args.sets]
+    paper = PAPER_CBS if args.sets == "generated" else {}
     columns = []
     for spec in args.run:
         label, _, rest = spec.partition("=")
@@ -80,8 +87,8 @@ def main() -> None:
             by_cell.setdefault((int(r["agents"]), int(r["obstacles"])), []).append(r)
         columns.append((label, by_cell))
     cells = sorted({c for _, bc in columns for c in bc}, key=lambda c: (c[1], c[0]))
-    out = ["**Success** at 30 s (solved/instances) and the mean time to the first plan of the solved runs; "
-           "the paper's CBS (100 s) and the issue's target beside them.", "",
+    out = [f"**Success** at {args.time_limit:g} s (solved/instances) and the mean time to the first plan of the "
+           "solved runs; the paper's CBS (100 s) and the issue's target beside them.", "",
            "| Map | N | paper CBS | target | " + " | ".join(label for label, _ in columns) + " |",
            "|---|---|---|---|" + "---|" * len(columns)]
     for c in cells:
@@ -89,8 +96,8 @@ def main() -> None:
         for _, bc in columns:
             s = cell(bc.get(c, []))
             vals.append(f"{s['solved']}/{s['n']}, {fmt(s['first'])} s" if s["n"] else "-")
-        out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | {fmt(PAPER_CBS.get(c), 'd')}% | "
-                   f"{fmt(TARGETS.get(c), 'd')}% | " + " | ".join(vals) + " |")
+        out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | {fmt(paper.get(c), 'd')}% | "
+                   f"{fmt(targets.get(c), 'd')}% | " + " | ".join(vals) + " |")
     out += ["", "**Cost and resources** of the solved runs: mean cost of the first plan -> the final one "
             "(anytime), peak memory [MB] of any run, and the constrained low-level calls (count, median and "
             "99th percentile [s], as upper bin edges of the merged histograms).", "",
@@ -103,19 +110,21 @@ def main() -> None:
             out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | {label} | {fmt(s['J1_first'], '.1f')} -> "
                        f"{fmt(s['J1'], '.1f')} | {fmt(s['mem'], '.0f')} | {s['calls']} | {fmt(s['p50'], 'g')} | "
                        f"{fmt(s['p99'], 'g')} |")
-    out += ["", "**Cost on common ground**: the mean final cost over the instances every column that ran "
-            "the cell solved (how many in brackets).", "",
-            "| Map | N | " + " | ".join(label for label, _ in columns) + " |",
-            "|---|---|" + "---|" * len(columns)]
+    common_rows = []
     for c in cells:
         ran = [bool(bc.get(c)) for _, bc in columns]
         solved = [{r["instance"]: r["J1"] for r in bc.get(c, []) if r["step1_success"]} for _, bc in columns]
         common = set.intersection(*(set(s) for s, r in zip(solved, ran) if r))
         if not common or sum(ran) < 2:
             continue
-        out.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | " + " | ".join(
+        common_rows.append(f"| {'obstacles' if c[1] else 'free'} | {c[0]} | " + " | ".join(
             f"{statistics.mean(s[i] for i in common):.1f} ({len(common)})" if r else "-"
             for s, r in zip(solved, ran)) + " |")
+    if common_rows:
+        out += ["", "**Cost on common ground**: the mean final cost over the instances every column that ran "
+                "the cell solved (how many in brackets).", "",
+                "| Map | N | " + " | ".join(label for label, _ in columns) + " |",
+                "|---|---|" + "---|" * len(columns), *common_rows]
     out += ["", "**Gear changes** (forward/reverse switches) of the solved runs' plans over all trucks, against "
             "the same trucks' solo plans, and the runs with more than their solo plans.", "",
             "| Map | N | run | solved | gear changes | solo plans | runs with more |", "|---|---|---|---|---|---|---|"]
