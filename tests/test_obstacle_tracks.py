@@ -78,6 +78,16 @@ def test_cached_tracks_equal_fresh_ones_in_any_company(planner, others):
         for f in dataclasses.fields(fresh):
             np.testing.assert_array_equal(getattr(cached, f.name), getattr(fresh, f.name), err_msg=f.name)
     assert len(cache._tracks) == len(others)
+    # obstacles that bring their own samples (as the coordinators' occupancies do): keyed by those arrays
+    own = [dataclasses.replace(o, centres=plan_disc_centers(list(o.moves), planner.pset, o.end_step,
+                                                             final_state=o.final_state)) for o in others]
+    for group in (own, own[::-1]):
+        fresh = build_obstacles(group, tb)
+        cached = build_obstacles(group, tb, cache)
+        for f in dataclasses.fields(fresh):
+            np.testing.assert_array_equal(getattr(cached, f.name), getattr(fresh, f.name), err_msg=f.name)
+    assert len(cache._tracks) == 2 * len(others)
+    np.testing.assert_allclose(build_obstacles(own, tb, cache).centers, build_obstacles(others, tb).centers, atol=1e-9)
 
 
 def test_cache_keeps_to_its_byte_bound(planner, others):

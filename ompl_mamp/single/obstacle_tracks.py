@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -39,6 +39,8 @@ class Track:
     body_r: np.ndarray  # (F_a, B)
     step_body_c: np.ndarray  # (S_a, B, 2) ... over the samples of a step
     step_body_r: np.ndarray  # (S_a, B)
+    #: the obstacle's own sample arrays, kept alive while the track is cached (their ids key it)
+    keep: tuple = field(default=(), repr=False, compare=False)
 
 
     def nbytes(self) -> int:
@@ -46,8 +48,9 @@ class Track:
 
 
 class TrackCache:
-    """The most recently used tracks, at most ``max_bytes`` of them, keyed by their plans
-    (lattice plans only: an obstacle that brings its own samples is tracked afresh each time)."""
+    """The most recently used tracks, at most ``max_bytes`` of them, keyed by their plans and, for
+    an obstacle that brings its own samples (the coordinators pass their cached occupancies), by
+    the identity of those arrays."""
 
     def __init__(self, max_bytes: int = 128 << 20):
         self.max_bytes = max_bytes
@@ -55,12 +58,11 @@ class TrackCache:
         self._tracks: OrderedDict = OrderedDict()
 
     def track(self, o: DynamicObstacle, tables: MapTables) -> Track:
-        if o.centres is not None or o.frames is not None:
-            return make_track(o, tables)
-        key = (o.moves, o.final_state, int(o.end_step), tables.exact_bodies)
+        own = tuple(a for a in (o.centres, o.frames) if a is not None)
+        key = (o.moves, o.final_state, int(o.end_step), tables.exact_bodies, tuple(id(a) for a in own))
         tr = self._tracks.get(key)
         if tr is None:
-            tr = self._tracks[key] = make_track(o, tables)
+            tr = self._tracks[key] = replace(make_track(o, tables), keep=own)
             self.nbytes += tr.nbytes()
             while self.nbytes > self.max_bytes and len(self._tracks) > 1:
                 self.nbytes -= self._tracks.popitem(last=False)[1].nbytes()
