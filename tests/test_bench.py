@@ -176,16 +176,14 @@ def test_dask_cluster_gives_the_local_rows(local_db, work):
                   float(IMPROVE_TIME_LIMIT), dask=cluster.scheduler_address, progress=False)
 
     def rows(path):
+        """(planner, instance, agent) -> the run's row without its timings, or TIMEOUT: whether a
+        search ends before its deadline, and how far it got, depends on the machine's load."""
         skip = set(TIMING_COLUMNS) | {"id", "experimentid", "plannerid", "message"}
-        out = []
-        for r in read_runs(path):
-            if r["planner"] in planners.split(","):
-                if r["status"] == TIMEOUT:  # how far a search got before its deadline depends on the machine
-                    skip_r = skip | {"expansions", "calls"}
-                else:
-                    skip_r = skip
-                out.append(tuple(sorted((k, v) for k, v in r.items() if k not in skip_r)))
-        return sorted(out, key=str)
+        return {(r["planner"], r["instance"], r["agent"]):
+                TIMEOUT if r["status"] == TIMEOUT else tuple(sorted((k, v) for k, v in r.items() if k not in skip))
+                for r in read_runs(path) if r["planner"] in planners.split(",")}
 
     got, want = rows(db), rows(local_db)
-    assert len(got) == 3 + 3 * 2 and got == want
+    assert len(got) == 3 + 3 * 2 and got.keys() == want.keys()
+    both = [k for k in got if TIMEOUT not in (got[k], want[k])]
+    assert len(both) >= 3 and all(got[k] == want[k] for k in both)

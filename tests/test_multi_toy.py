@@ -203,16 +203,18 @@ def test_goal_blocking_agent_is_forced_to_arrive_later():
 
 
 def test_memory_stays_bounded_when_run_to_the_deadline():
-    """A hard instance (a dead-end corridor three agents must permute through) run to its deadline:
-    nodes share plans and constraint lists, so memory per generated node stays small."""
+    """A hard instance (a dead-end corridor three agents must permute through) run until it stops:
+    nodes share plans and constraint lists, so memory per generated node stays small. It stops at
+    a node limit (the same nodes on any machine), with a deadline only as a safety net."""
+    import dataclasses
     import tracemalloc
 
     rng = random.Random(8)
     planner, agents, geo = random_instance(rng, 4, 4, 3, 3)
     tracemalloc.start()
-    r = cbs(problem(planner, agents, geo), 3.0, CBSOptions.paper())
+    r = cbs(problem(planner, agents, geo), 120.0, dataclasses.replace(CBSOptions.paper(), node_limit=200))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert r.status == "timeout" and not r.plans
+    assert r.status != "solved" and not r.plans and r.stats["nodes_expanded"] == 200
     assert r.stats["nodes_generated"] > 300
     assert peak / r.stats["nodes_generated"] < 8_000, (peak, r.stats["nodes_generated"])
