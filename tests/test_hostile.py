@@ -253,6 +253,60 @@ def test_1000_agents_are_a_bounded_run(tmp_path, capsys):
     assert (step is not None and step.status == "timeout") or "timeout" in err, out + err
 
 
+def _expired_budget():
+    return budget.run(time_limit=1e-9)
+
+
+def test_step2_assembly_stops_at_the_deadline():
+    """The NLP assembly polls the run budget: an expired deadline stops it before nlpsol."""
+    import casadi as ca
+
+    from ompl_mamp.improve.blocks import BlockNLP, BlockType
+
+    bt = BlockType.create("stop", 2, 0, 0, lambda z, q, d: (z[0] * z[1], z[0] ** 2))
+    nlp = BlockNLP(4, 0)
+    nlp.add(bt, np.array([[0, 1], [2, 3]]))
+    with _expired_budget(), pytest.raises(budget.DeadlineReached):
+        nlp.build({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    assert isinstance(nlp.build({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})[0], ca.Function)
+
+
+def test_step2_c_compile_stops_at_the_deadline(tmp_path, monkeypatch):
+    """A first JIT compile (seconds) is stopped at the deadline: compilers killed, nothing left."""
+    import casadi as ca
+
+    from ompl_mamp.improve import jit
+
+    if jit.compiler() is None:
+        pytest.skip("no C compiler: step 2 runs the SX functions, nothing to compile")
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("deadline_probe", [x], [ca.mtimes(ca.sin(x), ca.cos(x).T)])
+    with _expired_budget(), pytest.raises(budget.DeadlineReached):
+        jit.compile_all([f])
+    assert list((tmp_path / "casadi-jit").iterdir()) == []  # no .so, no temporary folder
+
+
+def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, monkeypatch):
+    """A fresh install's first step 2 compiles its block functions (seconds): a step-2 time limit
+    shorter than that stops the build, keeps step 1, and the message says so once."""
+    import time
+
+    from ompl_mamp.improve import improve, synthetic
+    from ompl_mamp.commands.solve import kept_step_1
+
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))  # an empty JIT cache
+    case = synthetic.parallel(2, length=5.0, lane_change=False)
+    limit = 1.0
+    t0 = time.perf_counter()
+    out = improve(Scenario.from_dict(case.scenario), case.initial, time_limit=limit)
+    took = time.perf_counter() - t0
+    assert out.step.status == "timeout" and took < limit + 0.5, (took, out.step.message)
+    assert out.step.message.count("kept step 1") == 1
+    assert kept_step_1(out.step.message).count("kept step 1") == 1
+    assert kept_step_1("IPOPT failed") == "kept step 1 (IPOPT failed)" and kept_step_1(None) == "kept step 1"
+
+
 # -- outputs -----------------------------------------------------------------------------
 def test_atomic_write_keeps_the_old_file_when_the_writer_dies(tmp_path):
     target = tmp_path / "s.json"

@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         if sol.status == "improved":
             line += f", cost {imp.cost:.2f}"
         else:
-            line += f", kept step 1 ({imp.message})" if imp.message else ", kept step 1"
+            line += f", {kept_step_1(imp.message)}"
     say(line + f"; wrote {args.out}")
     best = sol.best()
     written = [args.out]
@@ -124,6 +124,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary(args.scenario, sol, written, time.monotonic() - cli.START, limit)))
     return 0 if step.status == "solved" else 1
+
+
+def kept_step_1(message: str | None) -> str:
+    """'kept step 1' with step 2's reason, said once (the step-2 driver's messages may say it already)."""
+    if not message:
+        return "kept step 1"
+    return message if "kept step 1" in message else f"kept step 1 ({message})"
 
 
 def summary(scenario_path: str, sol, written: list[str], elapsed: float, memory_limit: int) -> dict:

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ompl_mamp import budget
+
 
 @dataclass
 class BlockType:
@@ -130,6 +132,7 @@ class BlockNLP:
         gr, gv = [], []  # gradient (with duplicates)
         hr, hc, hv = [], [], []  # Hessian upper-triangle triplets (with duplicates)
         for grp in self.groups:
+            budget.check()  # the assembly of a large fleet's NLP takes seconds: stop at the deadline
             bt, k = grp.btype, len(grp.zidx)
             fn = fns[id(bt)]
             Z = ca.reshape(w[grp.zidx.ravel().tolist()], bt.nz, k)
@@ -172,6 +175,7 @@ class BlockNLP:
                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         g0 = ca.vertcat(*g_plain) if g_plain else S(0, 1)
         f0 = sum(f_plain[1:], f_plain[0]) if f_plain else S(0)
+        budget.check()
         solver = ca.nlpsol("improve", "ipopt", {"x": w, "p": p, "f": f0, "g": g0}, opts)
         funcs = {"f": ca.Function("f", [w, p], [f]), "g": ca.Function("g", [w, p], [g])}
         return solver, funcs
@@ -184,6 +188,7 @@ def _function_cache(nlp: BlockNLP, bt: BlockType) -> dict:
     """Derivative functions per block type object, made once (block types are long-lived)."""
     hit = _FN_CACHE.get(id(bt))
     if hit is None or hit[0] is not bt:
+        budget.check()
         hit = (bt, nlp._functions(bt))
         _FN_CACHE[id(bt)] = hit
     return hit[1]

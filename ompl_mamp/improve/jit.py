@@ -15,9 +15,12 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
+
+from ompl_mamp import budget
 
 _LOADED: dict[str, ca.Function] = {}
 FLAGS = ("-O2", "-shared", "-fPIC")
@@ -62,13 +65,21 @@ def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
         c.write_text(src)
         tmp_so = tmpdir / "out.so"
         proc = subprocess.Popen([cc, *FLAGS, "-o", str(tmp_so), str(c), "-lm"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         jobs.append((proc, tmp_so, so, tmpdir))
-    for proc, tmp_so, so, tmpdir in jobs:
-        proc.wait()
-        if proc.returncode == 0 and tmp_so.exists():
-            os.replace(tmp_so, so)  # atomic: concurrent builders never see half a file
-        shutil.rmtree(tmpdir, ignore_errors=True)
+    try:
+        for proc, tmp_so, so, tmpdir in jobs:
+            while proc.poll() is None:  # a first compile takes seconds: stop it at the run's deadline
+                budget.check()
+                time.sleep(0.02)
+            if proc.returncode == 0 and tmp_so.exists():
+                os.replace(tmp_so, so)  # atomic: concurrent builders never see half a file
+    finally:
+        for proc, _, _, tmpdir in jobs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            shutil.rmtree(tmpdir, ignore_errors=True)
     result = []
     for f, key, so in plan:
         if key not in _LOADED:

@@ -59,9 +59,9 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
         shape = shape_of(plan, p, c, rows, prob.model)
         t0 = time.perf_counter()
         stats["cache_hits"] = stats.get("cache_hits", 0) + int(ocpmod.cache_key(shape, c) in ocpmod._CACHE)
-        built = ocpmod.build(shape, plan, c)
+        built = ocpmod.build_by(shape, plan, c, stop_at)
         t_build += time.perf_counter() - t0
-        if time.perf_counter() >= stop_at:
+        if built is None or time.perf_counter() >= stop_at:
             raise Fail("timeout", f"deadline reached while building the OCP ({t_build:.2f} s)")
         w0, lbx, ubx = vectors(built, X, U, T, starts, goals, rows, prob.model, p, cfg, normals, cap)
         lbg, ubg = g_bounds(built, prob.W, prob.H, p)

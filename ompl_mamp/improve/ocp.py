@@ -439,6 +439,18 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     return built
 
 
+def build_by(shape: Shape, plan: PhasePlan, cfg: OcpConfig, stop_at: float) -> BuiltOcp | None:
+    """:func:`build`, or None when ``stop_at`` (perf_counter) passes during the assembly or the
+    C compile (both poll the run budget: a large fleet's first build takes seconds)."""
+    from ompl_mamp import budget
+
+    try:
+        with budget.run(time_limit=max(0.0, stop_at - time.perf_counter())):
+            return build(shape, plan, cfg)
+    except budget.DeadlineReached:
+        return None
+
+
 def _xs(lay: Layout, agents: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     out = np.empty((len(agents), lay.nx), dtype=np.int64)
     for i in np.unique(agents):

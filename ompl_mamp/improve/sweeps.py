@@ -230,7 +230,9 @@ def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K:
         c = replace(cfg, substeps=substeps, max_iter=cfg.agent_max_iter,
                     ipopt=cfg.ipopt + (cfg.warm_ipopt if prev else ()))
         shape = shape_of(plan, p, c, rows, prob.model, slots.n_circles)
-        built = ocpmod.build(shape, plan, c)
+        built = ocpmod.build_by(shape, plan, c, stop_at)
+        if built is None:
+            return None
         w0, lbx, ubx = vectors(built, X, U, T, [start], [goal], rows, prob.model, p, c, normals,
                                np.array([h]), fix_T=True)
         lbg, ubg = g_bounds(built, prob.W, prob.H, p)
