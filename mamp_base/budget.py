@@ -15,6 +15,11 @@ For a planner (new coordinators included), four calls::
     budget.deadline()                       # time.monotonic() value (inf: none), for PlanRequest.deadline
     budget.progress(nodes=n, best_cost=c)   # merged into the status line (throttled, cheap)
 
+The memory limit bounds what the run *adds* to the resident memory the process held when the
+budget was installed (its ``baseline``): memory a long-lived host process (a test session, a
+notebook, a server) held before does not count against a run, and a fresh CLI process's baseline
+is only its imports.
+
 Both exceptions derive from :class:`BudgetExceeded`, whose ``status`` is the step status to
 report ('timeout' or 'out_of_memory'); keep the best valid result found so far and return it
 with that status. A real ``MemoryError`` (the address-space backstop of :func:`address_space_cap`)
@@ -70,10 +75,12 @@ class MemoryLimitReached(BudgetExceeded, MemoryError):
 
 @dataclass
 class Budget:
-    """A deadline (time.monotonic() value) and a memory limit (bytes of resident memory)."""
+    """A deadline (time.monotonic() value) and a memory limit (bytes the resident memory may
+    grow by over ``baseline``, the resident bytes when the limit was set)."""
 
     deadline: float = math.inf
     memory_limit: int | None = None
+    baseline: int = 0
     on_progress: ProgressSink | None = None
     started: float = field(default_factory=time.monotonic)
     state: dict[str, Any] = field(default_factory=dict)
@@ -86,10 +93,10 @@ class Budget:
             raise DeadlineReached(f"deadline (time limit) reached after {now - self.started:.1f} s")
         if self.memory_limit is not None and now >= self._next_mem:
             self._next_mem = now + MEMORY_POLL_EVERY
-            rss = resident_bytes()
-            if rss > self.memory_limit:
+            used = self.used()
+            if used > self.memory_limit:
                 raise MemoryLimitReached(f"memory limit {fmt_bytes(self.memory_limit)} reached "
-                                         f"({fmt_bytes(rss)} in use)")
+                                         f"({fmt_bytes(used)} used by this run)")
         if self.on_progress is not None and now >= self._next_progress:
             self._emit(now)
 
@@ -98,10 +105,14 @@ class Budget:
         self.check()
         if self.memory_limit is None:
             return
-        rss = resident_bytes()
-        if rss + nbytes > self.memory_limit:
-            raise MemoryLimitReached(f"{what} needs about {fmt_bytes(nbytes)}, {fmt_bytes(rss)} already in use, "
-                                     f"over the memory limit {fmt_bytes(self.memory_limit)}")
+        used = self.used()
+        if used + nbytes > self.memory_limit:
+            raise MemoryLimitReached(f"{what} needs about {fmt_bytes(nbytes)}, {fmt_bytes(used)} already used by "
+                                     f"this run, over the memory limit {fmt_bytes(self.memory_limit)}")
+
+    def used(self) -> int:
+        """Bytes the resident memory has grown by since the memory limit was set."""
+        return resident_bytes() - self.baseline
 
     def progress(self, **fields: Any) -> None:
         self.state.update(fields)
@@ -150,12 +161,14 @@ def run(time_limit: float | None = None, memory_limit: int | None = None, on_pro
         start: float | None = None, **fields: Any) -> Iterator[Budget]:
     """Install a budget for the block: deadline ``start`` (default now) + ``time_limit``, never
     later than the enclosing budget's; the memory limit and progress sink default to the
-    enclosing ones; ``fields`` start the progress state (e.g. ``step="step 1"``)."""
+    enclosing ones (a new limit counts from the resident memory now, an inherited one from where
+    it was set); ``fields`` start the progress state (e.g. ``step="step 1"``)."""
     outer = _current.get()
     t0 = time.monotonic() if start is None else start
     dl = outer.deadline if time_limit is None else min(outer.deadline, t0 + float(time_limit))
-    b = Budget(deadline=dl, memory_limit=outer.memory_limit if memory_limit is None else int(memory_limit),
-               on_progress=on_progress or outer.on_progress,
+    inherit = memory_limit is None
+    b = Budget(deadline=dl, memory_limit=outer.memory_limit if inherit else int(memory_limit),
+               baseline=outer.baseline if inherit else resident_bytes(), on_progress=on_progress or outer.on_progress,
                started=outer.started if outer is not _UNLIMITED else t0, state={**outer.state, **fields})
     token = _current.set(b)
     try:
@@ -204,11 +217,12 @@ def _cgroup_limit() -> int | None:
 
 
 def default_memory_limit() -> int:
-    """A safe share of what this machine can give: DEFAULT_SHARE of the smaller of the memory
-    available now (plus what this process holds) and the cgroup limit; 4 GiB when unknown."""
-    avail = _meminfo("MemAvailable")
-    cands = [c for c in (None if avail is None else avail + resident_bytes(), _meminfo("MemTotal"), _cgroup_limit())
-             if c]
+    """A safe share of what this machine can still give a run (the limit bounds growth):
+    DEFAULT_SHARE of the smaller of the memory available now and the cgroup limit less what this
+    process holds; 4 GiB when unknown."""
+    rss = resident_bytes()
+    cgroup = _cgroup_limit()
+    cands = [c for c in (_meminfo("MemAvailable"), None if cgroup is None else cgroup - rss) if c and c > 0]
     return int(DEFAULT_SHARE * min(cands)) if cands else 4 << 30
 
 

@@ -75,6 +75,9 @@ def check(path: Path) -> str | None:
 
             load(path, params=None, lattice=None)
         elif path.suffix == ".db":
+            from ompl_mamp.bench.db import check_db
+
+            check_db(path)  # the whole schema (a half-made one is refused)
             conn = sqlite3.connect(str(path))
             try:
                 ok = conn.execute("PRAGMA integrity_check").fetchone()[0]

@@ -112,3 +112,88 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"ompl-mamp {argv[0]}: error:")
+
+
+# -- the schema is never half-made ------------------------------------------------------
+_KILL_DURING_SETUP = r"""
+import os, signal, sqlite3, sys
+from ompl_mamp.bench import db
+path, after = sys.argv[1], int(sys.argv[2])
+connect, seen = sqlite3.connect, [0]
+def kill_after_n_statements(*a, **k):  # SIGKILL this process at the n-th schema statement
+    conn = connect(*a, **k)
+    def trace(sql):
+        seen[0] += 1
+        if seen[0] >= after:
+            os.kill(os.getpid(), signal.SIGKILL)
+    conn.set_trace_callback(trace)
+    return conn
+db.sqlite3.connect = kill_after_n_statements
+db.ResultsDB(path).close()
+"""
+
+
+def _complete(path) -> bool:
+    from ompl_mamp.bench.db import REQUIRED_TABLES
+
+    conn = sqlite3.connect(path)
+    try:
+        cols = {t: {r[1] for r in conn.execute(f"PRAGMA table_info({t})")} for t in REQUIRED_TABLES}
+        enums = conn.execute("SELECT COUNT(*) FROM enums").fetchone()[0]
+    finally:
+        conn.close()
+    return cols["runs"] >= set(RUN_COLUMN_NAMES) and enums == len(STATUS_NAMES)
+
+
+def _half_made(path) -> None:
+    """What an older version's setup left when killed after its first ALTER TABLEs."""
+    from ompl_mamp.bench.db import OMPL_DDL
+
+    conn = sqlite3.connect(path)
+    conn.executescript(OMPL_DDL)
+    conn.execute("ALTER TABLE runs ADD time REAL")
+    conn.commit()
+    conn.close()
+
+
+@pytest.mark.parametrize("existing", [False, True])
+@pytest.mark.parametrize("after", [3, 12, 40])
+def test_a_kill_during_the_schema_setup_leaves_the_old_database_or_a_complete_one(tmp_path, existing, after):
+    from ompl_mamp.bench.db import check_db
+
+    path = tmp_path / "r.db"
+    if existing:
+        _half_made(path)
+    proc = subprocess.run([sys.executable, "-c", _KILL_DURING_SETUP, str(path), str(after)], capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()  # killed in the middle of the setup
+    if not existing:
+        assert not path.exists() or _complete(path)  # no database, or a whole one: never half of one
+    else:
+        conn = sqlite3.connect(path)  # rolled back to what it was: the columns the old setup made
+        assert {r[1] for r in conn.execute("PRAGMA table_info(runs)")} == {"id", "experimentid", "plannerid", "time"}
+        conn.close()
+    check_db(path, must_exist=False)  # bench takes it (and completes it)
+    ResultsDB(path).close()
+    assert _complete(path)
+    check_db(path)
+
+
+def test_a_half_made_database_is_completed_by_bench_and_refused_in_one_line_by_report(tmp_path, caplog):
+    from ompl_mamp.bench.db import check_db
+
+    path = tmp_path / "r.db"
+    _half_made(path)
+    with pytest.raises(UserError) as e:
+        check_db(path)
+    assert len(e.value.problems) == 1 and "half-made results database" in str(e.value)
+    check_db(path, must_exist=False)
+    assert "completing a half-made results database" in caplog.text
+    ResultsDB(path).close()
+    assert _complete(path)
+    check_db(path)
+    other = tmp_path / "other.db"  # an SQLite database that is not ours: refused as before
+    conn = sqlite3.connect(other)
+    conn.execute("CREATE TABLE cars (id INTEGER)")
+    conn.close()
+    with pytest.raises(UserError):
+        check_db(other, must_exist=False)

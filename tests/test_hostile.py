@@ -218,16 +218,33 @@ def test_memory_limit_keeps_the_best_valid_result(tmp_path, capsys):
     sc = Scenario.load(EXAMPLES / "crossing2.yaml")
     sol = plan(sc, improve=False, time_limit=30)
     assert sol.initial.status == "solved"
-    # a limit already exceeded: step 2's first budget poll stops it (a limit a little above the
-    # resident memory is not reached late in a long test session, whose heap has room freed by others)
-    with budget.run(memory_limit=budget.resident_bytes() - (1 << 20)):
+    # a limit already exceeded when step 2 starts (64 MiB of fresh pages, over a limit of 8 MiB):
+    # its first budget poll stops it, however much room earlier tests freed in the heap
+    with budget.run(memory_limit=8 << 20):
+        ballast = np.ones(64 << 17)
         sol = improve_solution(sol, sc, time_limit=30)
+        del ballast
     assert sol.improved.status == "out_of_memory" and "memory limit" in sol.improved.message
     assert sol.status == "initial" and validate(sc, sol.best()).ok
 
 
+def test_memory_held_before_the_run_does_not_count():
+    """The limit bounds the run's growth: a host process's earlier memory (here 128 MiB, over the
+    limit) is not the run's, what the run allocates is."""
+    before = np.ones(128 << 17)  # 128 MiB resident before the run
+    with budget.run(memory_limit=64 << 20):
+        budget.check()
+        budget.reserve(16 << 20, "a small table")
+        with pytest.raises(budget.MemoryLimitReached) as e:
+            during = np.ones(128 << 17)
+            budget.reserve(1 << 20, "one more table")  # reads the memory now (check() may wait 50 ms)
+        del during
+    del before
+    assert "memory limit 64.0 MiB" in str(e.value) and "used by this run" in str(e.value), str(e.value)
+
+
 def test_budget_reserve_and_parse():
-    with budget.run(memory_limit=budget.resident_bytes() + (10 << 20)):
+    with budget.run(memory_limit=10 << 20):
         budget.reserve(1 << 20, "a small table")
         with pytest.raises(budget.MemoryLimitReached) as e:
             budget.reserve(1 << 30, "a big table")

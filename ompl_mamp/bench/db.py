@@ -5,12 +5,17 @@ Arena-style tools read it, with our own run properties as extra ``runs`` columns
 One experiment per instance set (a generated directory), one plannerConfigs row per planner
 configuration, one runs row per (instance, planner) -- per agent in the single-agent mode.
 Only the sweep's main process writes; every finished run is committed at once, so a killed
-sweep loses nothing that finished.
+sweep loses nothing that finished. The schema is never half-made: a new database is built in
+a temporary file and renamed in (mamp_base.files), and an existing one is completed (tables,
+columns, enums) in one transaction; one an older version left half-made is completed by
+``bench`` and refused in one line by ``report``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import platform
 import socket
 import sqlite3
@@ -21,6 +26,7 @@ from typing import Any
 from collections.abc import Iterable, Mapping
 
 from ompl_mamp import __version__
+from ompl_mamp.errors import Problem, UserError
 
 # The DDL of ompl's _benchmark_statistics.readBenchmarkLog, verbatim (tests compare the schema).
 OMPL_DDL = """CREATE TABLE IF NOT EXISTS experiments
@@ -116,15 +122,11 @@ class ResultsDB:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            _create(self.path)
         self.conn = sqlite3.connect(str(self.path))
         self.conn.execute("PRAGMA foreign_keys = ON")
-        self.conn.executescript(OMPL_DDL)
-        self._add_columns("experiments", EXPERIMENT_COLUMNS)
-        self._add_columns("runs", RUN_COLUMNS)
-        if self.conn.execute("SELECT COUNT(*) FROM enums WHERE name = 'status'").fetchone()[0] == 0:
-            self.conn.executemany("INSERT INTO enums VALUES (?,?,?)",
-                                  [("status", i, s) for i, s in enumerate(STATUS_NAMES)])
-        self.conn.commit()
+        _complete_schema(self.conn)
 
     def close(self) -> None:
         self.conn.close()
@@ -134,12 +136,6 @@ class ResultsDB:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-    def _add_columns(self, table: str, columns: Iterable[tuple[str, str]]) -> None:
-        have = {row[1] for row in self.conn.execute(f"PRAGMA table_info({table})")}
-        for name, kind in columns:
-            if name not in have:
-                self.conn.execute(f"ALTER TABLE {table} ADD {name} {kind}")
 
     # -- experiments and planners ---------------------------------------------
     def experiment_id(self, exp: Experiment) -> int:
@@ -197,6 +193,38 @@ class ResultsDB:
         computeViews(str(self.path), False)
 
 
+def _create(path: Path) -> None:
+    """A new database with the whole schema, built in a temporary file and renamed to ``path``:
+    a kill leaves no database or a complete one (a stale journal of an empty file goes with it)."""
+    from mamp_base.files import output
+
+    for stale in ("-journal", "-wal", "-shm"):
+        with contextlib.suppress(OSError):
+            Path(f"{path}{stale}").unlink()
+    with output(path, "results database") as tmp:
+        conn = sqlite3.connect(str(tmp))
+        try:
+            _complete_schema(conn)
+        finally:
+            conn.close()
+
+
+def _complete_schema(conn: sqlite3.Connection) -> None:
+    """OMPL's tables, our columns and the status enum, whatever of them is missing, added in one
+    transaction (SQLite's DDL is transactional): a kill leaves the database as it was."""
+    with conn:
+        conn.execute("BEGIN IMMEDIATE")
+        for statement in OMPL_DDL.split(";"):
+            conn.execute(statement)
+        for table, columns in (("experiments", EXPERIMENT_COLUMNS), ("runs", RUN_COLUMNS)):
+            have = {row[1] for row in conn.execute(f"PRAGMA table_info({table})")}
+            for name, kind in columns:
+                if name not in have:
+                    conn.execute(f"ALTER TABLE {table} ADD {name} {kind}")
+        if conn.execute("SELECT COUNT(*) FROM enums WHERE name = 'status'").fetchone()[0] == 0:
+            conn.executemany("INSERT INTO enums VALUES (?,?,?)", [("status", i, s) for i, s in enumerate(STATUS_NAMES)])
+
+
 def _sql(v: Any) -> Any:
     """SQLite-storable: bools as 0/1, non-finite floats as NULL (as OMPL's importer does)."""
     if isinstance(v, bool):
@@ -224,10 +252,35 @@ REQUIRED_TABLES = {"experiments": ("id", "name", "setup"), "plannerConfigs": ("i
 
 
 def check_db(path: str | Path, must_exist: bool = True) -> None:
-    """UserError (one line per problem) unless ``path`` is a results database (ompl_mamp.inputs)."""
+    """UserError (one line per problem) unless ``path`` is a results database (ompl_mamp.inputs).
+    A half-made one (its schema setup killed by an older version, no run in it) is accepted when
+    ``bench`` will complete it (not ``must_exist``), else refused in one line."""
     from ompl_mamp.inputs import check_results_db
 
-    check_results_db(path, REQUIRED_TABLES, must_exist)
+    try:
+        check_results_db(path, REQUIRED_TABLES, must_exist)
+    except UserError:
+        if not _half_made(path):
+            raise
+        if must_exist:
+            raise UserError(Problem(str(path), "", "a half-made results database (its setup was interrupted; "
+                                    "no runs in it)", "run `ompl-mamp bench ... --db FILE` to complete it")) from None
+        logging.getLogger(__name__).warning("%s: completing a half-made results database (no runs in it)", path)
+
+
+def _half_made(path: str | Path) -> bool:
+    """Only tables of our schema, some of it missing, and no run yet: what a killed setup leaves."""
+    try:
+        conn = sqlite3.connect(f"file:{Path(path)}?mode=ro", uri=True)
+        try:
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            runs = conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] if "runs" in tables else 0
+        finally:
+            conn.close()
+    except sqlite3.DatabaseError:
+        return False
+    ours = {"experiments", "plannerConfigs", "enums", "runs", "progress", "sqlite_sequence"}
+    return tables <= ours and runs == 0
 
 
 def read_runs(path: str | Path) -> list[dict[str, Any]]:

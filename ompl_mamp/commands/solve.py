@@ -41,8 +41,8 @@ def register(subparsers) -> None:
 
 def add_budget_arguments(p) -> None:
     p.add_argument("--memory-limit", default=None, metavar="SIZE",
-                   help="stop with status out_of_memory (keeping the best valid result) above this resident "
-                        "memory, e.g. 4G or 500M (default: 3/4 of what the machine has free)")
+                   help="stop with status out_of_memory (keeping the best valid result) when the run's resident "
+                        "memory grows by more than this, e.g. 4G or 500M (default: 3/4 of what the machine has free)")
 
 
 def memory_limit(args) -> int:
