@@ -50,7 +50,8 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     paper's protocol instead: every start and goal must be a lattice pose (UserError otherwise)."""
     t0 = time.monotonic() if start is None else start
     conn = None
-    if not strict_lattice:
+    step = _compile_kernels(single, time_limit, t0)
+    if step is None and not strict_lattice:
         from ompl_mamp import connect
         from primitives.store import load_default
 
@@ -62,8 +63,10 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
                                         f"{', '.join(scenario.vehicles)})", "give lattice poses at rest"))
             conn = connect.connect(scenario, lat_set.lattice, params, lat_set.collision_margin,
                                    max(1.0, 0.5 * (t0 + time_limit - time.monotonic())))
-    step = _step1(conn.lattice if conn else scenario, multi, single, max(0.0, t0 + time_limit - time.monotonic()),
-                  options, params, pset, hlut, time.monotonic(), collision)
+    if step is None:
+        step = _step1(conn.lattice if conn else scenario, multi, single,
+                      max(0.0, t0 + time_limit - time.monotonic()), options, params, pset, hlut, time.monotonic(),
+                      collision)
     if conn is not None:
         step = connect.stitch(conn, step, params)
         step.time_s = time.monotonic() - t0
@@ -85,6 +88,19 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
         sol = improve_solution(sol, scenario, scenario.agents[0].model_for(params), limit)
         sol.config = {**sol.config, **config}
     return sol
+
+
+def _compile_kernels(single: str, time_limit: float, t0: float) -> StepResult | None:
+    """None once the search kernels are compiled (ompl_mamp.precompile: in a child process, on a
+    fresh install); a timeout StepResult saying why when step 1's deadline comes first."""
+    from ompl_mamp import precompile
+
+    with budget.run(time_limit=time_limit, start=t0, step="step 1"):
+        try:
+            precompile.ensure_compiled(single)
+        except budget.DeadlineReached as err:
+            return StepResult("timeout", time.monotonic() - t0, None, {}, message=f"step 1 stopped: {err}")
+    return None
 
 
 def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float, collision: str

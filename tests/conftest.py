@@ -11,6 +11,9 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# tests compile the numba kernels in their own process, as they always did (timed deadlines in
+# tests are generous); tests/test_precompile.py turns the compiling child process back on
+os.environ.setdefault("OMPL_MAMP_PRECOMPILE", "0")
 
 from dataclasses import dataclass  # noqa: E402
 from collections.abc import Sequence  # noqa: E402

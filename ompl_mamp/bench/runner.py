@@ -47,8 +47,12 @@ def crash_rows(task: dict[str, Any], message: str, exitcode: int | None = None, 
 def warm_up(single: str) -> None:
     """Load the compiled search kernels (numba cache) with one throw-away search on a tiny
     map, so that no run's timing includes the ~0.4-0.7 s of the process's first search (the
-    paper's planners are C++ and have no such start-up)."""
+    paper's planners are C++ and have no such start-up); on a fresh install they are compiled
+    first (ompl_mamp.precompile), outside the run's deadline."""
+    from ompl_mamp import precompile
     from ompl_mamp.scenario import MapSpec
+
+    precompile.ensure_compiled(single)
 
     plan_alone(MapSpec(60.0, 30.0), (10.0, 15.0, 0.0), (40.0, 15.0, 0.0), single, 2.0)
 

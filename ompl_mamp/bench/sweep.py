@@ -173,8 +173,12 @@ def run_sweep(db_path: str | Path, instance_dirs: Sequence[str | Path], planners
     ``memory_limit``: bytes per run (its process stops with status out_of_memory above it)."""
     from tqdm import tqdm
 
+    from ompl_mamp import precompile
+
     improve_time_limit = time_limit if improve_time_limit is None else improve_time_limit
     sets = [find_instances(d) for d in instance_dirs]
+    for single in sorted({p.single for p in planners}):  # on a fresh install, once, before any run's clock
+        precompile.ensure_compiled(single)
     t0 = time.perf_counter()
     summary = SweepSummary()
     with ResultsDB(db_path) as db:
