@@ -6,7 +6,11 @@ limit. The goal: at most 10 % over.
     nice -n 10 python scripts/bench_deadline.py --limits 5 10 --repeats 3
 
 Cases: step 1 on 1000 agents (CBS stops at the deadline), 10^5 obstacles (loading stopped at
-the deadline), crossing4 with step 2 limited to 1 s (bound: both limits).
+the deadline), crossing4 with step 2 limited to 1 s (bound: both limits). ``--fresh`` adds
+crossing4 as on a fresh install (empty numba and ompl-mamp caches, new ones each repeat):
+the kernels compiled by ompl_mamp.precompile's child while the run waits up to its deadline,
+and, for reference (not in the worst figure), the old way, compiled inside the run
+(OMPL_MAMP_PRECOMPILE=0).
 
 Then, in this process and on the same busy cores, the library's own bounds (they were timing
 asserts in the unit tests): each single-agent planner on a map cut by a wall (no plan exists,
@@ -20,6 +24,8 @@ import argparse
 import gzip
 import multiprocessing as mp
 import os
+import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -79,6 +85,25 @@ def validator_row(repeats: int) -> tuple[str, float, float, list[float]]:
     return "validate: 5 agents x 200 s", float("nan"), 10.0, walls
 
 
+def _timed(argv: list[str], tmp: Path, fresh_env: dict[str, str] | None) -> float:
+    """Wall time of one `ompl-mamp` command; with ``fresh_env``, from empty caches (and the
+    warm-up child it leaves compiling in the background killed afterwards)."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    if fresh_env is not None:
+        env.update(fresh_env, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp), OMPL_MAMP_CACHE=tempfile.mkdtemp(dir=tmp))
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv, "--out", str(tmp / "s.json")],
+                         capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    m = re.search(r"in the background \(pid (\d+)\)", out.stdout + out.stderr)
+    if m:
+        try:
+            os.killpg(int(m.group(1)), signal.SIGKILL)  # its own session: the next case runs on quiet cores
+        except ProcessLookupError:
+            pass
+    return wall
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--limits", type=float, nargs="+", default=[5.0, 10.0])
@@ -86,7 +111,11 @@ def main() -> int:
     ap.add_argument("--busy", type=int, default=os.cpu_count() or 2, help="spinning processes (default: one per core)")
     ap.add_argument("--planner-limits", type=float, nargs="+", default=[0.05, 0.3, 20.0],
                     help="deadlines of the single-agent planners (s)")
+    ap.add_argument("--fresh", action="store_true", help="add crossing4 from empty caches (a fresh install)")
     args = ap.parse_args()
+    from ompl_mamp import precompile
+
+    precompile.ensure_compiled("lattice")  # the warm cases run on compiled kernels (no deadline here)
     stop = mp.Event()
     spinners = [mp.Process(target=_spin, args=(stop,), daemon=True) for _ in range(args.busy)]
     for s in spinners:
@@ -107,13 +136,15 @@ def main() -> int:
                                                "--time-limit", f"{limit:g}", "--improve-time-limit", "1"],
                                               limit + 1.0),
                 }
-                for name, (argv, budget) in cases.items():
+                c4 = (["solve", str(ROOT / "ompl_mamp/examples/crossing4.yaml"), "--no-improve",
+                       "--time-limit", f"{limit:g}"], limit)
+                fresh = {"crossing4, fresh install: kernels compiled by a child": (*c4, {}),
+                         "crossing4, fresh install, old: compiled in the run (reference)":
+                             (*c4, {"OMPL_MAMP_PRECOMPILE": "0"})} if args.fresh else {}
+                for name, (argv, budget, *env) in {**cases, **fresh}.items():
                     walls = []
                     for _ in range(args.repeats):
-                        t0 = time.perf_counter()
-                        subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv, "--out", str(tmp / "s.json")],
-                                       capture_output=True, env={**os.environ, "MPLBACKEND": "Agg"})
-                        walls.append(time.perf_counter() - t0)
+                        walls.append(_timed(argv, tmp, env[0] if env else None))
                     rows.append((name, limit, budget, walls))
         library = [*planner_rows(args.planner_limits, args.repeats), validator_row(args.repeats)]
     finally:
@@ -126,7 +157,7 @@ def main() -> int:
     worst = 0.0
     for name, limit, bound, walls in rows:
         over = max(walls) / bound - 1
-        worst = max(worst, over)
+        worst = max(worst, over) if "(reference)" not in name else worst
         print(f"| {name} | {limit:g} | {bound:.1f} | {statistics.median(walls):.2f}, {max(walls):.2f} | {over:+.1%} |")
     print("\nIn the library (wall time of the call):\n")
     print("| case | deadline (s) | bound (s) | wall time: median, max (s) | max over the bound |")
