@@ -324,6 +324,49 @@ def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, mo
     assert kept_step_1("IPOPT failed") == "kept step 1 (IPOPT failed)" and kept_step_1(None) == "kept step 1"
 
 
+# -- progress and logs -------------------------------------------------------------------
+def _solve_crossing2(tmp_path, *flags, tty: bool):
+    """`ompl-mamp [flags] solve crossing2 --no-improve` in its own process; its stderr a
+    pseudo-terminal when ``tty``; (exit status, stderr text)."""
+    import pty
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "ompl_mamp.cli", *flags, "solve", str(EXAMPLES / "crossing2.yaml"), "--no-improve",
+            "--out", str(tmp_path / "s.json")]
+    if not tty:
+        proc = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+        return proc.returncode, proc.stderr
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=slave, env={**os.environ, "MPLBACKEND": "Agg"})
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(), b"".join(chunks).decode(errors="replace")
+
+
+def test_status_line_on_a_terminal_quiet_when_piped_and_structured_logs(tmp_path):
+    import re
+
+    code, err = _solve_crossing2(tmp_path, "-vv", tty=True)
+    assert code == 0 and re.search(r"\rstep 1 \| [a-z ]+ \| .*\d+\.\d s, \d+\.\d s left", err), err
+    record = re.compile(r"\d\d:\d\d:\d\d (INFO|DEBUG) ompl_mamp\.[a-z.]+: [a-z0-9]+( [a-z_0-9]+=(\S+|\"[^\"]*\"))+$")
+    lines = [m.group(0) for m in re.finditer(r"\d\d:\d\d:\d\d (INFO|DEBUG) .*?(?=\r|\n|$)", err)]
+    assert lines and all(record.match(line) for line in lines), lines
+    assert any(re.search(r"INFO ompl_mamp.solve: step1 status=solved cost=\d+\.\d+ seconds=", line) for line in lines)
+    assert any("DEBUG ompl_mamp.progress: progress step=\"step 1\"" in line for line in lines)
+    code, err = _solve_crossing2(tmp_path, tty=False)
+    assert code == 0 and err == "", err  # piped, no -v: nothing on stderr
+
+
 # -- outputs -----------------------------------------------------------------------------
 def test_atomic_write_keeps_the_old_file_when_the_writer_dies(tmp_path):
     target = tmp_path / "s.json"

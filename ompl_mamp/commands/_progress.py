@@ -4,9 +4,15 @@ when stderr is not a terminal (piped, a file, CI)."""
 
 from __future__ import annotations
 
+import logging
 import shutil
 import sys
+import time
 from typing import Any, TextIO
+
+log = logging.getLogger("ompl_mamp.progress")
+#: Seconds between two progress records in the debug log (-vv).
+LOG_EVERY = 1.0
 
 
 class StatusLine:
@@ -16,8 +22,13 @@ class StatusLine:
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.drawn = False
+        self._next_log = 0.0
 
     def __call__(self, state: dict[str, Any]) -> None:
+        now = time.monotonic()
+        if now >= self._next_log and log.isEnabledFor(logging.DEBUG):
+            self._next_log = now + LOG_EVERY
+            log.debug("progress %s", fields(state))
         if not self.enabled:
             return
         width = shutil.get_terminal_size((100, 20)).columns - 1
@@ -50,3 +61,14 @@ def format_status(state: dict[str, Any]) -> str:
         t += f", {state['remaining']:.1f} s left"
     parts.append(t)
     return " | ".join(parts)
+
+
+def fields(state: dict[str, Any]) -> str:
+    """``key=value`` pairs of a log record (logfmt: floats rounded, values with spaces quoted)."""
+    import json
+
+    def value(v: Any) -> str:
+        text = f"{v:.3f}".rstrip("0").rstrip(".") if isinstance(v, float) else str(v)
+        return json.dumps(text) if " " in text or '"' in text else text
+
+    return " ".join(f"{k}={value(v)}" for k, v in state.items() if v is not None)

@@ -8,6 +8,7 @@ coordinator (``ompl_mamp.multi.solve_multi``). Both through ``ompl_mamp.api.plan
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 from ompl_mamp.api import COLLISION_MODELS, DEFAULT_MULTI, DEFAULT_SINGLE, MULTI_KINDS, SINGLE_KINDS
@@ -65,8 +66,10 @@ def run(args: argparse.Namespace) -> int:
     from ompl_mamp import budget
     from ompl_mamp.api import plan
     from ompl_mamp import cli
-    from ompl_mamp.commands._progress import StatusLine
+    from ompl_mamp.commands._progress import StatusLine, fields
     from ompl_mamp.scenario import Scenario
+
+    log = logging.getLogger("ompl_mamp.solve")
 
     for flag, value in (("--time-limit", args.time_limit), ("--improve-time-limit", args.improve_time_limit)):
         if value is not None and not (value > 0):
@@ -90,12 +93,24 @@ def run(args: argparse.Namespace) -> int:
                 except budget.BudgetExceeded as err:
                     raise type(err)(f"{args.scenario}: stopped while {budget.current().state.get('phase')}: "
                                     f"{err}") from None
+            log.info("loaded %s", fields({"scenario": args.scenario, "agents": len(scenario.agents),
+                                          "map": f"{scenario.map.width:g}x{scenario.map.height:g}",
+                                          "obstacles": len(scenario.map.obstacles),
+                                          "elapsed": time.monotonic() - cli.START}))
+            log.info("planning %s", fields({"multi": args.multi, "single": args.single, "collision": args.collision,
+                                            "improve": not args.no_improve, "time_limit": args.time_limit,
+                                            "memory_limit": budget.fmt_bytes(limit)}))
             sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
                        time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=cli.START,
                        collision=args.collision, strict_lattice=args.strict_lattice)
     finally:
         status.close()
     sol.save(args.out)
+    for name, s in (("step1", sol.initial), ("step2", sol.improved)):
+        if s is not None:
+            log.info("%s %s", name, fields({"status": s.status, "cost": s.cost, "seconds": s.time_s,
+                                            "message": s.message}))
+    log.info("wrote %s", fields({"solution": args.out, "status": sol.status}))
     step = sol.initial
     line = f"{args.scenario}: step 1 {step.status} in {step.time_s:.3f} s"
     line += f", cost {step.cost:.2f}" if step.cost is not None else f" ({step.message})" if step.message else ""
