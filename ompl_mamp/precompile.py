@@ -76,12 +76,16 @@ def ensure_compiled(single: str) -> None:
         return
     budget.progress(phase="compiling the search kernels")
     t0 = time.monotonic()
-    stamp.parent.mkdir(parents=True, exist_ok=True)
     errors = stamp.with_suffix(".log")
-    with open(errors, "wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "ompl_mamp.precompile", single], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
-                                env={**os.environ, SWITCH: "0"})
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        with open(errors, "wb") as err:
+            proc = subprocess.Popen([sys.executable, "-m", "ompl_mamp.precompile", single], stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
+                                    env={**os.environ, SWITCH: "0"})
+    except OSError as err:  # e.g. a read-only cache: numba compiles in this run, as without the child
+        log.warning("cannot compile the search kernels in a child process (%s): compiling them in this run", err)
+        return
     while proc.poll() is None:
         try:
             budget.check()
@@ -91,8 +95,8 @@ def ensure_compiled(single: str) -> None:
                 f"{time.monotonic() - t0:.1f} s the time limit left; it goes on in the background "
                 f"(pid {proc.pid}): run again in a minute") from None
         time.sleep(POLL)
-    if proc.returncode != 0 or not stamp.exists():
-        lines = errors.read_text(errors="replace").strip().splitlines()
+    if not stamp.exists():
+        lines = errors.read_text(errors="replace").strip().splitlines() if errors.exists() else []
         log.warning("compiling the search kernels in a child process failed (exit %s): %s; compiling them in "
                     "this run", proc.returncode, lines[-1] if lines else "no message")
         return
@@ -102,8 +106,8 @@ def ensure_compiled(single: str) -> None:
 
 
 def warm_up(single: str) -> None:
-    """Plan the shipped examples with ``single`` (and LNS, CBS, PBS over it), checking each plan,
-    so that every kernel they use is compiled into numba's cache; then write the stamp."""
+    """Plan the shipped examples with ``single`` (under LNS, CBS and PBS), so that every kernel
+    they use is compiled into numba's cache; then write the stamp."""
     from ompl_mamp.api import plan
     from ompl_mamp.files import write_text
     from ompl_mamp.scenario import Scenario
