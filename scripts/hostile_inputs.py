@@ -9,11 +9,14 @@ import argparse
 import gzip
 import os
 import shutil
+import sqlite3
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from ompl_mamp.bench.db import OMPL_DDL
 
 ROOT = Path(__file__).resolve().parent.parent
 H = ROOT / "tests" / "hostile"
@@ -29,6 +32,10 @@ def cases(tmp: Path, limit: float) -> list[tuple[str, list[str]]]:
         unreadable.write_text("map: {size: [10, 10]}\n")
         unreadable.chmod(0)
     (tmp / "a_file").write_text("x")
+    half = tmp / "half.db"  # what an older version's set-up left when killed: OMPL's tables, none of our columns
+    conn = sqlite3.connect(half)
+    conn.executescript(OMPL_DDL)
+    conn.close()
     out = str(tmp / "s.json")
     solve = ["solve", "--no-improve", "--time-limit", f"{limit:g}", "--out", out]
 
@@ -61,6 +68,7 @@ def cases(tmp: Path, limit: float) -> list[tuple[str, list[str]]]:
         ("solution: 20,000 nested lists", ["validate", str(EX / "single.yaml"), str(H / "solution_deep.json")]),
         ("primitive set: not an .npz", ["primitives", "show", "--file", str(H / "not_npz.npz")]),
         ("results DB: not SQLite", ["report", str(H / "not_a_db.db"), "--out", str(tmp / "rep")]),
+        ("results DB: half-made schema (set-up killed)", ["report", str(half), "--out", str(tmp / "rep")]),
     ]
 
 
