@@ -8,8 +8,8 @@ SINGLE``, which plans two small shipped examples with that single-agent planner 
 coordinators and the validator over it) so that numba writes its on-disk cache, and waits
 for it, polling the run budget. At the deadline the run stops with status ``timeout`` and
 says why; the child goes on in the background, so the next run finds the kernels compiled.
-A stamp in the user cache (statespaces.cache), keyed by the kernel sources' sizes and times,
-numba's version and cache directory and the interpreter, marks a finished warm-up: later
+A stamp in the user cache (statespaces.cache), keyed by the kernel sources' paths, sizes and
+times, numba's and Python's versions and numba's cache directory, marks a finished warm-up: later
 runs pay one stat per kernel source. ``OMPL_MAMP_PRECOMPILE=0`` compiles in the run itself
 (as the child does).
 """
@@ -60,7 +60,8 @@ def stamp_path(single: str) -> Path:
     for p in kernel_sources():
         st = p.stat()
         h.update(f"{p}:{st.st_size}:{st.st_mtime_ns}\n".encode())
-    h.update(f"{numba.__version__}:{sys.version}:{sys.executable}:{os.environ.get('NUMBA_CACHE_DIR', '')}".encode())
+    # not the interpreter's path: `python`, `python3` and the console script of one venv share numba's cache
+    h.update(f"{numba.__version__}:{sys.version}:{os.environ.get('NUMBA_CACHE_DIR', '')}".encode())
     return cache_dir("kernels", f"{h.hexdigest()[:20]}-{single}.done")
 
 
