@@ -289,7 +289,7 @@ def test_step2_assembly_stops_at_the_deadline():
 
 
 def test_step2_c_compile_stops_at_the_deadline(tmp_path, monkeypatch):
-    """A first JIT compile (seconds) is stopped at the deadline: compilers killed, nothing left."""
+    """Past the deadline no JIT compile (seconds) is started, and nothing is left behind."""
     import casadi as ca
 
     from ompl_mamp.improve import jit
@@ -320,6 +320,11 @@ def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, mo
     took = time.perf_counter() - t0
     assert out.step.status == "timeout" and took < limit + 0.5, (took, out.step.message)
     assert out.step.message.count("kept step 1") == 1
+    jit_dir = tmp_path / "casadi-jit"
+    t_end = time.monotonic() + 120
+    while any(p.is_dir() for p in jit_dir.iterdir()) and time.monotonic() < t_end:
+        time.sleep(0.2)  # the compilers finish in the background: shared objects in, their folders gone
+    assert not any(p.is_dir() for p in jit_dir.iterdir()) and list(jit_dir.glob("*.so"))
     assert kept_step_1(out.step.message).count("kept step 1") == 1
     assert kept_step_1("IPOPT failed") == "kept step 1 (IPOPT failed)" and kept_step_1(None) == "kept step 1"
 

@@ -24,6 +24,9 @@ from ompl_mamp import budget
 
 _LOADED: dict[str, ca.Function] = {}
 FLAGS = ("-O2", "-shared", "-fPIC")
+#: One compile: its own shell renames the output in (atomic: concurrent builders never see half a
+#: file) and removes its folder, so it needs nothing of the run that started it.
+_COMPILE = 'cc=$1 dir=$2 c=$3 so=$4; shift 4; "$cc" "$@" -o "$dir/out.so" "$c" -lm && mv "$dir/out.so" "$so"; rm -rf "$dir"'
 
 
 def cache_dir() -> Path:
@@ -54,6 +57,7 @@ def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
         return list(funcs)
     jobs, plan = [], []
     for f in funcs:
+        budget.check()
         src = _source(f)
         key = hashlib.sha1((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
         so = out_dir / f"{f.name()}_{key}.so"
@@ -63,23 +67,12 @@ def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
         tmpdir = Path(tempfile.mkdtemp(prefix="jit", dir=out_dir))
         c = tmpdir / f"{f.name()}.c"
         c.write_text(src)
-        tmp_so = tmpdir / "out.so"
-        proc = subprocess.Popen([cc, *FLAGS, "-o", str(tmp_so), str(c), "-lm"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        jobs.append((proc, tmp_so, so, tmpdir))
-    try:
-        for proc, tmp_so, so, tmpdir in jobs:
-            while proc.poll() is None:  # a first compile takes seconds: stop it at the run's deadline
-                budget.check()
-                time.sleep(0.02)
-            if proc.returncode == 0 and tmp_so.exists():
-                os.replace(tmp_so, so)  # atomic: concurrent builders never see half a file
-    finally:
-        for proc, _, _, tmpdir in jobs:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-            shutil.rmtree(tmpdir, ignore_errors=True)
+        jobs.append(subprocess.Popen(["sh", "-c", _COMPILE, "sh", cc, str(tmpdir), str(c), str(so), *FLAGS],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+    for proc in jobs:
+        while proc.poll() is None:  # a first compile takes seconds: the run's deadline stops the wait, and
+            budget.check()          # the compilers finish in the background (the next run loads them)
+            time.sleep(0.02)
     result = []
     for f, key, so in plan:
         if key not in _LOADED:
