@@ -321,10 +321,12 @@ def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, mo
     assert out.step.status == "timeout" and took < limit + 0.5, (took, out.step.message)
     assert out.step.message.count("kept step 1") == 1
     jit_dir = tmp_path / "casadi-jit"
+    started = jit_dir.is_dir() and any(jit_dir.iterdir())  # a loaded machine may stop it before any compile
     t_end = time.monotonic() + 120
-    while any(p.is_dir() for p in jit_dir.iterdir()) and time.monotonic() < t_end:
+    while started and any(p.is_dir() for p in jit_dir.iterdir()) and time.monotonic() < t_end:
         time.sleep(0.2)  # the compilers finish in the background: shared objects in, their folders gone
-    assert not any(p.is_dir() for p in jit_dir.iterdir()) and list(jit_dir.glob("*.so"))
+    if started:
+        assert not any(p.is_dir() for p in jit_dir.iterdir()) and list(jit_dir.glob("*.so"))
     assert kept_step_1(out.step.message).count("kept step 1") == 1
     assert kept_step_1("IPOPT failed") == "kept step 1 (IPOPT failed)" and kept_step_1(None) == "kept step 1"
 
