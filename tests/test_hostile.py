@@ -218,16 +218,33 @@ def test_memory_limit_keeps_the_best_valid_result(tmp_path, capsys):
     sc = Scenario.load(EXAMPLES / "crossing2.yaml")
     sol = plan(sc, improve=False, time_limit=30)
     assert sol.initial.status == "solved"
-    # a limit already exceeded: step 2's first budget poll stops it (a limit a little above the
-    # resident memory is not reached late in a long test session, whose heap has room freed by others)
-    with budget.run(memory_limit=budget.resident_bytes() - (1 << 20)):
+    # a limit already exceeded when step 2 starts (64 MiB of fresh pages, over a limit of 8 MiB):
+    # its first budget poll stops it, however much room earlier tests freed in the heap
+    with budget.run(memory_limit=8 << 20):
+        ballast = np.ones(64 << 17)
         sol = improve_solution(sol, sc, time_limit=30)
+        del ballast
     assert sol.improved.status == "out_of_memory" and "memory limit" in sol.improved.message
     assert sol.status == "initial" and validate(sc, sol.best()).ok
 
 
+def test_memory_held_before_the_run_does_not_count():
+    """The limit bounds the run's growth: a host process's earlier memory (here 128 MiB, over the
+    limit) is not the run's, what the run allocates is."""
+    before = np.ones(128 << 17)  # 128 MiB resident before the run
+    with budget.run(memory_limit=64 << 20):
+        budget.check()
+        budget.reserve(16 << 20, "a small table")
+        with pytest.raises(budget.MemoryLimitReached) as e:
+            during = np.ones(128 << 17)
+            budget.reserve(1 << 20, "one more table")  # reads the memory now (check() may wait 50 ms)
+        del during
+    del before
+    assert "memory limit 64.0 MiB" in str(e.value) and "used by this run" in str(e.value), str(e.value)
+
+
 def test_budget_reserve_and_parse():
-    with budget.run(memory_limit=budget.resident_bytes() + (10 << 20)):
+    with budget.run(memory_limit=10 << 20):
         budget.reserve(1 << 20, "a small table")
         with pytest.raises(budget.MemoryLimitReached) as e:
             budget.reserve(1 << 30, "a big table")
@@ -251,6 +268,110 @@ def test_1000_agents_are_a_bounded_run(tmp_path, capsys):
     assert code == 1 and "Traceback" not in err, err
     step = load_solution(tmp_path / "s.json").initial if (tmp_path / "s.json").exists() else None
     assert (step is not None and step.status == "timeout") or "timeout" in err, out + err
+
+
+def _expired_budget():
+    return budget.run(time_limit=1e-9)
+
+
+def test_step2_assembly_stops_at_the_deadline():
+    """The NLP assembly polls the run budget: an expired deadline stops it before nlpsol."""
+    import casadi as ca
+
+    from ompl_mamp.improve.blocks import BlockNLP, BlockType
+
+    bt = BlockType.create("stop", 2, 0, 0, lambda z, q, d: (z[0] * z[1], z[0] ** 2))
+    nlp = BlockNLP(4, 0)
+    nlp.add(bt, np.array([[0, 1], [2, 3]]))
+    with _expired_budget(), pytest.raises(budget.DeadlineReached):
+        nlp.build({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    assert isinstance(nlp.build({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})[0], ca.Function)
+
+
+def test_step2_c_compile_stops_at_the_deadline(tmp_path, monkeypatch):
+    """Past the deadline no JIT compile (seconds) is started, and nothing is left behind."""
+    import casadi as ca
+
+    from ompl_mamp.improve import jit
+
+    if jit.compiler() is None:
+        pytest.skip("no C compiler: step 2 runs the SX functions, nothing to compile")
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("deadline_probe", [x], [ca.mtimes(ca.sin(x), ca.cos(x).T)])
+    with _expired_budget(), pytest.raises(budget.DeadlineReached):
+        jit.compile_all([f])
+    assert list((tmp_path / "casadi-jit").iterdir()) == []  # no .so, no temporary folder
+
+
+def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, monkeypatch):
+    """A fresh install's first step 2 compiles its block functions (seconds): a step-2 time limit
+    shorter than that stops the build, keeps step 1, and the message says so once."""
+    import time
+
+    from ompl_mamp.improve import improve, synthetic
+    from ompl_mamp.commands.solve import kept_step_1
+
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))  # an empty JIT cache
+    case = synthetic.parallel(2, length=5.0, lane_change=False)
+    limit = 1.0
+    t0 = time.perf_counter()
+    out = improve(Scenario.from_dict(case.scenario), case.initial, time_limit=limit)
+    took = time.perf_counter() - t0
+    assert out.step.status == "timeout" and took < limit + 0.5, (took, out.step.message)
+    assert out.step.message.count("kept step 1") == 1
+    jit_dir = tmp_path / "casadi-jit"
+    started = jit_dir.is_dir() and any(jit_dir.iterdir())  # a loaded machine may stop it before any compile
+    t_end = time.monotonic() + 120
+    while started and any(p.is_dir() for p in jit_dir.iterdir()) and time.monotonic() < t_end:
+        time.sleep(0.2)  # the compilers finish in the background: shared objects in, their folders gone
+    if started:
+        assert not any(p.is_dir() for p in jit_dir.iterdir()) and list(jit_dir.glob("*.so"))
+    assert kept_step_1(out.step.message).count("kept step 1") == 1
+    assert kept_step_1("IPOPT failed") == "kept step 1 (IPOPT failed)" and kept_step_1(None) == "kept step 1"
+
+
+# -- progress and logs -------------------------------------------------------------------
+def _solve_crossing2(tmp_path, *flags, tty: bool):
+    """`ompl-mamp [flags] solve crossing2 --no-improve` in its own process; its stderr a
+    pseudo-terminal when ``tty``; (exit status, stderr text)."""
+    import pty
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "ompl_mamp.cli", *flags, "solve", str(EXAMPLES / "crossing2.yaml"), "--no-improve",
+            "--out", str(tmp_path / "s.json")]
+    if not tty:
+        proc = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+        return proc.returncode, proc.stderr
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=slave, env={**os.environ, "MPLBACKEND": "Agg"})
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(), b"".join(chunks).decode(errors="replace")
+
+
+def test_status_line_on_a_terminal_quiet_when_piped_and_structured_logs(tmp_path):
+    import re
+
+    code, err = _solve_crossing2(tmp_path, "-vv", tty=True)
+    assert code == 0 and re.search(r"\rstep 1 \| [a-z ]+ \| .*\d+\.\d s, \d+\.\d s left", err), err
+    record = re.compile(r"\d\d:\d\d:\d\d (INFO|DEBUG) ompl_mamp\.[a-z.]+: [a-z0-9]+( [a-z_0-9]+=(\S+|\"[^\"]*\"))+$")
+    lines = [m.group(0) for m in re.finditer(r"\d\d:\d\d:\d\d (INFO|DEBUG) .*?(?=\r|\n|$)", err)]
+    assert lines and all(record.match(line) for line in lines), lines
+    assert any(re.search(r"INFO ompl_mamp.solve: step1 status=solved cost=\d+\.\d+ seconds=", line) for line in lines)
+    assert any("DEBUG ompl_mamp.progress: progress step=\"step 1\"" in line for line in lines)
+    code, err = _solve_crossing2(tmp_path, tty=False)
+    assert code == 0 and err == "", err  # piped, no -v: nothing on stderr
 
 
 # -- outputs -----------------------------------------------------------------------------
