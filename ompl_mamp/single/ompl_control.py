@@ -1,0 +1,304 @@
+"""OMPL's control planners (oc.RRT, oc.KPIECE1, oc.EST, ...) as a single-agent planner of the
+coordinators (PBS, LNS), in the spirit of K-CBS: each truck is planned by the OMPL planner in a
+time-augmented state space (``ompl_timed``), with the other trucks' plans as dynamic obstacles.
+
+Why a goal connection: a control planner samples controls at random, so it reaches a *region*
+around the goal, never the exact lattice goal at rest that the solution format asks for. And a
+tractor with two trailers cannot fix even a small lateral error near its goal cheaply (from 0.1 m
+off, the optimal correction is a 25 s manoeuvre back and forth). So once the OMPL path enters the
+goal region (axle within ``pos_tol`` m, heading within ``heading_tol`` rad), its last
+``tail_steps`` steps are re-planned by the primitive OCP (``primitives.optimize.PrimitiveOCP``,
+fixed duration ``tail_steps + brake_steps`` steps, warm-started from the OMPL tail) to end exactly
+at the goal at rest. The whole plan is then checked once more on the fine grid
+(``single.sampled``: the states the multi-agent layer sees), including the goal being free of
+other trucks for good from the arrival on; if it fails, the OMPL planner searches on (its tree is
+kept) for another path into the region.
+
+Limits: OMPL cannot prove that no plan exists, so a call ends 'solved' or 'timeout' (out of its
+propagation budget ``max_expansions`` or of time). CBS constraints (lattice states and primitives)
+have no meaning here: the planner refuses them (``supports_constraints = False``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PlanResult
+from ompl_mamp.single.sampled import fine_states
+from ompl_mamp.solution import AgentTrajectory
+from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams, rk4_step
+
+#: The control planners of the ompl wheel this planner can run (oc.SST and oc.PDST cannot be
+#: constructed in the ompl 2.0.1 wheel; Syclop needs a decomposition of the workspace).
+OMPL_CONTROL_PLANNERS = ("RRT", "KPIECE1", "EST")
+#: RK4 steps per t_s for the plan's cost (validate integrates with steps of at most 0.01 s).
+COST_SUBSTEPS = 50
+#: Bound tolerance of a connected plan on the fine grid (the OCP bounds its nodes and three points
+#: inside each interval; ``ompl_mamp.validate`` allows 1e-3 inside intervals).
+BOUND_TOL = 1e-4
+#: Goal-connection durations are multiples of this many steps (one OCP shape per multiple).
+STEP_QUANTUM = 10
+
+_SEEDED = False
+
+
+@dataclass(frozen=True)
+class OMPLOptions:
+    pos_tol: float = 1.5  # goal region: trailer axle within this many metres of the goal...
+    heading_tol: float = 0.2  # ... and theta3 within this many radians
+    max_control_steps: int = 4  # a sampled control is held for 1..this many steps of t_s
+    references: bool = True  # OMPL samples (steering, speed) references, tracked by ompl_timed.ReferenceTracker
+    control_scale: float = 1.0  # without references: the raw controls are sampled in this fraction of their bounds
+    tail_length: float = 20.0  # m: the OCP re-plans this last stretch of an OMPL path to the exact goal...
+    brake_steps: int = 6  # ... with this many steps more (time to come to rest)
+    goal_bias: float = 0.05  # oc.RRT's goal bias (the others use their own defaults)
+    shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
+    time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
+    horizon_slack: float = 60.0  # s: the time axis ends this long after the others are parked + 3 x solo drive
+    seed: int = 1  # OMPL's RNG (set once per process, before anything samples)
+
+
+class OMPLControlPlanner:
+    """A ``SingleAgentPlanner`` running one OMPL control planner per call, on one map."""
+
+    supports_constraints = False
+
+    def __init__(self, planner: str, map_spec: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
+                 options: OMPLOptions | None = None):
+        from ompl import control as oc
+
+        from ompl_mamp.collision.clearance import ClearanceGrid
+        from ompl_mamp.single import ompl_timed as otm
+        from primitives.optimize import PrimitiveOCP
+        from statespaces import ompl_space as osp
+
+        if planner not in OMPL_CONTROL_PLANNERS:
+            raise ValueError(f"unknown OMPL control planner {planner!r}; choose one of {OMPL_CONTROL_PLANNERS}")
+        self.kind, self.pset, self.params = planner, pset, params
+        self.opt = options or OMPLOptions()
+        _seed_once(self.opt.seed)
+        self.map = getattr(map_spec, "map", map_spec)
+        self.t_s, self.fine_k = float(pset.t_s), int(pset.fine_k)
+        self.margin = float(pset.collision_margin)
+        clearance = ClearanceGrid.for_map(self.map, float(pset.lattice.resolution))
+        self.world = otm.TimedWorld(clearance, params, self.t_s, self.fine_k, self.margin,
+                                    float(pset.max_fine_displacement))
+        self.space, self.time_space = otm.make_timed_space(self.map.width, self.map.height, params, 1.0,
+                                                            (1.0, self.opt.shape_weight, self.opt.time_weight))
+        cell = max(2.0, max(self.map.width, self.map.height) / 20)
+        self.projection = otm.TimedProjection(self.space, cell, 10 * self.t_s)
+        self.space.registerDefaultProjection(self.projection)
+        if self.opt.references:
+            cspace = _control_space(self.space, *otm.reference_bounds(params))
+            tracker = otm.ReferenceTracker(params, self.t_s)
+        else:
+            cspace = _control_space(self.space, *(b * self.opt.control_scale for b in params.control_bounds()))
+            tracker = None
+        self.ss = oc.SimpleSetup(cspace)
+        self.propagator = otm.TimedPropagator(self.world, tracker)
+        self.validity = otm.TimedValidity(self.world)
+        self.ss.setStatePropagator(self.propagator)
+        self.ss.setStateValidityChecker(self.validity)
+        si = self.ss.getSpaceInformation()
+        si.setPropagationStepSize(self.t_s)
+        si.setMinMaxControlDuration(1, int(self.opt.max_control_steps))
+        self.goal = otm.TimedGoal(si, self.opt.pos_tol, self.opt.heading_tol)
+        self.ss.setGoal(self.goal)
+        self.planner = getattr(oc, planner)(si)
+        if planner == "RRT":
+            self.planner.setGoalBias(float(self.opt.goal_bias))
+        self.ss.setPlanner(self.planner)
+        osp.keep_alive(cspace, self.ss, self.propagator, self.validity, self.projection, self.goal, self.planner)
+        self.ocp = PrimitiveOCP(params, self.t_s)
+        self._calls = 0
+        self._failed: set = set()  # tail starts whose connection failed (per call)
+        #: goal-region arrivals and what became of their connections (over all calls)
+        self.stats = {"region_arrivals": 0, "ocp_failed": 0, "tail_rejected": 0, "collided": 0, "connected": 0}
+
+    @property
+    def name(self) -> str:
+        return f"ompl:{self.kind}"
+
+    # -- one call ---------------------------------------------------------------------
+    def plan(self, request: PlanRequest) -> PlanResult:
+        from ompl import base as ob
+
+        from ompl_mamp.single import ompl_timed as otm
+        from statespaces import ompl_space as osp
+
+        if request.constraints:
+            raise ValueError(f"{self.name} does not support CBS constraints (lattice states and primitives): "
+                             "use it with pbs or lns")
+        t0 = time.monotonic()
+        lat = self.pset.lattice
+        start_x, goal_x = lat.state(*request.start), lat.state(*request.goal)
+        w = self.world
+        w.forward_only = bool(request.forward_only)
+        w.set_others([self.obstacle_centres(o) for o in request.obstacles])
+        free_from = w.goal_free_from(goal_x)
+        if not math.isfinite(free_from):
+            return PlanResult("infeasible", time_s=time.monotonic() - t0)  # a parked truck covers the goal
+        if tuple(request.start) == tuple(request.goal) and free_from == 0:
+            traj = AgentTrajectory(np.zeros(1), start_x[None], np.zeros((0, 2)), 0.0)
+            return PlanResult("solved", [], traj, 0.0, 0, 0, time.monotonic() - t0)
+        others_end = (len(w.others) - 1) * w.fine_dt
+        drive = math.hypot(*(goal_x[:2] - start_x[:2])) / self.params.v_max
+        w.horizon = max(others_end, free_from * w.fine_dt) + 3 * drive + self.opt.horizon_slack
+        otm.set_horizon(self.time_space, w.horizon)
+        self._calls += 1
+        self.goal.retarget(goal_x, free_from * w.fine_dt, w.horizon, self.opt.seed + self._calls)
+        self.ss.clear()
+        self._failed.clear()
+        self.ss.clearStartStates()
+        self.ss.addStartState(otm.write_state(self.space.allocState(), start_x, 0.0))
+        calls0 = self.propagator.calls
+        limit = math.inf if request.max_expansions is None else int(request.max_expansions)
+        deadline = math.inf if request.deadline is None else float(request.deadline)
+
+        def out_of_budget() -> bool:
+            return self.propagator.calls - calls0 >= limit or time.monotonic() >= deadline
+
+        ptc = ob.PlannerTerminationCondition(out_of_budget)
+        pdef = self.ss.getProblemDefinition()
+        while not out_of_budget():
+            self.ss.solve(ptc)
+            if not self.ss.haveExactSolutionPath():
+                break
+            x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s)
+            traj = self.connect(start_x, controls, goal_x, int(math.ceil(free_from / self.fine_k - 1e-9)),
+                                request.forward_only, deadline)
+            if traj is not None:
+                n = len(traj.u)
+                return PlanResult("solved", [], traj, traj.cost, n, self.propagator.calls - calls0,
+                                  time.monotonic() - t0)
+            pdef.clearSolutionPaths()
+        return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
+
+    # -- pieces -----------------------------------------------------------------------
+    def obstacle_centres(self, o: DynamicObstacle) -> np.ndarray:
+        """Another truck's disc centres at every fine sample (F, D, 2), parked after the last."""
+        if o.centres is not None:
+            return np.asarray(o.centres, dtype=float)
+        from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
+
+        if o.moves:
+            return plan_disc_centers(list(o.moves), self.pset, int(o.end_step), None, tuple(o.final_state),
+                                     self.params)
+        return parked_centers(tuple(o.final_state), self.pset.lattice, self.params)[None]
+
+    def ompl_states(self, start_x: np.ndarray, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The OMPL path's states every t_s and the model's controls between them, re-propagated
+        exactly as the planner did (``controls``: OMPL's, one per step of t_s)."""
+        xs, us = [np.asarray(start_x, dtype=float)], []
+        for c in controls:
+            us.append(self.propagator.model_control(xs[-1], c))
+            xs.append(self.propagator.step(xs[-1], us[-1], self.t_s, 0.0)[0])
+        out = np.array(xs)
+        out[:, IX["theta3"]] = np.unwrap(out[:, IX["theta3"]])
+        return out, np.array(us).reshape(-1, 2)
+
+    def connect(self, start_x: np.ndarray, controls: np.ndarray, goal_x: np.ndarray, arrive_after: int,
+                forward_only: bool, deadline: float) -> AgentTrajectory | None:
+        """The OMPL path with its tail re-planned by the OCP to end exactly at the goal at rest,
+        arriving no earlier than step ``arrive_after``; None when the OCP fails or the plan
+        collides (on the fine grid).
+
+        The tail is the last ``tail_length`` metres of the path (the whole path when shorter): a
+        lateral error needs distance to be corrected. Its duration, the tail's own plus
+        ``brake_steps``, is rounded up to a multiple of ``STEP_QUANTUM`` steps, so that few OCP
+        shapes are ever built. A tail start that failed before is not tried again."""
+        from primitives.optimize import OCPResult
+
+        if time.monotonic() >= deadline:
+            return None
+        xs, controls = self.ompl_states(start_x, controls)
+        n = len(controls)
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xs[:, :2], axis=0).T))])
+        k0 = int(np.searchsorted(arc, arc[-1] - self.opt.tail_length, side="right")) - 1
+        k0 = max(0, min(k0, n - 1))
+        steps = max(n - k0 + self.opt.brake_steps, arrive_after - k0)
+        steps = STEP_QUANTUM * int(math.ceil(steps / STEP_QUANTUM))
+        key = (xs[k0].tobytes(), steps, forward_only)
+        self.stats["region_arrivals"] += 1
+        if key in self._failed:
+            self.stats["repeats"] = self.stats.get("repeats", 0) + 1
+            return None
+        guess = OCPResult(True, "ompl", (n - k0) * self.t_s, xs[k0:], controls[k0:], 0.0)
+        goal = goal_x.copy()
+        goal[IX["theta3"]] = xs[k0, IX["theta3"]] + math.remainder(goal_x[2] - xs[k0, 2], 2 * math.pi)
+        res = self.ocp.solve(xs[k0], goal, N=steps, guess=guess, T_guess=steps * self.t_s,
+                             direction=1 if forward_only else 0)
+        tail = self.ocp.verify(xs[k0], goal, res) if res.ok else None
+        if tail is None:
+            self.stats["ocp_failed" if not res.ok else "tail_rejected"] += 1
+            self._failed.add(key)
+            return None
+        x = np.vstack([xs[:k0], tail.x])
+        u = np.vstack([controls[:k0], tail.u]).reshape(-1, 2)
+        x[-1, IX["theta3"]] = goal[IX["theta3"]]
+        traj = AgentTrajectory(np.arange(len(x)) * self.t_s, x, u, plan_cost(x, u, self.t_s, self.params))
+        ok = self.trajectory_free(traj)
+        self.stats["connected" if ok else "collided"] += 1
+        if not ok:
+            self._failed.add(key)
+        return traj if ok else None
+
+    def trajectory_free(self, traj: AgentTrajectory) -> bool:
+        """The plan on the fine grid (``single.sampled.fine_states``) against the request's world."""
+        w = self.world
+        xs = fine_states(traj, self.t_s, self.fine_k, self.params)
+        if not w.in_bounds(xs, BOUND_TOL):
+            self.stats["why_bounds"] = self.stats.get("why_bounds", 0) + 1
+            return False
+        c = w.centres(xs)
+        if not w.slow_enough(c):
+            self.stats["why_fast"] = self.stats.get("why_fast", 0) + 1
+            return False
+        return w.discs_free(c, np.arange(len(xs)))
+
+
+def plan_cost(x: np.ndarray, u: np.ndarray, t_s: float, params: VehicleParams) -> float:
+    """The integral of the running cost over the ZOH intervals (RK4, fine steps as validate)."""
+    if len(u) == 0:
+        return 0.0
+    _, c = rk4_step(x[:-1], u, t_s, params, COST_SUBSTEPS)
+    return float(np.sum(c))
+
+
+def _control_space(space, lo: np.ndarray, hi: np.ndarray):
+    """An OMPL RealVectorControlSpace(2) with the given bounds."""
+    from ompl import base as ob
+    from ompl import control as oc
+
+    cspace = oc.RealVectorControlSpace(space, 2)
+    b = ob.RealVectorBounds(2)
+    for i in range(2):
+        b.setLow(i, float(lo[i]))
+        b.setHigh(i, float(hi[i]))
+    cspace.setBounds(b)
+    return cspace
+
+
+def _seed_once(seed: int) -> None:
+    """OMPL's RNG can be seeded once per process, before anything samples (later calls only warn)."""
+    global _SEEDED
+    if not _SEEDED:
+        from statespaces import ompl_space as osp
+
+        osp.set_log_level("error")
+        osp.seed(seed)
+        _SEEDED = True
+
+
+def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
+                      options: OMPLOptions | None = None) -> OMPLControlPlanner:
+    """``kind`` is 'ompl:NAME' (NAME in OMPL_CONTROL_PLANNERS)."""
+    return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options)
+
+
+__all__: Sequence[str] = ("OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner")

@@ -1,0 +1,397 @@
+"""One truck in OMPL's control planners with time as a state component: the space, the
+propagator, the validity checker, a projection and a goal region, all checking the other trucks'
+covering discs at the instant of each state.
+
+The state space is ``statespaces.ompl_space``'s (SE2 x R^6) with a third subspace R^1: time t in
+seconds. The propagator integrates the model (``compiled_fine_step``: C generated from the
+CasADi expressions of ``tractor_trailer`` and ``geometry``) over one propagation step t_s and
+advances t. Validity is checked on the
+common fine time grid of the multi-agent layer (fine sample f at f * t_s / fine_k), with the
+lattice planners' collision model, so "valid" here means "no conflict" there:
+
+- the covering discs, inflated by the primitive set's ``collision_margin``, against the map's
+  clearance grid (static obstacles and border, conservative);
+- against the other trucks' discs at the same fine sample (a pair needs a gap of twice the margin;
+  a truck is parked for good after its last sample);
+- the margin argument needs every disc centre to move at most ``max_fine_displacement`` between
+  two fine samples: faster motions are invalid;
+- the vehicle's state bounds at every RK4 substep (and v1 >= 0 for forward-only requests).
+
+The propagator checks the fine samples inside a step, the validity checker the state itself
+(a step whose inside fails yields a NaN state, which the checker rejects). Sample 0, the start,
+is not checked against other trucks (as in the lattice planners: no plan can change it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from ompl import base as ob
+
+from ompl_mamp.single.sampled import FINE_SUBSTEPS  # RK4 steps per fine interval: the same states
+from statespaces import ompl_space as osp
+from statespaces.compiled import CompiledFunction
+from statespaces.geometry import disc_cover
+from statespaces.tractor_trailer import IX, VehicleParams
+
+#: Weights of the subspaces in OMPL's compound distance (nearest neighbours): metres and radians
+#: of the pose count fully, the six shape/speed components and the seconds less.
+SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT = 1.0, 0.3, 0.1
+
+
+def make_timed_space(width: float, height: float, params: VehicleParams, horizon: float,
+                     weights: tuple[float, float, float] = (SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT)
+                     ) -> tuple[ob.CompoundStateSpace, ob.RealVectorStateSpace]:
+    """(space, its time subspace): SE2 x R^6 as in ``ompl_space.make_state_space``, x time [0, horizon]."""
+    base = osp.make_state_space(width, height, params)
+    space = ob.CompoundStateSpace()
+    space.addSubspace(base.getSubspace(0), weights[0])
+    space.addSubspace(base.getSubspace(1), weights[1])
+    time_space = ob.RealVectorStateSpace(1)
+    set_horizon(time_space, horizon)
+    space.addSubspace(time_space, weights[2])
+    space.setName("TimedTractorTrailer")
+    osp.keep_alive(base, space, time_space)
+    return space, time_space
+
+
+def set_horizon(time_space: ob.RealVectorStateSpace, horizon: float) -> None:
+    b = ob.RealVectorBounds(1)
+    b.setLow(0, 0.0)
+    b.setHigh(0, float(horizon))
+    time_space.setBounds(b)
+
+
+def state_time(state: Any) -> float:
+    return float(state[2][0])
+
+
+def write_state(state: Any, x: np.ndarray, t: float) -> Any:
+    osp.array_to_state(x, state)
+    state[2][0] = float(t)
+    return state
+
+
+@dataclass
+class TimedWorld:
+    """The collision model of one request: map clearance, the other trucks' discs per fine sample."""
+
+    clearance: Any  # ompl_mamp.collision.clearance.ClearanceGrid
+    params: VehicleParams
+    t_s: float
+    fine_k: int
+    margin: float
+    max_disp: float
+    forward_only: bool = False
+    horizon: float = math.inf
+
+    def __post_init__(self) -> None:
+        self.cover = disc_cover(self.params)
+        self.radii = np.asarray(self.cover.radius, dtype=float)
+        self.static_r = self.radii + self.margin
+        self.fine_dt = self.t_s / self.fine_k
+        self.grid = np.ascontiguousarray(self.clearance.grid, dtype=np.float64)
+        lo, hi = self.params.state_bounds()
+        self.lo, self.hi = np.ascontiguousarray(lo[3:] - 1e-9), np.ascontiguousarray(hi[3:] + 1e-9)
+        self._centres = compiled_centres(self.params)
+        self.kernels = _kernels()
+        self.set_others([])
+
+    def set_others(self, centres: list[np.ndarray]) -> None:
+        """The other trucks' disc centres, each (F_i, D, 2) at fine samples 0.. (parked after)."""
+        if not centres:
+            self.others, self.r2 = np.zeros((1, 0, 2)), np.zeros((len(self.radii), 0))
+            return
+        n = max(len(c) for c in centres)
+        self.others = np.ascontiguousarray(np.concatenate(
+            [np.concatenate([c, np.repeat(c[-1:], n - len(c), axis=0)]) for c in centres], axis=1))
+        other_r = np.tile(self.radii, len(centres))
+        self.r2 = (self.radii[:, None] + other_r[None, :] + 2 * self.margin) ** 2
+
+    # -- checks (the kernels' arguments in one place) ---------------------------------
+    def in_bounds(self, xs: np.ndarray, tol: float = 0.0) -> bool:
+        """Every row of xs (n, 9) finite and within the state bounds (+ tol; v1 >= 0 when forward only)."""
+        lo, hi = (self.lo, self.hi) if tol == 0.0 else (self.lo - tol, self.hi + tol)
+        return bool(self.kernels.in_bounds(np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only,
+                                           IX["v1"]))
+
+    def discs_free(self, c: np.ndarray, f: np.ndarray) -> bool:
+        """Discs c (n, D, 2) at fine samples f (n,): clear of the map, and (f > 0) of the other trucks."""
+        return bool(self.kernels.discs_free(np.ascontiguousarray(c, dtype=np.float64),
+                                            np.asarray(f, dtype=np.int64), self.grid, float(self.clearance.h),
+                                            self.static_r, self.others, self.r2))
+
+    def slow_enough(self, c: np.ndarray) -> bool:
+        """Consecutive disc sets c (n, D, 2) within the margin's displacement bound."""
+        return bool(self.kernels.slow_enough(np.ascontiguousarray(c, dtype=np.float64), self.max_disp))
+
+    def centres(self, xs: np.ndarray) -> np.ndarray:
+        """(n, D, 2) disc centres of states xs (n, 9) (``geometry.disc_cover``)."""
+        return self.cover.centers(np.asarray(xs, dtype=float), self.params)
+
+    def state_free(self, x: np.ndarray, t: float) -> bool:
+        """One state at time t: within the horizon and bounds, discs free."""
+        if not (t <= self.horizon + 1e-9) or not self.in_bounds(x[None]):
+            return False
+        return self.discs_free(self._centres(x)[None], np.array([self.fine_index(t)]))
+
+    def fine_index(self, t: float) -> int:
+        return int(round(t / self.fine_dt))
+
+    def goal_free_from(self, goal_x: np.ndarray) -> float:
+        """First fine sample from which the vehicle may stay parked at ``goal_x`` for good
+        (after the last overlap with another truck); inf when a parked truck overlaps it."""
+        if not self.r2.size:
+            return 0
+        c = self.centres(goal_x[None])[0]
+        d = c[None, :, None, :] - self.others[:, None, :, :]
+        hit = ((d * d).sum(-1) < self.r2).any(axis=(1, 2))
+        if hit[-1]:
+            return math.inf
+        nz = np.flatnonzero(hit)
+        return float(nz[-1] + 1) if nz.size else 0
+
+
+def compiled_centres(params: VehicleParams):
+    """centres(x) -> (D, 2): the covering-disc centres of one state, as compiled C from the
+    CasADi expressions of ``geometry.disc_cover`` (the same geometry, a few us per call)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 9)
+    fn = CompiledFunction(ca.Function("disc_centres", [x], [_centre_matrix(x, params)]))
+    return lambda state: fn(state)[0].reshape(-1, 2)
+
+
+def _centre_matrix(x, params: VehicleParams):
+    """(2, D) CasADi matrix of the disc centres of symbolic state x (column-major = (D, 2) rows)."""
+    import casadi as ca
+
+    return ca.horzcat(*[ca.vertcat(cx, cy) for cx, cy in disc_cover(params).centers(x, params)])
+
+
+@lru_cache(maxsize=8)
+def compiled_fine_step(params: VehicleParams, n_fine: int, substeps: int = FINE_SUBSTEPS):
+    """step(x, u, dt) -> (states after every RK4 substep (n_fine * substeps, 9), disc centres at x
+    and at each of the n_fine fine samples (n_fine + 1, D, 2)): one ZOH step of the model
+    (``tractor_trailer.rk4_step``) and its discs, as one compiled C call."""
+    import casadi as ca
+
+    from statespaces.tractor_trailer import NU, rk4_step
+
+    x = ca.SX.sym("x", 9)
+    u = ca.SX.sym("u", NU)
+    dt = ca.SX.sym("dt")
+    xs, cs, xk = [], [_centre_matrix(x, params)], x
+    for j in range(n_fine * substeps):
+        xk, _ = rk4_step(xk, u, dt / (n_fine * substeps), params, 1)
+        xs.append(xk)
+        if (j + 1) % substeps == 0:
+            cs.append(_centre_matrix(xk, params))
+    fn = CompiledFunction(ca.Function("fine_step", [x, u, dt], [ca.horzcat(*xs), ca.horzcat(*cs)]))
+    D = disc_cover(params).count
+
+    def step(state: np.ndarray, control: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        X, C = fn(state, control, h)
+        return X.reshape(-1, 9), C.reshape(n_fine + 1, D, 2)
+
+    return step
+
+
+@lru_cache(maxsize=1)
+def _kernels():
+    """numba kernels of the per-state checks (compiled once, cached on disk)."""
+    import numba
+
+    @numba.njit(cache=True)
+    def in_bounds(xs, lo, hi, forward_only, iv):  # pragma: no cover - compiled
+        for i in range(xs.shape[0]):
+            for j in range(xs.shape[1]):
+                if not math.isfinite(xs[i, j]):
+                    return False
+            for j in range(3, xs.shape[1]):
+                if xs[i, j] < lo[j - 3] or xs[i, j] > hi[j - 3]:
+                    return False
+            if forward_only and xs[i, iv] < -1e-9:
+                return False
+        return True
+
+    @numba.njit(cache=True)
+    def discs_free(c, f, grid, h, static_r, others, r2):  # pragma: no cover - compiled
+        nx, ny = grid.shape
+        last = others.shape[0] - 1
+        for i in range(c.shape[0]):
+            for d in range(c.shape[1]):
+                gi = int(math.floor(c[i, d, 0] / h))
+                gj = int(math.floor(c[i, d, 1] / h))
+                if gi < 0 or gj < 0 or gi >= nx or gj >= ny or grid[gi, gj] < static_r[d]:
+                    return False
+            if f[i] <= 0:
+                continue
+            fi = min(f[i], last)
+            for d in range(c.shape[1]):
+                for m in range(others.shape[1]):
+                    dx = c[i, d, 0] - others[fi, m, 0]
+                    dy = c[i, d, 1] - others[fi, m, 1]
+                    if dx * dx + dy * dy < r2[d, m]:
+                        return False
+        return True
+
+    @numba.njit(cache=True)
+    def slow_enough(c, max_disp):  # pragma: no cover - compiled
+        m2 = max_disp * max_disp
+        for i in range(1, c.shape[0]):
+            for d in range(c.shape[1]):
+                dx = c[i, d, 0] - c[i - 1, d, 0]
+                dy = c[i, d, 1] - c[i - 1, d, 1]
+                if dx * dx + dy * dy > m2:
+                    return False
+        return True
+
+    class Kernels:
+        pass
+
+    for fn in (in_bounds, discs_free, slow_enough):
+        setattr(Kernels, fn.__name__, staticmethod(fn))
+    return Kernels
+
+
+@dataclass(frozen=True)
+class ReferenceTracker:
+    """The model's controls (u_omega, u_a) for one ZOH step of ``h`` s that steer the steering
+    angle alpha and the speed v1 towards references (alpha_ref, v_ref): a damped two-step deadbeat
+    law on each double integrator (alpha'' = u_omega, v1'' = u_a), clipped so that omega and a1
+    stay within their bounds at the step's end.
+
+    Why: with the raw controls (steering acceleration, jerk) sampled at random, a control planner
+    mostly rattles the truck against its bounds; with references it drives smooth arcs at steady
+    speeds, which is what reaches a goal region (measured in the module's tests and the bench)."""
+
+    params: VehicleParams
+    h: float
+    gain: float = 0.5  # fraction of the deadbeat control applied (1: reach the reference in two steps)
+
+    def __call__(self, x: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        p, h = self.params, self.h
+        u = np.empty(2)
+        for i, (pos, vel, r, vel_max, u_max) in enumerate((
+                (x[IX["alpha"]], x[IX["omega"]], ref[0], p.omega_max, p.u_omega_max),
+                (x[IX["v1"]], x[IX["a1"]], ref[1], p.a_max, p.u_a_max))):
+            c = self.gain * (r - pos - 1.5 * vel * h) / (h * h)
+            c = min(max(c, (-vel_max - vel) / h), (vel_max - vel) / h)  # the rate stays within its bound
+            u[i] = min(max(c, -u_max), u_max)
+        return u
+
+
+def reference_bounds(params: VehicleParams, shrink: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the reference controls (alpha_ref, v_ref): inside the state bounds."""
+    hi = np.array([params.alpha_max, params.v_max]) * shrink
+    return -hi, hi
+
+
+class TimedPropagator:
+    """Integrates one propagation step (a multiple of the fine interval) and advances time; checks
+    the bounds at every RK4 substep, the disc displacements, and the fine samples inside the step
+    (a failure yields a NaN state, which the validity checker rejects; the step's end is checked
+    there). With a ``tracker``, OMPL's controls are references and the model's come from it."""
+
+    def __init__(self, world: TimedWorld, tracker: ReferenceTracker | None = None):
+        self.world = world
+        self.tracker = tracker
+        self.calls = 0
+
+    def model_control(self, x: np.ndarray, control: np.ndarray) -> np.ndarray:
+        return control if self.tracker is None else self.tracker(x, control)
+
+    def step(self, x: np.ndarray, u: np.ndarray, duration: float, t: float) -> tuple[np.ndarray, bool]:
+        """(the state after ``duration`` s from x at time t under u, whether the step is valid
+        up to its end state)."""
+        w = self.world
+        n = max(1, int(round(duration / w.fine_dt)))
+        xs, c = compiled_fine_step(w.params, n)(x, u, duration)
+        ok = w.in_bounds(xs) and w.slow_enough(c)
+        if ok and n > 1:
+            ok = w.discs_free(c[1:-1], w.fine_index(t) + np.arange(1, n))
+        return xs[-1], ok
+
+    def __call__(self, state: Any, control: Any, duration: float, result: Any) -> None:
+        self.calls += 1
+        x, t = osp.state_to_array(state), state_time(state)
+        end, ok = self.step(x, self.model_control(x, osp.control_to_array(control)), duration, t)
+        if not ok:
+            end = end.copy()
+            end[3:] = np.nan
+        write_state(result, end, t + duration)
+
+
+class TimedValidity:
+    """OMPL state validity: ``TimedWorld.state_free`` at the state's time."""
+
+    def __init__(self, world: TimedWorld):
+        self.world = world
+        self.calls = 0
+
+    def __call__(self, state: Any) -> bool:
+        self.calls += 1
+        return self.world.state_free(osp.state_to_array(state), state_time(state))
+
+
+class TimedProjection(ob.ProjectionEvaluator):
+    """(x3, y3, t) for KPIECE1/EST: cells of ``cell`` m and ``time_cell`` s."""
+
+    def __init__(self, space: ob.StateSpace, cell: float, time_cell: float):
+        super().__init__(space)
+        self._cell, self._time_cell = float(cell), float(time_cell)
+
+    def getDimension(self) -> int:
+        return 3
+
+    def defaultCellSizes(self) -> None:
+        self.setCellSizes(0, self._cell)
+        self.setCellSizes(1, self._cell)
+        self.setCellSizes(2, self._time_cell)
+
+    def project(self, state: Any, projection: np.ndarray) -> None:
+        a = state[0]
+        projection[0] = a.getX()
+        projection[1] = a.getY()
+        projection[2] = state[2][0]
+
+
+class TimedGoal(ob.GoalSampleableRegion):
+    """Around a goal pose: trailer axle within ``pos_tol`` m, theta3 within ``heading_tol`` rad
+    (distance in metres as ``ompl_space.PoseGoal``), at any time (the exact arrival, after the
+    goal connection, is checked against ``t_free`` by the planner). Samples (for goal bias) are
+    the goal at rest at a random time in [t_free, horizon]."""
+
+    def __init__(self, si: Any, pos_tol: float, heading_tol: float):
+        super().__init__(si)
+        self.pos_tol, self.heading_tol = float(pos_tol), float(heading_tol)
+        self.setThreshold(self.pos_tol)
+        self.target = np.zeros(9)
+        self.t_free, self.horizon = 0.0, 1.0
+        self._rng = np.random.default_rng(0)
+
+    def retarget(self, target: np.ndarray, t_free: float, horizon: float, seed: int) -> None:
+        self.target = np.asarray(target, dtype=float)
+        self.t_free, self.horizon = float(t_free), float(horizon)
+        self._rng = np.random.default_rng(seed)
+
+    def distance_of(self, x: np.ndarray) -> float:
+        pos = math.hypot(x[0] - self.target[0], x[1] - self.target[1])
+        head = abs(math.remainder(x[2] - self.target[2], 2 * math.pi))
+        return max(pos, head * self.pos_tol / self.heading_tol)
+
+    def distanceGoal(self, state: Any) -> float:
+        return self.distance_of(osp.state_to_array(state))
+
+    def sampleGoal(self, state: Any) -> None:
+        t = self._rng.uniform(self.t_free, max(self.t_free, self.horizon))
+        write_state(state, self.target, t)
+
+    def maxSampleCount(self) -> int:
+        return 1 << 30
