@@ -103,11 +103,13 @@ def state_to_array(state: Any) -> np.ndarray:
 
 
 def array_to_state(x: Sequence[float], state: Any) -> Any:
-    """Write a 9-vector into a compound state (theta3 wrapped to (-pi, pi]); returns state."""
+    """Write a 9-vector into a compound state (theta3 wrapped to [-pi, pi): OMPL's SO2 bounds
+    reject +pi, so a heading of exactly pi would make the state out of bounds); returns state."""
     x = x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
     a, r = state[0], state[1]
     a.setXY(x[0], x[1])
-    a.setYaw(math.remainder(x[2], 2 * math.pi))
+    yaw = math.remainder(x[2], 2 * math.pi)
+    a.setYaw(yaw - 2 * math.pi if yaw >= math.pi else yaw)
     for i in range(6):
         r[i] = x[3 + i]
     return state

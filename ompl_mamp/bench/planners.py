@@ -53,6 +53,7 @@ class PlannerConfig:
         options = options or "improved"
         if multi == "single":
             multi = None
+        single = {k.lower(): k for k in SINGLE}.get(single, single)  # names are case-insensitive (ompl:RRT)
         if multi not in (None, *MULTI) or single not in SINGLE or options not in OPTION_SETS:
             raise UserError(Problem("", where, f"unknown planner {text!r}",
                                     f"use MULTI[@paper]-SINGLE[+improve] with MULTI in {', '.join(MULTI)} and "

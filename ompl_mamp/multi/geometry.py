@@ -127,14 +127,14 @@ def parked_clashes(geometry: PrimitiveGeometry, states, geometries=None) -> list
 
 
 def planner_margin(planner) -> float:
-    """The collision margin a single-agent planner uses between agents (0 when it has none)."""
-    tables = getattr(planner, "tables", None)
-    return float(getattr(tables, "margin", 0.0))
+    """The collision margin a single-agent planner uses between agents (0 when it has none): its
+    tables' (lattice planners) or its own (OMPL planners)."""
+    return float(getattr(getattr(planner, "tables", planner), "margin", 0.0))
 
 
 def planner_exact_bodies(planner) -> bool:
     """Whether a single-agent planner confirms disc overlaps with grown body rectangles."""
-    return bool(getattr(getattr(planner, "tables", None), "exact_bodies", False))
+    return bool(getattr(getattr(planner, "tables", planner), "exact_bodies", False))
 
 
 # -- configuration classes: every primitive application through one configuration ------

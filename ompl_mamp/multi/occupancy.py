@@ -84,6 +84,26 @@ class Occupancy:
         return None
 
 
+def trajectory_occupancy(geometry, trajectory, final_state: LatticeState, with_states: bool = False,
+                         with_frames: bool = False) -> Occupancy:
+    """The occupancy of a plan given as a sampled trajectory (no lattice moves: e.g. an OMPL
+    control planner's), on the same fine grid (``single.sampled``: each ZOH interval re-integrated
+    with the one model). The geometry needs ``pset``, ``params`` and ``radii``; there are no moves,
+    so conflicts report the agent as parked (``Occupancy.move_at`` is None)."""
+    from ompl_mamp.single.sampled import fine_states
+    from statespaces.geometry import body_frames, disc_cover
+
+    xs = fine_states(trajectory, float(geometry.pset.t_s), geometry.fine_k, geometry.params)
+    occ = Occupancy((), final_state, (len(xs) - 1) // geometry.fine_k, geometry.fine_k,
+                    disc_cover(geometry.params).centers(xs, geometry.params), np.zeros(0, dtype=np.int64))
+    occ.set_radii(np.asarray(geometry.radii, dtype=float))
+    if with_states:
+        occ.states = xs
+    if with_frames:
+        occ.frames = body_frames(xs, geometry.params)
+    return occ
+
+
 def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence[Move],
                     final_state: LatticeState, end_step: int, with_states: bool = False,
                     with_frames: bool = False) -> Occupancy:

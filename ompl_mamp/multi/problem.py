@@ -21,7 +21,7 @@ import numpy as np
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, ExactCheck, pair_conflict
-from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry, build_occupancy
+from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry, build_occupancy, trajectory_occupancy
 from ompl_mamp.single.base import (Constraint, DynamicObstacle, LatticeState, Move, PlanRequest, PlanResult,
                                    SingleAgentPlanner)
 from ompl_mamp.solution import AgentTrajectory
@@ -180,9 +180,10 @@ class SearchContext:
         if res.status != "solved":
             self.stats["low_level_infeasible"] += 1
             return None
-        if self.problem.trajectory is not None:
+        sampled = not res.moves and res.end_step > 0  # a plan without lattice moves (OMPL's): keep it
+        if self.problem.trajectory is not None and not sampled:
             res = replace(res, trajectory=None)  # memory: rebuilt for the final plan only
-        return PlanRecord(next(self._serial), agent, res, task.goal if res.moves else task.start)
+        return PlanRecord(next(self._serial), agent, res, task.goal if res.moves or sampled else task.start)
 
     def delayed(self, rec: PlanRecord, steps: int) -> PlanRecord | None:
         """``rec`` started ``steps`` later, waiting at rest at its start (None when the planner has no
@@ -226,9 +227,13 @@ class SearchContext:
         occ = self._occ.get(rec.serial)
         if occ is None:
             task = self.tasks[rec.agent]
-            occ = build_occupancy(self.problem.geometry_of(rec.agent), task.start, rec.result.moves, rec.final,
-                                  rec.result.end_step, with_states=self.problem.exact is not None and not self.bodies,
-                                  with_frames=self.bodies)
+            geometry = self.problem.geometry_of(rec.agent)
+            with_states = self.problem.exact is not None and not self.bodies
+            if not rec.result.moves and rec.result.end_step > 0:
+                occ = trajectory_occupancy(geometry, rec.result.trajectory, rec.final, with_states, self.bodies)
+            else:
+                occ = build_occupancy(geometry, task.start, rec.result.moves, rec.final, rec.result.end_step,
+                                      with_states=with_states, with_frames=self.bodies)
             self._cache_occupancy(rec, occ)
         else:
             self._occ.move_to_end(rec.serial)

@@ -65,8 +65,13 @@ def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, param
              for a in scenario.agents]
     geo = PrimitiveGeometry(pset, params, planner_margin(planner), planner_exact_bodies(planner))
     check = geo.bodies_check() if geo.exact_bodies else fcl_exact_check(params) if exact else None
-    return MultiProblem(tasks, planner, geo, float(pset.t_s), check,
-                        trajectory=lambda task, res: moves_to_trajectory(res.moves, pset, start=task.start))
+
+    def trajectory(task: AgentTask, res) -> Any:
+        if not res.moves and res.trajectory is not None:
+            return res.trajectory  # a sampled plan (OMPL's): it is its own trajectory
+        return moves_to_trajectory(res.moves, pset, start=task.start)
+
+    return MultiProblem(tasks, planner, geo, float(pset.t_s), check, trajectory=trajectory)
 
 
 def fleet_psets(scenario, pset=None) -> dict[str, object]:
@@ -128,6 +133,9 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
               ) -> MultiResult:
     if multi not in MULTI_KINDS:
         raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
+    if multi == "cbs" and not getattr(problem.planner, "supports_constraints", True):
+        raise ValueError(f"cbs needs a single-agent planner that takes constraints; "
+                         f"{getattr(problem.planner, 'name', 'this one')} does not: use pbs or lns")
     opt = make_options(multi, options)
     return MULTI_PLANNERS[multi][0](problem, time_limit, opt)
 
@@ -162,8 +170,8 @@ def _add_gear_report(stats: dict[str, Any], problem: MultiProblem, agents: dict)
     from ompl_mamp.metrics import gear_report
     from ompl_mamp.single.base import PlanRequest
 
-    if problem.trajectory is None:
-        return
+    if problem.trajectory is None or not getattr(problem.planner, "supports_constraints", True):
+        return  # (a sampling-based planner's solo plan is one random sample: no reference, and costly)
     solo = {}
     for task in problem.agents:
         r = problem.planner_of(task.name).plan(PlanRequest(task.name, task.start, task.goal))

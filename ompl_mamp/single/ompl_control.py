@@ -60,6 +60,7 @@ class OMPLOptions:
     shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
     time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
     horizon_slack: float = 60.0  # s: the time axis ends this long after the others are parked + 3 x solo drive
+    max_propagations: int = 200_000  # per call, whatever the request allows (OMPL never proves "no plan")
     seed: int = 1  # OMPL's RNG (set once per process, before anything samples)
 
 
@@ -69,7 +70,7 @@ class OMPLControlPlanner:
     supports_constraints = False
 
     def __init__(self, planner: str, map_spec: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                 options: OMPLOptions | None = None):
+                 options: OMPLOptions | None = None, exact_bodies: bool = True):
         from ompl import control as oc
 
         from ompl_mamp.collision.clearance import ClearanceGrid
@@ -84,10 +85,12 @@ class OMPLControlPlanner:
         _seed_once(self.opt.seed)
         self.map = getattr(map_spec, "map", map_spec)
         self.t_s, self.fine_k = float(pset.t_s), int(pset.fine_k)
-        self.margin = float(pset.collision_margin)
+        #: the collision model, as the lattice planners' (read by ``multi.geometry.planner_margin`` and
+        #: ``planner_exact_bodies``, so that the coordinator checks conflicts the same way)
+        self.margin, self.exact_bodies = float(pset.collision_margin), bool(exact_bodies)
         clearance = ClearanceGrid.for_map(self.map, float(pset.lattice.resolution))
         self.world = otm.TimedWorld(clearance, params, self.t_s, self.fine_k, self.margin,
-                                    float(pset.max_fine_displacement))
+                                    float(pset.max_fine_displacement), self.exact_bodies)
         self.space, self.time_space = otm.make_timed_space(self.map.width, self.map.height, params, 1.0,
                                                             (1.0, self.opt.shape_weight, self.opt.time_weight))
         cell = max(2.0, max(self.map.width, self.map.height) / 20)
@@ -139,7 +142,7 @@ class OMPLControlPlanner:
         start_x, goal_x = lat.state(*request.start), lat.state(*request.goal)
         w = self.world
         w.forward_only = bool(request.forward_only)
-        w.set_others([self.obstacle_centres(o) for o in request.obstacles])
+        w.set_others(*self.obstacle_samples(request.obstacles))
         free_from = w.goal_free_from(goal_x)
         if not math.isfinite(free_from):
             return PlanResult("infeasible", time_s=time.monotonic() - t0)  # a parked truck covers the goal
@@ -157,7 +160,7 @@ class OMPLControlPlanner:
         self.ss.clearStartStates()
         self.ss.addStartState(otm.write_state(self.space.allocState(), start_x, 0.0))
         calls0 = self.propagator.calls
-        limit = math.inf if request.max_expansions is None else int(request.max_expansions)
+        limit = min(self.opt.max_propagations, math.inf if request.max_expansions is None else request.max_expansions)
         deadline = math.inf if request.deadline is None else float(request.deadline)
 
         def out_of_budget() -> bool:
@@ -180,16 +183,23 @@ class OMPLControlPlanner:
         return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
 
     # -- pieces -----------------------------------------------------------------------
-    def obstacle_centres(self, o: DynamicObstacle) -> np.ndarray:
-        """Another truck's disc centres at every fine sample (F, D, 2), parked after the last."""
-        if o.centres is not None:
-            return np.asarray(o.centres, dtype=float)
-        from ompl_mamp.collision.discs import parked_centers, plan_disc_centers
+    def obstacle_samples(self, obstacles: Sequence[DynamicObstacle]) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The other trucks' disc centres (F, D, 2) and body frames (F, 3, 4) at every fine sample,
+        parked after the last (their own when given, else from their moves)."""
+        from ompl_mamp.collision import discs
 
-        if o.moves:
-            return plan_disc_centers(list(o.moves), self.pset, int(o.end_step), None, tuple(o.final_state),
-                                     self.params)
-        return parked_centers(tuple(o.final_state), self.pset.lattice, self.params)[None]
+        centres, frames = [], []
+        for o in obstacles:
+            for out, own, from_moves, parked in ((centres, o.centres, discs.plan_disc_centers, discs.parked_centers),
+                                                 (frames, o.frames, discs.plan_body_frames, discs.parked_frames)):
+                if own is not None:
+                    out.append(np.asarray(own, dtype=float))
+                elif o.moves:
+                    out.append(from_moves(list(o.moves), self.pset, int(o.end_step), None, tuple(o.final_state),
+                                          self.params))
+                else:
+                    out.append(parked(tuple(o.final_state), self.pset.lattice, self.params)[None])
+        return centres, frames
 
     def ompl_states(self, start_x: np.ndarray, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The OMPL path's states every t_s and the model's controls between them, re-propagated
@@ -259,7 +269,7 @@ class OMPLControlPlanner:
         if not w.slow_enough(c):
             self.stats["why_fast"] = self.stats.get("why_fast", 0) + 1
             return False
-        return w.discs_free(c, np.arange(len(xs)))
+        return w.free(c, w.frames(xs), np.arange(len(xs)))
 
 
 def plan_cost(x: np.ndarray, u: np.ndarray, t_s: float, params: VehicleParams) -> float:
@@ -296,9 +306,9 @@ def _seed_once(seed: int) -> None:
 
 
 def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                      options: OMPLOptions | None = None) -> OMPLControlPlanner:
+                      options: OMPLOptions | None = None, exact_bodies: bool = True) -> OMPLControlPlanner:
     """``kind`` is 'ompl:NAME' (NAME in OMPL_CONTROL_PLANNERS)."""
-    return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options)
+    return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies)
 
 
 __all__: Sequence[str] = ("OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner")

@@ -1,18 +1,19 @@
 """One truck in OMPL's control planners with time as a state component: the space, the
-propagator, the validity checker, a projection and a goal region, all checking the other trucks'
-covering discs at the instant of each state.
+propagator, the validity checker, a projection and a goal region, all checking the other trucks
+at the instant of each state.
 
 The state space is ``statespaces.ompl_space``'s (SE2 x R^6) with a third subspace R^1: time t in
 seconds. The propagator integrates the model (``compiled_fine_step``: C generated from the
 CasADi expressions of ``tractor_trailer`` and ``geometry``) over one propagation step t_s and
-advances t. Validity is checked on the
-common fine time grid of the multi-agent layer (fine sample f at f * t_s / fine_k), with the
-lattice planners' collision model, so "valid" here means "no conflict" there:
+advances t. Validity is checked on the common fine time grid of the multi-agent layer (fine
+sample f at f * t_s / fine_k), with the lattice planners' collision model, so "valid" here means
+"no conflict" there:
 
 - the covering discs, inflated by the primitive set's ``collision_margin``, against the map's
   clearance grid (static obstacles and border, conservative);
-- against the other trucks' discs at the same fine sample (a pair needs a gap of twice the margin;
-  a truck is parked for good after its last sample);
+- against the other trucks at the same fine sample, in the coordinator's model (``TimedWorld``:
+  the body rectangles grown by the margin, or the discs with a gap of twice the margin); a truck
+  is parked for good after its last sample;
 - the margin argument needs every disc centre to move at most ``max_fine_displacement`` between
   two fine samples: faster motions are invalid;
 - the vehicle's state bounds at every RK4 substep (and v1 >= 0 for forward-only requests).
@@ -36,7 +37,7 @@ from ompl import base as ob
 from ompl_mamp.single.sampled import FINE_SUBSTEPS  # RK4 steps per fine interval: the same states
 from statespaces import ompl_space as osp
 from statespaces.compiled import CompiledFunction
-from statespaces.geometry import disc_cover
+from statespaces.geometry import body_frames, body_half_extents, body_poses, body_rectangles, disc_cover
 from statespaces.tractor_trailer import IX, VehicleParams
 
 #: Weights of the subspaces in OMPL's compound distance (nearest neighbours): metres and radians
@@ -79,7 +80,12 @@ def write_state(state: Any, x: np.ndarray, t: float) -> Any:
 
 @dataclass
 class TimedWorld:
-    """The collision model of one request: map clearance, the other trucks' discs per fine sample."""
+    """The collision model of one request: map clearance, the other trucks per fine sample.
+
+    ``bodies`` picks the truck-against-truck model of the lattice planners (``make_planner``'s
+    ``exact_bodies``): the body rectangles grown by the margin must not overlap (True), or the
+    covering discs need a gap of twice the margin (False: the paper's model). Static obstacles are
+    always checked with the discs grown by the margin against the clearance grid."""
 
     clearance: Any  # ompl_mamp.collision.clearance.ClearanceGrid
     params: VehicleParams
@@ -87,6 +93,7 @@ class TimedWorld:
     fine_k: int
     margin: float
     max_disp: float
+    bodies: bool = True
     forward_only: bool = False
     horizon: float = math.inf
 
@@ -94,24 +101,33 @@ class TimedWorld:
         self.cover = disc_cover(self.params)
         self.radii = np.asarray(self.cover.radius, dtype=float)
         self.static_r = self.radii + self.margin
+        self.half = np.ascontiguousarray(body_half_extents(self.params, self.margin))
+        self.half_r = np.hypot(self.half[:, 0], self.half[:, 1])
         self.fine_dt = self.t_s / self.fine_k
         self.grid = np.ascontiguousarray(self.clearance.grid, dtype=np.float64)
         lo, hi = self.params.state_bounds()
         self.lo, self.hi = np.ascontiguousarray(lo[3:] - 1e-9), np.ascontiguousarray(hi[3:] + 1e-9)
-        self._centres = compiled_centres(self.params)
+        self._pose = compiled_pose(self.params)
         self.kernels = _kernels()
-        self.set_others([])
+        self.set_others([], [])
 
-    def set_others(self, centres: list[np.ndarray]) -> None:
-        """The other trucks' disc centres, each (F_i, D, 2) at fine samples 0.. (parked after)."""
-        if not centres:
-            self.others, self.r2 = np.zeros((1, 0, 2)), np.zeros((len(self.radii), 0))
-            return
-        n = max(len(c) for c in centres)
-        self.others = np.ascontiguousarray(np.concatenate(
-            [np.concatenate([c, np.repeat(c[-1:], n - len(c), axis=0)]) for c in centres], axis=1))
+    def set_others(self, centres: list[np.ndarray], frames: list[np.ndarray]) -> None:
+        """The other trucks' disc centres (F_i, D, 2) and body frames (F_i, 3, 4) at fine samples
+        0.. (parked after their last)."""
+        n = max((len(c) for c in centres), default=1)
+
+        def padded(a: np.ndarray) -> np.ndarray:
+            a = np.asarray(a, dtype=float)
+            return np.concatenate([a, np.repeat(a[-1:], n - len(a), axis=0)])
+
+        D = len(self.radii)
+        self.others = (np.ascontiguousarray(np.concatenate([padded(c) for c in centres], axis=1)) if centres
+                       else np.zeros((1, 0, 2)))
+        self.oframes = (np.ascontiguousarray(np.stack([padded(f) for f in frames], axis=1)) if frames
+                        else np.zeros((1, 0, 3, 4)))
         other_r = np.tile(self.radii, len(centres))
         self.r2 = (self.radii[:, None] + other_r[None, :] + 2 * self.margin) ** 2
+        assert self.others.shape[1] == D * self.oframes.shape[1]
 
     # -- checks (the kernels' arguments in one place) ---------------------------------
     def in_bounds(self, xs: np.ndarray, tol: float = 0.0) -> bool:
@@ -120,11 +136,15 @@ class TimedWorld:
         return bool(self.kernels.in_bounds(np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only,
                                            IX["v1"]))
 
-    def discs_free(self, c: np.ndarray, f: np.ndarray) -> bool:
-        """Discs c (n, D, 2) at fine samples f (n,): clear of the map, and (f > 0) of the other trucks."""
-        return bool(self.kernels.discs_free(np.ascontiguousarray(c, dtype=np.float64),
-                                            np.asarray(f, dtype=np.int64), self.grid, float(self.clearance.h),
-                                            self.static_r, self.others, self.r2))
+    def _truck_args(self) -> tuple:
+        return self.others, self.r2, self.oframes, self.bodies, self.half, self.half_r
+
+    def free(self, c: np.ndarray, fr: np.ndarray, f: np.ndarray) -> bool:
+        """Discs c (n, D, 2) and body frames fr (n, 3, 4) at fine samples f (n,): clear of the map,
+        and (f > 0) of the other trucks."""
+        return bool(self.kernels.free(np.ascontiguousarray(c, dtype=np.float64),
+                                      np.ascontiguousarray(fr, dtype=np.float64), np.asarray(f, dtype=np.int64),
+                                      self.grid, float(self.clearance.h), self.static_r, *self._truck_args()))
 
     def slow_enough(self, c: np.ndarray) -> bool:
         """Consecutive disc sets c (n, D, 2) within the margin's displacement bound."""
@@ -134,11 +154,16 @@ class TimedWorld:
         """(n, D, 2) disc centres of states xs (n, 9) (``geometry.disc_cover``)."""
         return self.cover.centers(np.asarray(xs, dtype=float), self.params)
 
+    def frames(self, xs: np.ndarray) -> np.ndarray:
+        """(n, 3, 4) body frames of states xs (n, 9) (``geometry.body_frames``)."""
+        return body_frames(np.asarray(xs, dtype=float), self.params)
+
     def state_free(self, x: np.ndarray, t: float) -> bool:
-        """One state at time t: within the horizon and bounds, discs free."""
+        """One state at time t: within the horizon and bounds, free."""
         if not (t <= self.horizon + 1e-9) or not self.in_bounds(x[None]):
             return False
-        return self.discs_free(self._centres(x)[None], np.array([self.fine_index(t)]))
+        c, fr = self._pose(x)
+        return self.free(c[None], fr[None], np.array([self.fine_index(t)]))
 
     def fine_index(self, t: float) -> int:
         return int(round(t / self.fine_dt))
@@ -146,25 +171,22 @@ class TimedWorld:
     def goal_free_from(self, goal_x: np.ndarray) -> float:
         """First fine sample from which the vehicle may stay parked at ``goal_x`` for good
         (after the last overlap with another truck); inf when a parked truck overlaps it."""
-        if not self.r2.size:
-            return 0
-        c = self.centres(goal_x[None])[0]
-        d = c[None, :, None, :] - self.others[:, None, :, :]
-        hit = ((d * d).sum(-1) < self.r2).any(axis=(1, 2))
-        if hit[-1]:
+        c = np.ascontiguousarray(self.centres(goal_x[None])[0])
+        fr = np.ascontiguousarray(self.frames(goal_x[None])[0])
+        last = int(self.kernels.last_hit(c, fr, *self._truck_args()))
+        if last == len(self.others) - 1 and self.others.shape[1]:
             return math.inf
-        nz = np.flatnonzero(hit)
-        return float(nz[-1] + 1) if nz.size else 0
+        return float(last + 1)
 
 
-def compiled_centres(params: VehicleParams):
-    """centres(x) -> (D, 2): the covering-disc centres of one state, as compiled C from the
-    CasADi expressions of ``geometry.disc_cover`` (the same geometry, a few us per call)."""
+def compiled_pose(params: VehicleParams):
+    """pose(x) -> (disc centres (D, 2), body frames (3, 4)) of one state, as compiled C from the
+    CasADi expressions of ``geometry`` (the same geometry, a few us per call)."""
     import casadi as ca
 
     x = ca.SX.sym("x", 9)
-    fn = CompiledFunction(ca.Function("disc_centres", [x], [_centre_matrix(x, params)]))
-    return lambda state: fn(state)[0].reshape(-1, 2)
+    fn = CompiledFunction(ca.Function("pose", [x], [_centre_matrix(x, params), _frame_matrix(x, params)]))
+    return lambda state: (lambda c, f: (c.reshape(-1, 2), f.reshape(3, 4)))(*fn(state))
 
 
 def _centre_matrix(x, params: VehicleParams):
@@ -174,11 +196,24 @@ def _centre_matrix(x, params: VehicleParams):
     return ca.horzcat(*[ca.vertcat(cx, cy) for cx, cy in disc_cover(params).centers(x, params)])
 
 
+def _frame_matrix(x, params: VehicleParams):
+    """(4, 3) CasADi matrix of the body frames (centre, cos, sin) of symbolic state x, as
+    ``geometry.body_frames`` (column-major = (3, 4) rows)."""
+    import casadi as ca
+
+    cols = []
+    for (bx, by, th), rect in zip(body_poses(x, params), body_rectangles(params)):
+        mid = (rect.rear + rect.front) / 2
+        cols.append(ca.vertcat(bx + mid * ca.cos(th), by + mid * ca.sin(th), ca.cos(th), ca.sin(th)))
+    return ca.horzcat(*cols)
+
+
 @lru_cache(maxsize=8)
 def compiled_fine_step(params: VehicleParams, n_fine: int, substeps: int = FINE_SUBSTEPS):
-    """step(x, u, dt) -> (states after every RK4 substep (n_fine * substeps, 9), disc centres at x
-    and at each of the n_fine fine samples (n_fine + 1, D, 2)): one ZOH step of the model
-    (``tractor_trailer.rk4_step``) and its discs, as one compiled C call."""
+    """step(x, u, dt) -> (states after every RK4 substep (n_fine * substeps, 9), disc centres
+    (n_fine + 1, D, 2) and body frames (n_fine + 1, 3, 4) at x and at each of the n_fine fine
+    samples): one ZOH step of the model (``tractor_trailer.rk4_step``) and its geometry, as one
+    compiled C call."""
     import casadi as ca
 
     from statespaces.tractor_trailer import NU, rk4_step
@@ -186,18 +221,19 @@ def compiled_fine_step(params: VehicleParams, n_fine: int, substeps: int = FINE_
     x = ca.SX.sym("x", 9)
     u = ca.SX.sym("u", NU)
     dt = ca.SX.sym("dt")
-    xs, cs, xk = [], [_centre_matrix(x, params)], x
+    xs, cs, fs, xk = [], [_centre_matrix(x, params)], [_frame_matrix(x, params)], x
     for j in range(n_fine * substeps):
         xk, _ = rk4_step(xk, u, dt / (n_fine * substeps), params, 1)
         xs.append(xk)
         if (j + 1) % substeps == 0:
             cs.append(_centre_matrix(xk, params))
-    fn = CompiledFunction(ca.Function("fine_step", [x, u, dt], [ca.horzcat(*xs), ca.horzcat(*cs)]))
+            fs.append(_frame_matrix(xk, params))
+    fn = CompiledFunction(ca.Function("fine_step", [x, u, dt], [ca.horzcat(*xs), ca.horzcat(*cs), ca.horzcat(*fs)]))
     D = disc_cover(params).count
 
-    def step(state: np.ndarray, control: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        X, C = fn(state, control, h)
-        return X.reshape(-1, 9), C.reshape(n_fine + 1, D, 2)
+    def step(state: np.ndarray, control: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        X, C, F = fn(state, control, h)
+        return X.reshape(-1, 9), C.reshape(n_fine + 1, D, 2), F.reshape(n_fine + 1, 3, 4)
 
     return step
 
@@ -206,6 +242,8 @@ def compiled_fine_step(params: VehicleParams, n_fine: int, substeps: int = FINE_
 def _kernels():
     """numba kernels of the per-state checks (compiled once, cached on disk)."""
     import numba
+
+    from statespaces.geometry import boxes_overlap
 
     @numba.njit(cache=True)
     def in_bounds(xs, lo, hi, forward_only, iv):  # pragma: no cover - compiled
@@ -221,7 +259,33 @@ def _kernels():
         return True
 
     @numba.njit(cache=True)
-    def discs_free(c, f, grid, h, static_r, others, r2):  # pragma: no cover - compiled
+    def truck_hit(c, fr, fi, others, r2, oframes, bodies, half, half_r):  # pragma: no cover - compiled
+        """Does the vehicle (discs c (D, 2), frames fr (3, 4)) touch another truck at fine sample fi?"""
+        D = c.shape[0]
+        for a in range(oframes.shape[1]):
+            if bodies:
+                for b in range(3):
+                    for o in range(3):
+                        dx = fr[b, 0] - oframes[fi, a, o, 0]
+                        dy = fr[b, 1] - oframes[fi, a, o, 1]
+                        rr = half_r[b] + half_r[o]
+                        if dx * dx + dy * dy >= rr * rr:
+                            continue
+                        if boxes_overlap(fr[b, 0], fr[b, 1], fr[b, 2], fr[b, 3], half[b, 0], half[b, 1],
+                                         oframes[fi, a, o, 0], oframes[fi, a, o, 1], oframes[fi, a, o, 2],
+                                         oframes[fi, a, o, 3], half[o, 0], half[o, 1]):
+                            return True
+            else:
+                for d in range(D):
+                    for m in range(a * D, (a + 1) * D):
+                        dx = c[d, 0] - others[fi, m, 0]
+                        dy = c[d, 1] - others[fi, m, 1]
+                        if dx * dx + dy * dy < r2[d, m]:
+                            return True
+        return False
+
+    @numba.njit(cache=True)
+    def free(c, fr, f, grid, h, static_r, others, r2, oframes, bodies, half, half_r):  # pragma: no cover
         nx, ny = grid.shape
         last = others.shape[0] - 1
         for i in range(c.shape[0]):
@@ -230,16 +294,17 @@ def _kernels():
                 gj = int(math.floor(c[i, d, 1] / h))
                 if gi < 0 or gj < 0 or gi >= nx or gj >= ny or grid[gi, gj] < static_r[d]:
                     return False
-            if f[i] <= 0:
-                continue
-            fi = min(f[i], last)
-            for d in range(c.shape[1]):
-                for m in range(others.shape[1]):
-                    dx = c[i, d, 0] - others[fi, m, 0]
-                    dy = c[i, d, 1] - others[fi, m, 1]
-                    if dx * dx + dy * dy < r2[d, m]:
-                        return False
+            if f[i] > 0 and truck_hit(c[i], fr[i], min(f[i], last), others, r2, oframes, bodies, half, half_r):
+                return False
         return True
+
+    @numba.njit(cache=True)
+    def last_hit(c, fr, others, r2, oframes, bodies, half, half_r):  # pragma: no cover - compiled
+        """Last fine sample at which the vehicle at rest (c, fr) touches another truck; -1 if never."""
+        for fi in range(others.shape[0] - 1, -1, -1):
+            if truck_hit(c, fr, fi, others, r2, oframes, bodies, half, half_r):
+                return fi
+        return -1
 
     @numba.njit(cache=True)
     def slow_enough(c, max_disp):  # pragma: no cover - compiled
@@ -255,7 +320,7 @@ def _kernels():
     class Kernels:
         pass
 
-    for fn in (in_bounds, discs_free, slow_enough):
+    for fn in (in_bounds, free, last_hit, slow_enough):
         setattr(Kernels, fn.__name__, staticmethod(fn))
     return Kernels
 
@@ -312,10 +377,10 @@ class TimedPropagator:
         up to its end state)."""
         w = self.world
         n = max(1, int(round(duration / w.fine_dt)))
-        xs, c = compiled_fine_step(w.params, n)(x, u, duration)
+        xs, c, fr = compiled_fine_step(w.params, n)(x, u, duration)
         ok = w.in_bounds(xs) and w.slow_enough(c)
         if ok and n > 1:
-            ok = w.discs_free(c[1:-1], w.fine_index(t) + np.arange(1, n))
+            ok = w.free(c[1:-1], fr[1:-1], w.fine_index(t) + np.arange(1, n))
         return xs[-1], ok
 
     def __call__(self, state: Any, control: Any, duration: float, result: Any) -> None:
