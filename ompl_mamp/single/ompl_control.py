@@ -60,7 +60,10 @@ class OMPLOptions:
     shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
     time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
     horizon_slack: float = 60.0  # s: the time axis ends this long after the others are parked + 3 x solo drive
-    max_propagations: int = 200_000  # per call, whatever the request allows (OMPL never proves "no plan")
+    max_propagations: int = 2_000_000  # per call, whatever the request allows (OMPL never proves "no plan")
+    #: propagations per expansion of a request's ``max_expansions`` (a propagation is one ZOH step;
+    #: a lattice expansion generates dozens of successors of several steps each)
+    expansion_propagations: int = 10
     seed: int = 1  # OMPL's RNG (set once per process, before anything samples)
 
 
@@ -160,7 +163,9 @@ class OMPLControlPlanner:
         self.ss.clearStartStates()
         self.ss.addStartState(otm.write_state(self.space.allocState(), start_x, 0.0))
         calls0 = self.propagator.calls
-        limit = min(self.opt.max_propagations, math.inf if request.max_expansions is None else request.max_expansions)
+        limit = self.opt.max_propagations
+        if request.max_expansions is not None:
+            limit = min(limit, self.opt.expansion_propagations * int(request.max_expansions))
         deadline = math.inf if request.deadline is None else float(request.deadline)
 
         def out_of_budget() -> bool:
