@@ -16,6 +16,7 @@ nav:
       - Report (tables and figures): results/report.md
       - CL-CBS instances: results/clcbs-sample/README.md
       - CL-CBS against our car: results/clcbs-compare/README.md
+      - OMPL planners in the coordinator: results/ompl-coordinators.md
 theme:
   name: mkdocs
 markdown_extensions:

@@ -12,7 +12,7 @@ from typing import Any
 
 from ompl_mamp import budget
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
+from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS, pair_problem
 from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS
 from ompl_mamp.solution import Solution, StepResult
 from ompl_mamp.validate import validate
@@ -141,6 +141,6 @@ def build_hlut(pset, rho: int, out: str | Path | None = None, progress: bool = T
     return table, table.save(out or cached_path(pset.key(), rho))
 
 
-__all__ = ["plan", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS", "SINGLE_KINDS",
-           "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives", "build_primitives",
-           "build_hlut", "vehicles", "VEHICLES", "DEFAULT_VEHICLE"]
+__all__ = ["plan", "pair_problem", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS",
+           "SINGLE_KINDS", "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives",
+           "build_primitives", "build_hlut", "vehicles", "VEHICLES", "DEFAULT_VEHICLE"]

@@ -139,3 +139,15 @@ def test_fleet_coordinator_plans_three_trucks_in_the_discs_model():
     step = _solve(THREE, "lns", "ompl:RRT", collision="discs", options={"stall": 1})
     assert step.stats["collision"] == "discs"
     assert set(step.agents) == {"a", "b", "c"}
+
+
+def test_the_command_line_rejects_cbs_over_an_ompl_planner(tmp_path):
+    import subprocess
+    import sys
+
+    for argv in (["solve", "ompl_mamp/examples/crossing4.yaml", "--multi", "cbs", "--single", "ompl:RRT"],
+                 ["bench", "--instances", str(tmp_path), "--planners", "cbs-ompl:rrt", "--db", str(tmp_path / "x.db")]):
+        r = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv], capture_output=True, text=True)
+        assert r.returncode == 2, r.stderr
+        assert "cbs needs a single-agent planner that takes constraints" in r.stderr
+        assert "Traceback" not in r.stderr

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import MULTI_KINDS
+from ompl_mamp.multi.solve import MULTI_KINDS, pair_problem
 from ompl_mamp.single import PLANNER_KINDS
 
 MULTI = MULTI_KINDS
@@ -59,6 +59,9 @@ class PlannerConfig:
                                     f"use MULTI[@paper]-SINGLE[+improve] with MULTI in {', '.join(MULTI)} and "
                                     f"SINGLE in {', '.join(SINGLE)} (e.g. lns-lattice+improve, "
                                     "cbs@paper-lattice), or single-SINGLE"))
+        why = pair_problem(multi, single) if multi else None
+        if why:
+            raise UserError(Problem("", where, f"{text!r}: {why}", f"e.g. pbs-{single}"))
         if multi is None and options != "improved":
             raise UserError(Problem("", where, f"{text!r}: @{options} needs a multi-agent planner",
                                     "e.g. cbs@paper-lattice"))

@@ -71,6 +71,11 @@ def run(args: argparse.Namespace) -> int:
     for flag, value in (("--time-limit", args.time_limit), ("--improve-time-limit", args.improve_time_limit)):
         if value is not None and not (value > 0):
             raise UserError(Problem("", flag, f"must be positive, got {value}"))
+    from ompl_mamp.api import pair_problem
+
+    why = pair_problem(args.multi, args.single)
+    if why:
+        raise UserError(Problem("", "--single", why))
     if args.json and args.out == "-":
         raise UserError(Problem("", "--json", "--json and --out - both want stdout", "write the solution to a file"))
     limit = memory_limit(args)

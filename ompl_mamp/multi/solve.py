@@ -21,6 +21,16 @@ MULTI_PLANNERS = {"cbs": (cbs, CBSOptions), "pbs": (pbs, PBSOptions), "lns": (ln
 MULTI_KINDS = tuple(MULTI_PLANNERS)
 
 
+def pair_problem(multi: str, single: str) -> str | None:
+    """Why ``multi`` cannot run over ``single`` (None when it can): CBS needs a low level that
+    takes its constraints, which the OMPL planners do not."""
+    from ompl_mamp.single import OMPL_KINDS
+
+    if multi == "cbs" and single in OMPL_KINDS:
+        return f"cbs needs a single-agent planner that takes constraints; {single} does not: use pbs or lns"
+    return None
+
+
 def make_options(multi: str, options: Any = None):
     """Options for ``multi``: an options object, a dict of fields, 'paper' or 'improved' (default)."""
     cls = MULTI_PLANNERS[multi][1]
