@@ -84,9 +84,11 @@ def make_state_space(width: float, height: float, params: VehicleParams = DEFAUL
     return space
 
 
-def make_control_space(space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS) -> oc.RealVectorControlSpace:
+def make_control_space(space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS,
+                       bounds: tuple[np.ndarray, np.ndarray] | None = None) -> oc.RealVectorControlSpace:
+    """The 2-D control space, bounded by the vehicle's control bounds or by ``bounds`` (lo, hi)."""
     cspace = oc.RealVectorControlSpace(space, 2)
-    lo, hi = params.control_bounds()
+    lo, hi = params.control_bounds() if bounds is None else bounds
     cb = ob.RealVectorBounds(2)
     for i in range(2):
         cb.setLow(i, float(lo[i]))

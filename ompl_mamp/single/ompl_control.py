@@ -101,10 +101,11 @@ class OMPLControlPlanner:
         self.projection = otm.TimedProjection(self.space, cell, 10 * self.t_s)
         self.space.registerDefaultProjection(self.projection)
         if self.opt.references:
-            cspace = _control_space(self.space, *otm.reference_bounds(params))
+            cspace = osp.make_control_space(self.space, params, otm.reference_bounds(params))
             tracker = otm.ReferenceTracker(params, self.t_s)
         else:
-            cspace = _control_space(self.space, *(b * self.opt.control_scale for b in params.control_bounds()))
+            cspace = osp.make_control_space(self.space, params,
+                                            tuple(b * self.opt.control_scale for b in params.control_bounds()))
             tracker = None
         self.ss = oc.SimpleSetup(cspace)
         self.propagator = otm.TimedPropagator(self.world, tracker)
@@ -284,20 +285,6 @@ def plan_cost(x: np.ndarray, u: np.ndarray, t_s: float, params: VehicleParams) -
         return 0.0
     _, c = rk4_step(x[:-1], u, t_s, params, COST_SUBSTEPS)
     return float(np.sum(c))
-
-
-def _control_space(space, lo: np.ndarray, hi: np.ndarray):
-    """An OMPL RealVectorControlSpace(2) with the given bounds."""
-    from ompl import base as ob
-    from ompl import control as oc
-
-    cspace = oc.RealVectorControlSpace(space, 2)
-    b = ob.RealVectorBounds(2)
-    for i in range(2):
-        b.setLow(i, float(lo[i]))
-        b.setHigh(i, float(hi[i]))
-    cspace.setBounds(b)
-    return cspace
 
 
 def _seed_once(seed: int) -> None:
