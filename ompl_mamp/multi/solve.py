@@ -143,9 +143,9 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
               ) -> MultiResult:
     if multi not in MULTI_KINDS:
         raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
-    if multi == "cbs" and not getattr(problem.planner, "supports_constraints", True):
-        raise ValueError(f"cbs needs a single-agent planner that takes constraints; "
-                         f"{getattr(problem.planner, 'name', 'this one')} does not: use pbs or lns")
+    why = pair_problem(multi, getattr(problem.planner, "name", ""))
+    if why:
+        raise ValueError(why)
     opt = make_options(multi, options)
     return MULTI_PLANNERS[multi][0](problem, time_limit, opt)
 
