@@ -43,7 +43,7 @@ def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: 
     if kind in OMPL_KINDS:
         from ompl_mamp.single.ompl_control import make_ompl_planner
 
-        return make_ompl_planner(kind, map_spec, pset, params, exact_bodies=exact_bodies)
+        return make_ompl_planner(kind, map_spec, pset, params, exact_bodies=exact_bodies, margin=margin)
     tables = build_map_tables(map_spec, pset, params, clearance_h, exact_bodies=exact_bodies, margin=margin)
     heur = from_hlut(pset, True if hlut is None else hlut, params)
     if kind == "lattice":

@@ -74,7 +74,7 @@ class OMPLControlPlanner:
     supports_constraints = False
 
     def __init__(self, planner: str, map_spec: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                 options: OMPLOptions | None = None, exact_bodies: bool = True):
+                 options: OMPLOptions | None = None, exact_bodies: bool = True, margin: float | None = None):
         from ompl import control as oc
 
         from ompl_mamp.collision.clearance import ClearanceGrid
@@ -82,6 +82,8 @@ class OMPLControlPlanner:
         from primitives.optimize import PrimitiveOCP
         from statespaces import ompl_space as osp
 
+        if params.name != DEFAULT_PARAMS.name:  # the timed space is SE2 x R^6: the 2-trailer's state
+            raise ValueError(f"the OMPL planners plan the {DEFAULT_PARAMS.name} vehicle only, not {params.name}")
         if planner not in OMPL_CONTROL_PLANNERS:
             raise ValueError(f"unknown OMPL control planner {planner!r}; choose one of {OMPL_CONTROL_PLANNERS}")
         self.kind, self.pset, self.params = planner, pset, params
@@ -91,7 +93,8 @@ class OMPLControlPlanner:
         self.t_s, self.fine_k = float(pset.t_s), int(pset.fine_k)
         #: the collision model, as the lattice planners' (read by ``multi.geometry.planner_margin`` and
         #: ``planner_exact_bodies``, so that the coordinator checks conflicts the same way)
-        self.margin, self.exact_bodies = float(pset.collision_margin), bool(exact_bodies)
+        self.margin = float(pset.collision_margin if margin is None else margin)
+        self.exact_bodies = bool(exact_bodies)
         clearance = ClearanceGrid.for_map(self.map, float(pset.lattice.resolution))
         self.world = otm.TimedWorld(clearance, params, self.t_s, self.fine_k, self.margin,
                                     float(pset.max_fine_displacement), self.exact_bodies)
@@ -299,9 +302,10 @@ def _seed_once(seed: int) -> None:
 
 
 def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                      options: OMPLOptions | None = None, exact_bodies: bool = True) -> OMPLControlPlanner:
+                      options: OMPLOptions | None = None, exact_bodies: bool = True,
+                      margin: float | None = None) -> OMPLControlPlanner:
     """``kind`` is 'ompl:NAME' (NAME in OMPL_CONTROL_PLANNERS)."""
-    return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies)
+    return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies, margin)
 
 
 __all__: Sequence[str] = ("OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner")
