@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ompl_mamp import budget
+from ompl_mamp import budget, connect  # connect: also the OMPL planners' goal maneuvers
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS, pair_problem
 from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS

@@ -32,6 +32,7 @@ import numpy as np
 
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.scenario import AgentSpec, Scenario
+from ompl_mamp.single import ompl_control
 from ompl_mamp.solution import AgentTrajectory, StepResult
 from statespaces import geometry
 from statespaces.tractor_trailer import NU, VehicleParams, rest_state
@@ -41,6 +42,9 @@ from statespaces.tractor_trailer import NU, VehicleParams, rest_state
 DISTANCES = (10.0, 16.0, 24.0, 32.0, 44.0)
 #: Seconds one maneuver may take to compute.
 MANEUVER_TIME = 8.0
+#: IPOPT iterations of a goal maneuver of the OMPL planners: the ones that succeed need fewer (a
+#: deterministic bound, unlike a time limit, so a seeded run plans the same on a busy machine).
+GOAL_MANEUVER_ITERATIONS = 40
 
 
 @dataclass
@@ -237,3 +241,20 @@ def _pose(x, fallback) -> tuple[float, float, float]:
 def _fmt(x: np.ndarray) -> str:
     moving = np.any(np.abs(x[3:]) > 0)
     return f"[{x[0]:g}, {x[1]:g}, {x[2]:g}]" + (f" (moving at v1 = {x[7]:g} m/s)" if moving else "")
+
+
+def goal_maneuver(x0: np.ndarray, goal: np.ndarray, map_spec, params: VehicleParams, seconds: float,
+                  forward_only: bool = False) -> AgentTrajectory | None:
+    """A maneuver from x0 (possibly moving) to the exact goal at rest, clear of the map's obstacles
+    and border (not of other trucks), found within ``seconds``: the goal connection of the OMPL
+    control planners (``single.ompl_control``), which sit a layer below step 2's OCP."""
+    from ompl_mamp.improve.maneuver import MANEUVER_CONFIG, maneuver
+    from ompl_mamp.improve.shapes import ObstacleModel
+
+    model = ObstacleModel.from_obstacles(map_spec.obstacles)
+    return maneuver(np.asarray(x0, float), np.asarray(goal, float), model, map_spec.width, map_spec.height, params,
+                    time.perf_counter() + seconds, reverse=False if forward_only else None,
+                    cfg=replace(MANEUVER_CONFIG, stop_after=GOAL_MANEUVER_ITERATIONS))
+
+
+ompl_control.use_goal_connector(goal_maneuver)

@@ -4,15 +4,18 @@ time-augmented state space (``ompl_timed``), with the other trucks' plans as dyn
 
 Why a goal connection: a control planner samples controls at random, so it reaches a *region*
 around the goal, never the exact lattice goal at rest that the solution format asks for. And a
-tractor with two trailers cannot fix even a small lateral error near its goal cheaply (from 0.1 m
-off, the optimal correction is a 25 s manoeuvre back and forth). So once the OMPL path enters the
-goal region (axle within ``pos_tol`` m, heading within ``heading_tol`` rad), its last
-``tail_steps`` steps are re-planned by the primitive OCP (``primitives.optimize.PrimitiveOCP``,
-fixed duration ``tail_steps + brake_steps`` steps, warm-started from the OMPL tail) to end exactly
-at the goal at rest. The whole plan is then checked once more on the fine grid
-(``single.sampled``: the states the multi-agent layer sees), including the goal being free of
-other trucks for good from the arrival on; if it fails, the OMPL planner searches on (its tree is
-kept) for another path into the region.
+tractor with two trailers cannot fix even a small lateral error near its goal cheaply: it needs
+distance. So once the OMPL path enters the goal region (axle within ``pos_tol`` m, heading within
+``heading_tol`` rad, not before the goal is free of other trucks for good), the state
+``tail_lengths`` metres before the path's end is joined to the exact goal at rest by a short
+maneuver (the goal connector: ``ompl_mamp.connect.goal_maneuver``, step 2's free-time OCP for one
+truck, clear of the map; tenths of a second). The plan, the OMPL path up to there and then the
+maneuver, is checked once more on the fine grid (``single.sampled``: the states the multi-agent
+layer sees) against the other trucks; if it fails, the OMPL planner searches on (its tree is kept)
+for another path into the region.
+
+The connector lives a layer above the planners (it is step 2's OCP), so ``ompl_mamp.connect``
+hands it down (``use_goal_connector``) when the package is imported.
 
 Limits: OMPL cannot prove that no plan exists, so a call ends 'solved' or 'timeout' (out of its
 propagation budget ``max_expansions`` or of time). CBS constraints (lattice states and primitives)
@@ -24,28 +27,42 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 from collections.abc import Sequence
 
 import numpy as np
 
 from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PlanResult
-from ompl_mamp.single.sampled import fine_states
+from ompl_mamp.single.sampled import end_step, fine_states
 from ompl_mamp.solution import AgentTrajectory
-from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams, rk4_step
+from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 #: The control planners of the ompl wheel this planner can run (oc.SST and oc.PDST cannot be
 #: constructed in the ompl 2.0.1 wheel; Syclop needs a decomposition of the workspace).
 OMPL_CONTROL_PLANNERS = ("RRT", "KPIECE1", "EST")
-#: RK4 steps per t_s for the plan's cost (validate integrates with steps of at most 0.01 s).
-COST_SUBSTEPS = 50
-#: Bound tolerance of a connected plan on the fine grid (the OCP bounds its nodes and three points
-#: inside each interval; ``ompl_mamp.validate`` allows 1e-3 inside intervals).
-BOUND_TOL = 1e-4
-#: Goal-connection durations are multiples of this many steps (one OCP shape per multiple).
-STEP_QUANTUM = 10
+#: RK4 steps per second for the plan's cost (validate integrates with steps of at most 0.01 s).
+COST_SUBSTEPS_PER_S = 100
+#: Bound tolerance of a connected plan on the fine grid (``ompl_mamp.validate`` allows 1e-4 at
+#: samples and 1e-3 inside intervals; most fine instants are inside the maneuver's intervals).
+BOUND_TOL = 1e-3
 
 _SEEDED = False
+
+
+class GoalConnector(Protocol):
+    """A maneuver from state x0 to the exact goal state at rest, clear of the map (not of other
+    trucks), found within ``seconds``; None when there is none."""
+
+    def __call__(self, x0: np.ndarray, goal: np.ndarray, map_spec: Any, params: VehicleParams, seconds: float,
+                 forward_only: bool) -> AgentTrajectory | None: ...
+
+
+_CONNECTOR: list[GoalConnector] = []
+
+
+def use_goal_connector(connector: GoalConnector) -> None:
+    """Set the goal connection of every OMPL planner (``ompl_mamp.connect`` does, on import)."""
+    _CONNECTOR[:] = [connector]
 
 
 @dataclass(frozen=True)
@@ -55,8 +72,9 @@ class OMPLOptions:
     max_control_steps: int = 4  # a sampled control is held for 1..this many steps of t_s
     references: bool = True  # OMPL samples (steering, speed) references, tracked by ompl_timed.ReferenceTracker
     control_scale: float = 1.0  # without references: the raw controls are sampled in this fraction of their bounds
-    tail_length: float = 20.0  # m: the OCP re-plans this last stretch of an OMPL path to the exact goal...
-    brake_steps: int = 6  # ... with this many steps more (time to come to rest)
+    #: m: a maneuver to the exact goal replaces this last stretch of an OMPL path (tried in turn)...
+    tail_lengths: tuple[float, ...] = (15.0, 25.0)
+    connect_time: float = 4.0  # ... each given up after this many seconds (a safety net: the connector bounds its iterations)
     goal_bias: float = 0.05  # oc.RRT's goal bias (the others use their own defaults)
     shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
     time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
@@ -79,7 +97,6 @@ class OMPLControlPlanner:
 
         from ompl_mamp.collision.clearance import ClearanceGrid
         from ompl_mamp.single import ompl_timed as otm
-        from primitives.optimize import PrimitiveOCP
         from statespaces import ompl_space as osp
 
         if params.name != DEFAULT_PARAMS.name:  # the timed space is SE2 x R^6: the 2-trailer's state
@@ -125,11 +142,14 @@ class OMPLControlPlanner:
             self.planner.setGoalBias(float(self.opt.goal_bias))
         self.ss.setPlanner(self.planner)
         osp.keep_alive(cspace, self.ss, self.propagator, self.validity, self.projection, self.goal, self.planner)
-        self.ocp = PrimitiveOCP(params, self.t_s)
+        if not _CONNECTOR:
+            raise RuntimeError("no goal connector: import ompl_mamp (ompl_mamp.connect sets it)")
+        self.connector = _CONNECTOR[0]
         self._calls = 0
         self._failed: set = set()  # tail starts whose connection failed (per call)
         #: goal-region arrivals and what became of their connections (over all calls)
-        self.stats = {"region_arrivals": 0, "ocp_failed": 0, "tail_rejected": 0, "collided": 0, "connected": 0}
+        self.stats = {"region_arrivals": 0, "maneuvers": 0, "maneuver_failed": 0, "maneuver_time_s": 0.0,
+                      "too_early": 0, "collided": 0, "connected": 0}
 
     @property
     def name(self) -> str:
@@ -183,12 +203,10 @@ class OMPLControlPlanner:
             if not self.ss.haveExactSolutionPath():
                 break
             x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s)
-            traj = self.connect(start_x, controls, goal_x, int(math.ceil(free_from / self.fine_k - 1e-9)),
-                                request.forward_only, deadline)
+            traj = self.connect(start_x, controls, goal_x, free_from * w.fine_dt, request.forward_only, deadline)
             if traj is not None:
-                n = len(traj.u)
-                return PlanResult("solved", [], traj, traj.cost, n, self.propagator.calls - calls0,
-                                  time.monotonic() - t0)
+                return PlanResult("solved", [], traj, traj.cost, end_step(traj, self.t_s),
+                                  self.propagator.calls - calls0, time.monotonic() - t0)
             pdef.clearSolutionPaths()
         return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
 
@@ -222,51 +240,41 @@ class OMPLControlPlanner:
         out[:, IX["theta3"]] = np.unwrap(out[:, IX["theta3"]])
         return out, np.array(us).reshape(-1, 2)
 
-    def connect(self, start_x: np.ndarray, controls: np.ndarray, goal_x: np.ndarray, arrive_after: int,
+    def connect(self, start_x: np.ndarray, controls: np.ndarray, goal_x: np.ndarray, arrive_after: float,
                 forward_only: bool, deadline: float) -> AgentTrajectory | None:
-        """The OMPL path with its tail re-planned by the OCP to end exactly at the goal at rest,
-        arriving no earlier than step ``arrive_after``; None when the OCP fails or the plan
-        collides (on the fine grid).
-
-        The tail is the last ``tail_length`` metres of the path (the whole path when shorter): a
-        lateral error needs distance to be corrected. Its duration, the tail's own plus
-        ``brake_steps``, is rounded up to a multiple of ``STEP_QUANTUM`` steps, so that few OCP
-        shapes are ever built. A tail start that failed before is not tried again."""
-        from primitives.optimize import OCPResult
-
-        if time.monotonic() >= deadline:
-            return None
+        """The OMPL path up to ``tail_lengths`` metres before its end, then a maneuver to the exact
+        goal at rest, arriving no earlier than ``arrive_after`` s and clear of the other trucks on the
+        fine grid; None when no tail length gives one. A tail start tried before is not tried again."""
         xs, controls = self.ompl_states(start_x, controls)
-        n = len(controls)
         arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xs[:, :2], axis=0).T))])
-        k0 = int(np.searchsorted(arc, arc[-1] - self.opt.tail_length, side="right")) - 1
-        k0 = max(0, min(k0, n - 1))
-        steps = max(n - k0 + self.opt.brake_steps, arrive_after - k0)
-        steps = STEP_QUANTUM * int(math.ceil(steps / STEP_QUANTUM))
-        key = (xs[k0].tobytes(), steps, forward_only)
         self.stats["region_arrivals"] += 1
-        if key in self._failed:
-            self.stats["repeats"] = self.stats.get("repeats", 0) + 1
-            return None
-        guess = OCPResult(True, "ompl", (n - k0) * self.t_s, xs[k0:], controls[k0:], 0.0)
-        goal = goal_x.copy()
-        goal[IX["theta3"]] = xs[k0, IX["theta3"]] + math.remainder(goal_x[2] - xs[k0, 2], 2 * math.pi)
-        res = self.ocp.solve(xs[k0], goal, N=steps, guess=guess, T_guess=steps * self.t_s,
-                             direction=1 if forward_only else 0)
-        tail = self.ocp.verify(xs[k0], goal, res) if res.ok else None
-        if tail is None:
-            self.stats["ocp_failed" if not res.ok else "tail_rejected"] += 1
+        for length in self.opt.tail_lengths:
+            k0 = max(0, int(np.searchsorted(arc, arc[-1] - length, side="right")) - 1)
+            key = xs[k0].tobytes()
+            seconds = min(self.opt.connect_time, deadline - time.monotonic())
+            if key in self._failed or seconds <= 0:
+                continue
             self._failed.add(key)
-            return None
-        x = np.vstack([xs[:k0], tail.x])
-        u = np.vstack([controls[:k0], tail.u]).reshape(-1, 2)
-        x[-1, IX["theta3"]] = goal[IX["theta3"]]
-        traj = AgentTrajectory(np.arange(len(x)) * self.t_s, x, u, plan_cost(x, u, self.t_s, self.params))
-        ok = self.trajectory_free(traj)
-        self.stats["connected" if ok else "collided"] += 1
-        if not ok:
-            self._failed.add(key)
-        return traj if ok else None
+            t = time.monotonic()
+            tail = self.connector(xs[k0], goal_x, self.map, self.params, seconds, forward_only)
+            self.stats["maneuvers"] += 1
+            self.stats["maneuver_time_s"] += time.monotonic() - t
+            if tail is None:
+                self.stats["maneuver_failed"] += 1
+                continue
+            t_all = np.concatenate([np.arange(k0 + 1) * self.t_s, k0 * self.t_s + np.asarray(tail.t[1:], dtype=float)])
+            x = np.vstack([xs[:k0 + 1], np.asarray(tail.x, dtype=float)[1:]])
+            u = np.vstack([controls[:k0], np.asarray(tail.u, dtype=float).reshape(-1, 2)])
+            traj = AgentTrajectory(t_all, x, u, plan_cost(t_all, x, u, self.params))
+            if t_all[-1] < arrive_after - 1e-9:
+                self.stats["too_early"] += 1
+                continue
+            if not self.trajectory_free(traj):
+                self.stats["collided"] += 1
+                continue
+            self.stats["connected"] += 1
+            return traj
+        return None
 
     def trajectory_free(self, traj: AgentTrajectory) -> bool:
         """The plan on the fine grid (``single.sampled.fine_states``) against the request's world."""
@@ -282,11 +290,13 @@ class OMPLControlPlanner:
         return w.free(c, w.frames(xs), np.arange(len(xs)))
 
 
-def plan_cost(x: np.ndarray, u: np.ndarray, t_s: float, params: VehicleParams) -> float:
+def plan_cost(t: np.ndarray, x: np.ndarray, u: np.ndarray, params: VehicleParams) -> float:
     """The integral of the running cost over the ZOH intervals (RK4, fine steps as validate)."""
     if len(u) == 0:
         return 0.0
-    _, c = rk4_step(x[:-1], u, t_s, params, COST_SUBSTEPS)
+    dt = np.diff(np.asarray(t, dtype=float))
+    substeps = max(1, int(math.ceil(COST_SUBSTEPS_PER_S * dt.max())))
+    _, c = params.rk4_step(x[:-1], u, dt, substeps)
     return float(np.sum(c))
 
 

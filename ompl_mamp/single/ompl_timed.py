@@ -429,9 +429,9 @@ class TimedProjection(ob.ProjectionEvaluator):
 
 class TimedGoal(ob.GoalSampleableRegion):
     """Around a goal pose: trailer axle within ``pos_tol`` m, theta3 within ``heading_tol`` rad
-    (distance in metres as ``ompl_space.PoseGoal``), at any time (the exact arrival, after the
-    goal connection, is checked against ``t_free`` by the planner). Samples (for goal bias) are
-    the goal at rest at a random time in [t_free, horizon]."""
+    (distance in metres as ``ompl_space.PoseGoal``), from ``t_free`` on (when the goal is free of
+    the other trucks for good; the exact arrival, after the goal connection, is checked by the
+    planner). Samples (for goal bias) are the goal at rest at a random time in [t_free, horizon]."""
 
     def __init__(self, si: Any, pos_tol: float, heading_tol: float):
         super().__init__(si)
@@ -452,7 +452,9 @@ class TimedGoal(ob.GoalSampleableRegion):
         return max(pos, head * self.pos_tol / self.heading_tol)
 
     def distanceGoal(self, state: Any) -> float:
-        return self.distance_of(osp.state_to_array(state))
+        d = self.distance_of(osp.state_to_array(state))
+        early = self.t_free - state_time(state)
+        return d if early <= 0 else max(d, self.pos_tol + early)  # too early: outside, by its lead
 
     def sampleGoal(self, state: Any) -> None:
         t = self._rng.uniform(self.t_free, max(self.t_free, self.horizon))
