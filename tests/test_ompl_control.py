@@ -3,13 +3,22 @@
 The plans are checked by ``ompl_mamp.validate`` (re-integrated controls, exact FCL bodies
 against the border, the obstacles and each other), which shares nothing with the planner's
 own checks (compiled CasADi geometry and numba kernels on the fine grid). The geometry of those
-checks is compared with ``statespaces.geometry``'s numpy functions. Short drives and generous
-limits keep the runs short; OMPL's RNG is seeded once per process.
+checks is compared with ``statespaces.geometry``'s numpy functions.
+
+OMPL's RNG can be seeded once per process only, so an OMPL run in the test process would depend
+on what ran before it. Every planning case therefore runs in its own fresh process (this file run
+as a script: ``python tests/test_ompl_control.py OUT CASE``), where the planner seeds OMPL
+(``OMPLOptions.seed``) before anything samples, so its outcome is the same whatever the test
+order; this process checks the plans. Short drives and generous limits.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,12 +27,13 @@ from ompl_mamp.bench.planners import PlannerConfig
 from ompl_mamp.multi.solve import solve_multi
 from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from ompl_mamp.single import OMPL_KINDS, PLANNER_KINDS, make_planner
+from ompl_mamp.solution import StepResult
 from ompl_mamp.validate import validate
 from statespaces.geometry import body_frames, body_half_extents, disc_cover, vehicles_overlap
 from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 P = DEFAULT_PARAMS
-LIMIT = 240.0  # generous: a call ends at its first connected plan
+LIMIT = 120.0  # generous: a call ends at its first connected plan (seconds, not minutes, here)
 
 
 def _scenario(name: str, size: tuple[float, float], agents) -> Scenario:
@@ -40,13 +50,53 @@ LANES = _scenario("lanes", (60.0, 40.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0
 THREE = _scenario("three", (60.0, 52.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
                                           ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi)),
                                           ("c", (5.0, 38.0, 0.0), (25.0, 38.0, 0.0))])
+#: one truck
+ONE = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
+
+#: case -> (scenario, multi, single, collision model, coordinator options, OMPL seed)
+CASES = {
+    "pbs-rrt-lanes": (LANES, "pbs", "ompl:RRT", "bodies", None, 1),
+    "pp-rrt-follow": (FOLLOW, "lns", "ompl:RRT", "bodies", {"stall": 0}, 1),  # prioritized planning only
+    # KPIECE1's search is heavy-tailed here: with seed 1 it needs ~190,000 propagations (40 s), with
+    # seed 2 more than 450,000 (over 120 s), with seed 3 some 2,300
+    "pbs-kpiece1-one": (ONE, "pbs", "ompl:KPIECE1", "bodies", None, 3),
+    "pbs-est-one": (ONE, "pbs", "ompl:EST", "bodies", None, 1),
+    "lns-rrt-three-discs": (THREE, "lns", "ompl:RRT", "discs", {"stall": 1}, 1),
+}
 
 
-def _solve(scen: Scenario, multi: str, single: str, collision: str = "bodies", options=None):
-    step = solve_multi(scen, multi, single, LIMIT, options, collision=collision)
-    assert step.status == "solved", step.message
-    report = validate(scen, step)
-    assert report.ok, report.summary()
+def _plan_case(name: str) -> StepResult:
+    """In a fresh process only: the first OMPL seed of a process holds for all of it."""
+    from ompl_mamp.single.ompl_control import seed_once
+
+    scenario, multi, single, collision, options, seed = CASES[name]
+    seed_once(seed)
+    return solve_multi(scenario, multi, single, LIMIT, options, collision=collision)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory) -> dict[str, subprocess.Popen]:
+    """Every case in its own fresh process, all started at once (they are independent), so the
+    module waits for the slowest, not for their sum."""
+    out = tmp_path_factory.mktemp("ompl-cases")
+    procs = {name: subprocess.Popen([sys.executable, __file__, str(out / f"{name}.json"), name],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for name in CASES}
+    yield {name: (proc, out / f"{name}.json") for name, proc in procs.items()}
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _step(planned, name: str) -> StepResult:
+    """The case's step from its process, solved and valid by the exact validator of this process."""
+    proc, out = planned[name]
+    _, err = proc.communicate(timeout=LIMIT + 120)
+    assert proc.returncode == 0, err[-3000:]
+    step = StepResult.from_dict(json.loads(out.read_text())[name])
+    assert step.status == "solved", f"{name}: {step.message} ({err.strip()})"
+    report = validate(CASES[name][0], step)
+    assert report.ok, f"{name}: {report.summary()}"
     return step
 
 
@@ -127,37 +177,38 @@ def test_heading_pi_is_inside_the_ompl_bounds():
     assert space.satisfiesBounds(write_state(space.allocState(), x, 0.0))
 
 
-def test_pbs_with_rrt_plans_two_trucks():
-    step = _solve(LANES, "pbs", "ompl:RRT")
-    assert step.stats["low_level_calls"] >= 2
+def test_pbs_over_rrt_plans_two_trucks(planned):
+    assert _step(planned, "pbs-rrt-lanes").stats["low_level_calls"] >= 2
 
 
-def test_prioritized_planning_plans_around_the_truck_that_leaves_first():
-    """Prioritized planning = the fleet coordinator's first plan (no improvement rounds): b's solo
-    path covers a's goal, so b goes first and a plans around b's trajectory."""
-    step = _solve(FOLLOW, "lns", "ompl:RRT", options={"stall": 0})
-    assert step.stats["order"] == ["b", "a"]
+def test_prioritized_planning_plans_around_the_truck_that_leaves_first(planned):
+    """Prioritized planning = the fleet coordinator's first plan (no improvement rounds): a's goal
+    is where b stands, so b goes first and a plans around b's trajectory."""
+    assert _step(planned, "pp-rrt-follow").stats["order"] == ["b", "a"]
 
 
-@pytest.mark.parametrize("single", ["ompl:KPIECE1", "ompl:EST"])
-def test_the_other_ompl_planners_plan_a_truck_in_the_coordinator(single: str):
-    one = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
-    _solve(one, "pbs", single)
+@pytest.mark.parametrize("single", ["KPIECE1", "EST"])
+def test_the_other_ompl_planners_plan_a_truck_in_the_coordinator(planned, single: str):
+    assert _step(planned, f"pbs-{single.lower()}-one").stats["single"] == f"ompl:{single}"
 
 
-def test_fleet_coordinator_plans_three_trucks_in_the_discs_model():
-    step = _solve(THREE, "lns", "ompl:RRT", collision="discs", options={"stall": 1})
-    assert step.stats["collision"] == "discs"
-    assert set(step.agents) == {"a", "b", "c"}
+def test_fleet_coordinator_plans_three_trucks_in_the_discs_model(planned):
+    step = _step(planned, "lns-rrt-three-discs")
+    assert step.stats["collision"] == "discs" and set(step.agents) == {"a", "b", "c"}
 
 
 def test_the_command_line_rejects_cbs_over_an_ompl_planner(tmp_path):
-    import subprocess
-    import sys
-
     for argv in (["solve", "ompl_mamp/examples/crossing4.yaml", "--multi", "cbs", "--single", "ompl:RRT"],
                  ["bench", "--instances", str(tmp_path), "--planners", "cbs-ompl:rrt", "--db", str(tmp_path / "x.db")]):
         r = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv], capture_output=True, text=True)
         assert r.returncode == 2, r.stderr
         assert "cbs needs a single-agent planner that takes constraints" in r.stderr
         assert "Traceback" not in r.stderr
+
+
+if __name__ == "__main__":  # one fresh process (the planner seeds OMPL): plan the cases, write the steps as JSON
+    steps = {}
+    for case in sys.argv[2:]:
+        steps[case] = _plan_case(case)
+        print(f"{case}: {steps[case].status} in {steps[case].time_s:.1f} s", file=sys.stderr, flush=True)
+    Path(sys.argv[1]).write_text(json.dumps({k: v.to_dict() for k, v in steps.items()}, default=float))

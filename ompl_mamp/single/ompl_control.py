@@ -74,7 +74,7 @@ class OMPLOptions:
     control_scale: float = 1.0  # without references: the raw controls are sampled in this fraction of their bounds
     #: m: a maneuver to the exact goal replaces this last stretch of an OMPL path (tried in turn)...
     tail_lengths: tuple[float, ...] = (15.0, 25.0)
-    connect_time: float = 4.0  # ... each given up after this many seconds (a safety net: the connector bounds its iterations)
+    connect_time: float = 10.0  # ... each given up after this many seconds (a safety net: the connector bounds its iterations)
     goal_bias: float = 0.05  # oc.RRT's goal bias (the others use their own defaults)
     shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
     time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
@@ -105,7 +105,7 @@ class OMPLControlPlanner:
             raise ValueError(f"unknown OMPL control planner {planner!r}; choose one of {OMPL_CONTROL_PLANNERS}")
         self.kind, self.pset, self.params = planner, pset, params
         self.opt = options or OMPLOptions()
-        _seed_once(self.opt.seed)
+        seed_once(self.opt.seed)
         self.map = getattr(map_spec, "map", map_spec)
         self.t_s, self.fine_k = float(pset.t_s), int(pset.fine_k)
         #: the collision model, as the lattice planners' (read by ``multi.geometry.planner_margin`` and
@@ -300,7 +300,7 @@ def plan_cost(t: np.ndarray, x: np.ndarray, u: np.ndarray, params: VehicleParams
     return float(np.sum(c))
 
 
-def _seed_once(seed: int) -> None:
+def seed_once(seed: int) -> None:
     """OMPL's RNG can be seeded once per process, before anything samples (later calls only warn)."""
     global _SEEDED
     if not _SEEDED:
@@ -318,4 +318,5 @@ def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehiclePara
     return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies, margin)
 
 
-__all__: Sequence[str] = ("OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner")
+__all__: Sequence[str] = ("GoalConnector", "OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner",
+                         "seed_once", "use_goal_connector")
