@@ -168,6 +168,29 @@ def test_truck_check_agrees_with_an_independent_overlap_test(bodies: bool):
     assert 30 < hits < 270  # both outcomes exercised
 
 
+def test_sampled_plans_off_the_fine_grid_match_the_validators_integration():
+    """single.sampled (what the OMPL planner and the coordinator see of a plan whose goal maneuver
+    has its own time grid) against the validator's re-integration, at every fine instant; parked
+    after the last sample up to the end of its step."""
+    from ompl_mamp.single.sampled import end_step, fine_states
+    from ompl_mamp.solution import AgentTrajectory
+    from ompl_mamp.validate import FineTrajectory
+
+    rng = np.random.default_rng(7)
+    t = np.array([0.0, 0.5, 1.0, 1.13, 1.4, 1.77, 2.3, 2.61])
+    lo, hi = P.control_bounds()
+    u = rng.uniform(0.3 * lo, 0.3 * hi, size=(len(t) - 1, 2))
+    x0 = P.rest_state(10.0, 10.0, 0.3, 0.6)
+    x, _ = P.simulate(x0, u, np.diff(t), 20)
+    traj = AgentTrajectory(t, x, u, 0.0)
+    got = fine_states(traj, 0.5, 3, P)
+    assert end_step(traj, 0.5) == 6 and len(got) == 6 * 3 + 1
+    times = np.arange(len(got)) * 0.5 / 3
+    want = FineTrajectory.build(t, x, u, P).states_at(times, P)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    np.testing.assert_allclose(got[times >= t[-1]], np.repeat(x[-1:], np.sum(times >= t[-1]), axis=0))
+
+
 def test_heading_pi_is_inside_the_ompl_bounds():
     from ompl_mamp.single.ompl_timed import make_timed_space, write_state
 
