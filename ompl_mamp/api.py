@@ -13,7 +13,9 @@ from typing import Any
 from ompl_mamp import budget, connect  # connect: also the OMPL planners' goal maneuvers
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS, pair_problem
+from ompl_mamp.single import OMPL_KINDS
 from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS
+from ompl_mamp.single.ompl_control import vehicle_problem
 from ompl_mamp.solution import Solution, StepResult
 from ompl_mamp.validate import validate
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
@@ -49,9 +51,11 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     (ompl_mamp.connect), and step 2 ends on the exact goals. ``strict_lattice`` keeps the
     paper's protocol instead: every start and goal must be a lattice pose (UserError otherwise)."""
     t0 = time.monotonic() if start is None else start
+    why = vehicle_problem(single, scenario.vehicles) if single in OMPL_KINDS else None
+    if why:
+        raise UserError(Problem(scenario.source, "agents", why, "use --single lattice or lattice-sipp"))
     conn = None
     if not strict_lattice:
-        from ompl_mamp import connect
         from primitives.store import load_default
 
         lat_set = pset if pset is not None else load_default(scenario.vehicles[0])

@@ -113,6 +113,16 @@ def test_cbs_refuses_a_planner_without_constraints():
         solve_multi(FOLLOW, "cbs", "ompl:RRT", 10.0)
 
 
+@pytest.mark.parametrize("vehicle", ["semitrailer", "car"])
+def test_other_vehicle_models_are_refused_in_one_line(vehicle: str):
+    from ompl_mamp.api import plan
+    from ompl_mamp.errors import UserError
+
+    scen = Scenario("v", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0), vehicle=vehicle)])
+    with pytest.raises(UserError, match=f"agents: ompl:EST plans the two-trailer only so far .this fleet has {vehicle}"):
+        plan(scen, multi="pbs", single="ompl:EST", improve=False, time_limit=10.0)
+
+
 def test_compiled_geometry_matches_numpy_geometry():
     from ompl_mamp.single.ompl_timed import compiled_fine_step, compiled_pose
 

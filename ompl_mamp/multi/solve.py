@@ -110,8 +110,10 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     from ompl_mamp.single import make_planner, moves_to_trajectory
 
     if single.startswith("ompl:"):
-        raise UserError(Problem(scenario.source, "agents", f"{single} plans the two-trailer only (this fleet has "
-                                f"{', '.join(scenario.vehicles)})", "use --single lattice or lattice-sipp"))
+        from ompl_mamp.single.ompl_control import vehicle_problem
+
+        raise UserError(Problem(scenario.source, "agents", vehicle_problem(single, scenario.vehicles),
+                                "use --single lattice or lattice-sipp"))
     if single == "sipp-ip":  # its obstacles are other agents' moves, looked up in its own primitive set
         raise UserError(Problem(scenario.source, "agents", f"sipp-ip plans fleets of one vehicle model only (this "
                                 f"fleet has {', '.join(scenario.vehicles)})", "use --single lattice or lattice-sipp"))

@@ -49,6 +49,15 @@ BOUND_TOL = 1e-3
 _SEEDED = False
 
 
+def vehicle_problem(kind: str, vehicles: Sequence[str]) -> str | None:
+    """Why the OMPL planner ``kind`` cannot plan a fleet of these vehicle models (None when it can):
+    its time-augmented space is the 2-trailer's (SE2 x R^6 x time) so far."""
+    others = sorted(set(vehicles) - {DEFAULT_PARAMS.name})
+    if not others:
+        return None
+    return f"{kind} plans the {DEFAULT_PARAMS.name} only so far (this fleet has {', '.join(others)})"
+
+
 class GoalConnector(Protocol):
     """A maneuver from state x0 to the exact goal state at rest, clear of the map (not of other
     trucks), found within ``seconds``; None when there is none."""
@@ -99,8 +108,9 @@ class OMPLControlPlanner:
         from ompl_mamp.single import ompl_timed as otm
         from statespaces import ompl_space as osp
 
-        if params.name != DEFAULT_PARAMS.name:  # the timed space is SE2 x R^6: the 2-trailer's state
-            raise ValueError(f"the OMPL planners plan the {DEFAULT_PARAMS.name} vehicle only, not {params.name}")
+        why = vehicle_problem(f"ompl:{planner}", [params.name])
+        if why:
+            raise ValueError(why)
         if planner not in OMPL_CONTROL_PLANNERS:
             raise ValueError(f"unknown OMPL control planner {planner!r}; choose one of {OMPL_CONTROL_PLANNERS}")
         self.kind, self.pset, self.params = planner, pset, params
@@ -319,4 +329,4 @@ def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehiclePara
 
 
 __all__: Sequence[str] = ("GoalConnector", "OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner",
-                         "seed_once", "use_goal_connector")
+                         "seed_once", "use_goal_connector", "vehicle_problem")
