@@ -10,10 +10,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ompl_mamp import budget
+from ompl_mamp import budget, connect  # connect: also the OMPL planners' goal maneuvers
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS
+from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS, pair_problem
+from ompl_mamp.single import OMPL_KINDS
 from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS
+from ompl_mamp.single.ompl_control import vehicle_problem
 from ompl_mamp.solution import Solution, StepResult
 from ompl_mamp.validate import validate
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
@@ -49,10 +51,12 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     (ompl_mamp.connect), and step 2 ends on the exact goals. ``strict_lattice`` keeps the
     paper's protocol instead: every start and goal must be a lattice pose (UserError otherwise)."""
     t0 = time.monotonic() if start is None else start
+    why = vehicle_problem(single, scenario.vehicles) if single in OMPL_KINDS else None
+    if why:
+        raise UserError(Problem(scenario.source, "agents", why, "use --single lattice or lattice-sipp"))
     conn = None
     step = _compile_kernels(single, time_limit, t0)
     if step is None and not strict_lattice:
-        from ompl_mamp import connect
         from primitives.store import load_default
 
         lat_set = pset if pset is not None else load_default(scenario.vehicles[0])
@@ -96,8 +100,8 @@ def _compile_kernels(single: str, time_limit: float, t0: float) -> StepResult | 
     from ompl_mamp import precompile
 
     with budget.run(time_limit=time_limit, start=t0, step="step 1"):
-        try:
-            precompile.ensure_compiled(single)
+        try:  # the OMPL planners share the lattice's kernels (CBS, which the warm-up runs, refuses them)
+            precompile.ensure_compiled("lattice" if single in OMPL_KINDS else single)
         except budget.DeadlineReached as err:
             return StepResult("timeout", time.monotonic() - t0, None, {}, message=f"step 1 stopped: {err}")
     return None
@@ -157,6 +161,6 @@ def build_hlut(pset, rho: int, out: str | Path | None = None, progress: bool = T
     return table, table.save(out or cached_path(pset.key(), rho))
 
 
-__all__ = ["plan", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS", "SINGLE_KINDS",
-           "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives", "build_primitives",
-           "build_hlut", "vehicles", "VEHICLES", "DEFAULT_VEHICLE"]
+__all__ = ["plan", "pair_problem", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS",
+           "SINGLE_KINDS", "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives",
+           "build_primitives", "build_hlut", "vehicles", "VEHICLES", "DEFAULT_VEHICLE"]

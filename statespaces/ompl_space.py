@@ -84,9 +84,11 @@ def make_state_space(width: float, height: float, params: VehicleParams = DEFAUL
     return space
 
 
-def make_control_space(space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS) -> oc.RealVectorControlSpace:
+def make_control_space(space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS,
+                       bounds: tuple[np.ndarray, np.ndarray] | None = None) -> oc.RealVectorControlSpace:
+    """The 2-D control space, bounded by the vehicle's control bounds or by ``bounds`` (lo, hi)."""
     cspace = oc.RealVectorControlSpace(space, 2)
-    lo, hi = params.control_bounds()
+    lo, hi = params.control_bounds() if bounds is None else bounds
     cb = ob.RealVectorBounds(2)
     for i in range(2):
         cb.setLow(i, float(lo[i]))
@@ -103,11 +105,13 @@ def state_to_array(state: Any) -> np.ndarray:
 
 
 def array_to_state(x: Sequence[float], state: Any) -> Any:
-    """Write a 9-vector into a compound state (theta3 wrapped to (-pi, pi]); returns state."""
+    """Write a 9-vector into a compound state (theta3 wrapped to [-pi, pi): OMPL's SO2 bounds
+    reject +pi, so a heading of exactly pi would make the state out of bounds); returns state."""
     x = x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
     a, r = state[0], state[1]
     a.setXY(x[0], x[1])
-    a.setYaw(math.remainder(x[2], 2 * math.pi))
+    yaw = math.remainder(x[2], 2 * math.pi)
+    a.setYaw(yaw - 2 * math.pi if yaw >= math.pi else yaw)
     for i in range(6):
         r[i] = x[3 + i]
     return state

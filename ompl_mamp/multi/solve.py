@@ -21,6 +21,16 @@ MULTI_PLANNERS = {"cbs": (cbs, CBSOptions), "pbs": (pbs, PBSOptions), "lns": (ln
 MULTI_KINDS = tuple(MULTI_PLANNERS)
 
 
+def pair_problem(multi: str, single: str) -> str | None:
+    """Why ``multi`` cannot run over ``single`` (None when it can): CBS needs a low level that
+    takes its constraints, which the OMPL planners do not."""
+    from ompl_mamp.single import OMPL_KINDS
+
+    if multi == "cbs" and single in OMPL_KINDS:
+        return f"cbs needs a single-agent planner that takes constraints; {single} does not: use pbs or lns"
+    return None
+
+
 def make_options(multi: str, options: Any = None):
     """Options for ``multi``: an options object, a dict of fields, 'paper' or 'improved' (default)."""
     cls = MULTI_PLANNERS[multi][1]
@@ -65,8 +75,13 @@ def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, param
              for a in scenario.agents]
     geo = PrimitiveGeometry(pset, params, planner_margin(planner), planner_exact_bodies(planner))
     check = geo.bodies_check() if geo.exact_bodies else fcl_exact_check(params) if exact else None
-    return MultiProblem(tasks, planner, geo, float(pset.t_s), check,
-                        trajectory=lambda task, res: moves_to_trajectory(res.moves, pset, start=task.start))
+
+    def trajectory(task: AgentTask, res) -> Any:
+        if not res.moves and res.trajectory is not None:
+            return res.trajectory  # a sampled plan (OMPL's): it is its own trajectory
+        return moves_to_trajectory(res.moves, pset, start=task.start)
+
+    return MultiProblem(tasks, planner, geo, float(pset.t_s), check, trajectory=trajectory)
 
 
 def fleet_psets(scenario, pset=None) -> dict[str, object]:
@@ -94,6 +109,11 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     from ompl_mamp.errors import Problem, UserError
     from ompl_mamp.single import make_planner, moves_to_trajectory
 
+    if single.startswith("ompl:"):
+        from ompl_mamp.single.ompl_control import vehicle_problem
+
+        raise UserError(Problem(scenario.source, "agents", vehicle_problem(single, scenario.vehicles),
+                                "use --single lattice or lattice-sipp"))
     if single == "sipp-ip":  # its obstacles are other agents' moves, looked up in its own primitive set
         raise UserError(Problem(scenario.source, "agents", f"sipp-ip plans fleets of one vehicle model only (this "
                                 f"fleet has {', '.join(scenario.vehicles)})", "use --single lattice or lattice-sipp"))
@@ -128,6 +148,9 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
               ) -> MultiResult:
     if multi not in MULTI_KINDS:
         raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
+    why = pair_problem(multi, getattr(problem.planner, "name", ""))
+    if why:
+        raise ValueError(why)
     opt = make_options(multi, options)
     return MULTI_PLANNERS[multi][0](problem, time_limit, opt)
 
@@ -162,8 +185,8 @@ def _add_gear_report(stats: dict[str, Any], problem: MultiProblem, agents: dict)
     from ompl_mamp.metrics import gear_report
     from ompl_mamp.single.base import PlanRequest
 
-    if problem.trajectory is None:
-        return
+    if problem.trajectory is None or not getattr(problem.planner, "supports_constraints", True):
+        return  # (a sampling-based planner's solo plan is one random sample: no reference, and costly)
     solo = {}
     for task in problem.agents:
         r = problem.planner_of(task.name).plan(PlanRequest(task.name, task.start, task.goal))

@@ -1,0 +1,247 @@
+"""OMPL's control planners as the coordinators' single-agent planner (``ompl:RRT`` & co.).
+
+The plans are checked by ``ompl_mamp.validate`` (re-integrated controls, exact FCL bodies
+against the border, the obstacles and each other), which shares nothing with the planner's
+own checks (compiled CasADi geometry and numba kernels on the fine grid). The geometry of those
+checks is compared with ``statespaces.geometry``'s numpy functions.
+
+OMPL's RNG can be seeded once per process only, so an OMPL run in the test process would depend
+on what ran before it. Every planning case therefore runs in its own fresh process (this file run
+as a script: ``python tests/test_ompl_control.py OUT CASE``), where the planner seeds OMPL
+(``OMPLOptions.seed``) before anything samples, so its outcome is the same whatever the test
+order; this process checks the plans. Short drives and generous limits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ompl_mamp.bench.planners import PlannerConfig
+from ompl_mamp.multi.solve import solve_multi
+from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
+from ompl_mamp.single import OMPL_KINDS, PLANNER_KINDS, make_planner
+from ompl_mamp.solution import StepResult
+from ompl_mamp.validate import validate
+from statespaces.geometry import body_frames, body_half_extents, disc_cover, vehicles_overlap
+from statespaces.tractor_trailer import DEFAULT_PARAMS
+
+P = DEFAULT_PARAMS
+LIMIT = 120.0  # generous: a call ends at its first connected plan (seconds, not minutes, here)
+
+
+def _scenario(name: str, size: tuple[float, float], agents) -> Scenario:
+    return Scenario(name, MapSpec(*size, ()), [AgentSpec(n, s, g) for n, s, g in agents])
+
+
+#: a drives into the spot b starts from: b has to leave first (their solo plans conflict)
+FOLLOW = _scenario("follow", (80.0, 40.0), [("a", (5.0, 20.0, 0.0), (27.0, 20.0, 0.0)),
+                                            ("b", (31.0, 20.0, 0.0), (53.0, 20.0, 0.0))])
+#: two trucks on opposite lanes
+LANES = _scenario("lanes", (60.0, 40.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
+                                          ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi))])
+#: three trucks on three lanes
+THREE = _scenario("three", (60.0, 52.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
+                                          ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi)),
+                                          ("c", (5.0, 38.0, 0.0), (25.0, 38.0, 0.0))])
+#: one truck
+ONE = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
+
+#: case -> (scenario, multi, single, collision model, coordinator options, OMPL seed)
+CASES = {
+    "pbs-rrt-lanes": (LANES, "pbs", "ompl:RRT", "bodies", None, 1),
+    "pp-rrt-follow": (FOLLOW, "lns", "ompl:RRT", "bodies", {"stall": 0}, 1),  # prioritized planning only
+    # KPIECE1's search is heavy-tailed here: with seed 1 it needs ~190,000 propagations (40 s), with
+    # seed 2 more than 450,000 (over 120 s), with seed 3 some 2,300
+    "pbs-kpiece1-one": (ONE, "pbs", "ompl:KPIECE1", "bodies", None, 3),
+    "pbs-est-one": (ONE, "pbs", "ompl:EST", "bodies", None, 1),
+    "lns-rrt-three-discs": (THREE, "lns", "ompl:RRT", "discs", {"stall": 1}, 1),
+}
+
+
+def _plan_case(name: str) -> StepResult:
+    """In a fresh process only: the first OMPL seed of a process holds for all of it."""
+    from ompl_mamp.single.ompl_control import seed_once
+
+    scenario, multi, single, collision, options, seed = CASES[name]
+    seed_once(seed)
+    return solve_multi(scenario, multi, single, LIMIT, options, collision=collision)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory) -> dict[str, subprocess.Popen]:
+    """Every case in its own fresh process, all started at once (they are independent), so the
+    module waits for the slowest, not for their sum."""
+    out = tmp_path_factory.mktemp("ompl-cases")
+    procs = {name: subprocess.Popen([sys.executable, __file__, str(out / f"{name}.json"), name],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for name in CASES}
+    yield {name: (proc, out / f"{name}.json") for name, proc in procs.items()}
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _step(planned, name: str) -> StepResult:
+    """The case's step from its process, solved and valid by the exact validator of this process."""
+    proc, out = planned[name]
+    _, err = proc.communicate(timeout=LIMIT + 120)
+    assert proc.returncode == 0, err[-3000:]
+    step = StepResult.from_dict(json.loads(out.read_text())[name])
+    assert step.status == "solved", f"{name}: {step.message} ({err.strip()})"
+    report = validate(CASES[name][0], step)
+    assert report.ok, f"{name}: {report.summary()}"
+    return step
+
+
+def test_registry_names_every_ompl_planner():
+    assert {"ompl:RRT", "ompl:KPIECE1", "ompl:EST"} <= set(OMPL_KINDS) <= set(PLANNER_KINDS)
+    cfg = PlannerConfig.parse("pbs-ompl:kpiece1")  # bench names are case-insensitive
+    assert (cfg.multi, cfg.single) == ("pbs", "ompl:KPIECE1")
+    with pytest.raises(ValueError, match="unknown single-agent planner .ompl:NOPE.; choose one of .*ompl:RRT"):
+        make_planner("ompl:NOPE", FOLLOW)
+
+
+def test_cbs_refuses_a_planner_without_constraints():
+    with pytest.raises(ValueError, match="cbs needs a single-agent planner that takes constraints"):
+        solve_multi(FOLLOW, "cbs", "ompl:RRT", 10.0)
+
+
+@pytest.mark.parametrize("vehicle", ["semitrailer", "car"])
+def test_other_vehicle_models_are_refused_in_one_line(vehicle: str):
+    from ompl_mamp.api import plan
+    from ompl_mamp.errors import UserError
+
+    scen = Scenario("v", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0), vehicle=vehicle)])
+    with pytest.raises(UserError, match=f"agents: ompl:EST plans the two-trailer only so far .this fleet has {vehicle}"):
+        plan(scen, multi="pbs", single="ompl:EST", improve=False, time_limit=10.0)
+
+
+def test_compiled_geometry_matches_numpy_geometry():
+    from ompl_mamp.single.ompl_timed import compiled_fine_step, compiled_pose
+
+    rng = np.random.default_rng(3)
+    lo, hi = P.state_bounds()
+    lo[:3], hi[:3] = (0.0, 0.0, -math.pi), (50.0, 50.0, math.pi)
+    pose = compiled_pose(P)
+    for x in rng.uniform(lo, hi, size=(20, 9)):
+        c, fr = pose(x)
+        np.testing.assert_allclose(c, disc_cover(P).centers(x, P), atol=1e-9)
+        np.testing.assert_allclose(fr, body_frames(x, P), atol=1e-9)
+    x = np.zeros(9)
+    x[:2], x[7] = (10.0, 10.0), 0.8  # rolling at 0.8 m/s
+    xs, c, fr = compiled_fine_step(P, 3)(x, np.array([0.1, 0.0]), 0.5)
+    assert xs.shape == (12, 9) and c.shape == (4, disc_cover(P).count, 2) and fr.shape == (4, 3, 4)
+    np.testing.assert_allclose(fr[-1], body_frames(xs[-1], P), atol=1e-9)
+    assert xs[-1, 0] - 10.0 == pytest.approx(0.4, abs=1e-6)  # 0.5 s at 0.8 m/s straight ahead
+
+
+@pytest.mark.parametrize("bodies", [True, False])
+def test_truck_check_agrees_with_an_independent_overlap_test(bodies: bool):
+    """TimedWorld's truck-against-truck kernel against geometry.vehicles_overlap (grown bodies) or
+    a plain numpy disc-distance test (discs), on random nearby pose pairs."""
+    from ompl_mamp.collision.clearance import ClearanceGrid
+    from ompl_mamp.single.ompl_timed import TimedWorld
+    from primitives.store import load_default
+
+    pset = load_default()
+    margin = float(pset.collision_margin)
+    world = TimedWorld(ClearanceGrid.build(100.0, 100.0, (), 0.25), P, float(pset.t_s), int(pset.fine_k), margin,
+                       float(pset.max_fine_displacement), bodies)
+    rng = np.random.default_rng(5)
+    cover, half = disc_cover(P), body_half_extents(P, margin)
+    r = cover.radius + margin
+    hits = 0
+    for _ in range(300):
+        xa, xb = np.zeros(9), np.zeros(9)
+        xa[:3] = (40.0, 50.0, rng.uniform(-math.pi, math.pi))
+        xb[:3] = (40.0 + rng.uniform(-15, 15), 50.0 + rng.uniform(-15, 15), rng.uniform(-math.pi, math.pi))
+        xa[3:5], xb[3:5] = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.5, 0.5, 2)
+        world.set_others([cover.centers(xb, P)[None]], [body_frames(xb, P)[None]])
+        free = world.free(cover.centers(xa, P)[None], body_frames(xa, P)[None], np.array([1]))
+        if bodies:
+            hit = vehicles_overlap(body_frames(xa, P), body_frames(xb, P), half)
+        else:
+            d = np.linalg.norm(cover.centers(xa, P)[:, None] - cover.centers(xb, P)[None], axis=-1)
+            hit = bool((d < r[:, None] + r[None, :]).any())
+        inside = bool(np.all(world.grid[[int(c[0] / 0.25) for c in cover.centers(xa, P)],
+                                        [int(c[1] / 0.25) for c in cover.centers(xa, P)]] >= r))
+        if inside:
+            assert free == (not hit)
+            hits += hit
+    assert 30 < hits < 270  # both outcomes exercised
+
+
+def test_sampled_plans_off_the_fine_grid_match_the_validators_integration():
+    """single.sampled (what the OMPL planner and the coordinator see of a plan whose goal maneuver
+    has its own time grid) against the validator's re-integration, at every fine instant; parked
+    after the last sample up to the end of its step."""
+    from ompl_mamp.single.sampled import end_step, fine_states
+    from ompl_mamp.solution import AgentTrajectory
+    from ompl_mamp.validate import FineTrajectory
+
+    rng = np.random.default_rng(7)
+    t = np.array([0.0, 0.5, 1.0, 1.13, 1.4, 1.77, 2.3, 2.61])
+    lo, hi = P.control_bounds()
+    u = rng.uniform(0.3 * lo, 0.3 * hi, size=(len(t) - 1, 2))
+    x0 = P.rest_state(10.0, 10.0, 0.3, 0.6)
+    x, _ = P.simulate(x0, u, np.diff(t), 20)
+    traj = AgentTrajectory(t, x, u, 0.0)
+    got = fine_states(traj, 0.5, 3, P)
+    assert end_step(traj, 0.5) == 6 and len(got) == 6 * 3 + 1
+    times = np.arange(len(got)) * 0.5 / 3
+    want = FineTrajectory.build(t, x, u, P).states_at(times, P)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    np.testing.assert_allclose(got[times >= t[-1]], np.repeat(x[-1:], np.sum(times >= t[-1]), axis=0))
+
+
+def test_heading_pi_is_inside_the_ompl_bounds():
+    from ompl_mamp.single.ompl_timed import make_timed_space, write_state
+
+    space, _ = make_timed_space(60.0, 40.0, P, 100.0)
+    x = np.zeros(9)
+    x[:3] = (30.0, 20.0, math.pi)
+    assert space.satisfiesBounds(write_state(space.allocState(), x, 0.0))
+
+
+def test_pbs_over_rrt_plans_two_trucks(planned):
+    assert _step(planned, "pbs-rrt-lanes").stats["low_level_calls"] >= 2
+
+
+def test_prioritized_planning_plans_around_the_truck_that_leaves_first(planned):
+    """Prioritized planning = the fleet coordinator's first plan (no improvement rounds): a's goal
+    is where b stands, so b goes first and a plans around b's trajectory."""
+    assert _step(planned, "pp-rrt-follow").stats["order"] == ["b", "a"]
+
+
+@pytest.mark.parametrize("single", ["KPIECE1", "EST"])
+def test_the_other_ompl_planners_plan_a_truck_in_the_coordinator(planned, single: str):
+    assert _step(planned, f"pbs-{single.lower()}-one").stats["single"] == f"ompl:{single}"
+
+
+def test_fleet_coordinator_plans_three_trucks_in_the_discs_model(planned):
+    step = _step(planned, "lns-rrt-three-discs")
+    assert step.stats["collision"] == "discs" and set(step.agents) == {"a", "b", "c"}
+
+
+def test_the_command_line_rejects_cbs_over_an_ompl_planner(tmp_path):
+    for argv in (["solve", "ompl_mamp/examples/crossing4.yaml", "--multi", "cbs", "--single", "ompl:RRT"],
+                 ["bench", "--instances", str(tmp_path), "--planners", "cbs-ompl:rrt", "--db", str(tmp_path / "x.db")]):
+        r = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv], capture_output=True, text=True)
+        assert r.returncode == 2, r.stderr
+        assert "cbs needs a single-agent planner that takes constraints" in r.stderr
+        assert "Traceback" not in r.stderr
+
+
+if __name__ == "__main__":  # one fresh process (the planner seeds OMPL): plan the cases, write the steps as JSON
+    steps = {}
+    for case in sys.argv[2:]:
+        steps[case] = _plan_case(case)
+        print(f"{case}: {steps[case].status} in {steps[case].time_s:.1f} s", file=sys.stderr, flush=True)
+    Path(sys.argv[1]).write_text(json.dumps({k: v.to_dict() for k, v in steps.items()}, default=float))
