@@ -59,7 +59,8 @@ def one_seed(seed: int, drives: list[float]) -> list[dict]:
         z = lat.zero_velocity_index
         new_connect = planner.connect
 
-        def both(start_x, controls, goal_x, arrive_after, forward_only, deadline):
+        def both(start_x, controls, goal_x, arrive_after, forward_only, deadline, planner=planner, ocp=ocp,
+                 new_connect=new_connect, seed=seed, d=d):
             xs, us = planner.ompl_states(start_x, controls)
             t = time.perf_counter()
             old_ok = old_connection(ocp, xs, us, goal_x, planner.t_s)

@@ -118,8 +118,10 @@ def test_other_vehicle_models_are_refused_in_one_line(vehicle: str):
     from ompl_mamp.api import plan
     from ompl_mamp.errors import UserError
 
-    scen = Scenario("v", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0), vehicle=vehicle)])
-    with pytest.raises(UserError, match=f"agents: ompl:EST plans the two-trailer only so far .this fleet has {vehicle}"):
+    agent = AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0), vehicle=vehicle)
+    scen = Scenario("v", MapSpec(60.0, 30.0, ()), [agent])
+    only = f"agents: ompl:EST plans the two-trailer only so far .this fleet has {vehicle}"
+    with pytest.raises(UserError, match=only):
         plan(scen, multi="pbs", single="ompl:EST", improve=False, time_limit=10.0)
 
 

@@ -83,7 +83,8 @@ class OMPLOptions:
     control_scale: float = 1.0  # without references: the raw controls are sampled in this fraction of their bounds
     #: m: a maneuver to the exact goal replaces this last stretch of an OMPL path (tried in turn)...
     tail_lengths: tuple[float, ...] = (15.0, 25.0)
-    connect_time: float = 10.0  # ... each given up after this many seconds (a safety net: the connector bounds its iterations)
+    #: ... each given up after this many seconds (a safety net: the connector bounds its iterations)
+    connect_time: float = 10.0
     goal_bias: float = 0.05  # oc.RRT's goal bias (the others use their own defaults)
     shape_weight: float = 0.3  # weights in the nearest-neighbour distance: the six shape/speed components...
     time_weight: float = 0.1  # ... and time (per second; the pose counts 1 per metre)
@@ -328,5 +329,5 @@ def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehiclePara
     return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies, margin)
 
 
-__all__: Sequence[str] = ("GoalConnector", "OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS", "make_ompl_planner",
-                         "seed_once", "use_goal_connector", "vehicle_problem")
+__all__: Sequence[str] = ("GoalConnector", "OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS",
+                         "make_ompl_planner", "seed_once", "use_goal_connector", "vehicle_problem")
