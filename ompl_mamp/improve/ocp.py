@@ -45,7 +45,9 @@ BIG = 1e20
 class OcpConfig:
     """Transcription and solver settings (all in SI units)."""
 
-    dt_target: float = 0.5  # s per interval, from the step-1 phase durations
+    # s per interval, from the step-1 phase durations: 1 s, not step 1's 0.5 s sample time, halves the NLP
+    # and IPOPT's CPU time for +0.05 % cost (docs/results/step2.md); mesh.py refines where RK4 is not exact
+    dt_target: float = 1.0
     max_intervals: int = 400  # cap on the total number of intervals (longer intervals beyond)
     min_intervals: int = 2  # per phase
     substeps: int = 1  # RK4 steps per interval (the output is re-simulated with the same)

@@ -2,7 +2,7 @@
 
 Why: the joint multi-phase NLP couples every agent through the shared phase grid, and its
 size and IPOPT's iteration count grow with the fleet. Here a subproblem is one agent on a
-grid of fixed step ``dt_target`` (step 1's sample time): the others' covering discs at the
+grid of fixed step ``dt_target``: the others' covering discs at the
 agent's node times are plain numbers (circle rows with parameters), exact because the
 others' trajectories are known. The arrival time is searched in the outer loop: the number
 of intervals K moves along the sensitivity dJ/dT (the multiplier of the fixed duration)
