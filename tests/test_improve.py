@@ -313,6 +313,18 @@ def test_sweeps_equal_the_joint_optimum_within_one_percent():
     assert sweeps.step.cost < 0.8 * case.initial.cost
 
 
+
+def test_auto_decomposes_fleets_beyond_the_joint_limit():
+    """'auto' keeps the joint NLP for the paper's fleet sizes (2 to 5 trucks) and decomposes
+    larger ones (its size grows with agents x agents x nodes); an explicit method is kept."""
+    from ompl_mamp.improve.driver import method_for
+
+    auto = OcpConfig()
+    assert auto.method == "auto"
+    assert [method_for(auto, n) for n in (1, 2, 5, 6, 10, 20)] == ["joint"] * 3 + ["hybrid"] * 3
+    assert method_for(OcpConfig(method="joint"), 20) == "joint"
+    assert method_for(OcpConfig(method="sweeps"), 2) == "sweeps"
+
 def test_improve_solution_sets_status():
     case = synthetic.parallel(2, length=5.0, lane_change=False)
     sc = Scenario.from_dict(case.scenario)

@@ -123,7 +123,7 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     stop_at = deadline - validation_reserve(len(trajs), deadline - time.perf_counter())
     candidates: list[Candidate] = []
     failure = None
-    method = cfg.method if cfg.method != "auto" else ("joint" if len(trajs) <= AUTO_JOINT_MAX else "hybrid")
+    method = method_for(cfg, len(trajs))
     stats["method"] = method
     try:
         if method in ("sweeps", "hybrid"):
@@ -141,6 +141,14 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
 
 #: 'auto' solves fleets up to this size as one joint NLP, larger ones by sweeps first.
 AUTO_JOINT_MAX = 5
+
+
+def method_for(cfg: OcpConfig, n_agents: int) -> str:
+    """The method a run uses: ``cfg.method``, or for 'auto' the joint NLP up to ``AUTO_JOINT_MAX``
+    agents and the decomposition (sweeps, then the joint NLP from their plan) beyond."""
+    if cfg.method != "auto":
+        return cfg.method
+    return "joint" if n_agents <= AUTO_JOINT_MAX else "hybrid"
 
 
 def _checker(scenario, p: VehicleParams):
