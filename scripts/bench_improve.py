@@ -149,8 +149,31 @@ def _rows_of(path: str) -> tuple[list[dict], dict]:
             for r in data], {}
 
 
-def _render(files: list[str], out: str | None) -> int:
+def paired(new: list[dict], old: list[dict]) -> str:
+    """Two runs on the same plans, per cell over the plans both improved: mean J2, CPU and wall
+    time of each (the summary's means cover each run's own improved plans)."""
+    head = ("| map | N | both improved | only new / only old | mean J2 new / old | mean CPU [s] new / old | "
+            "mean t2 [s] new / old |\n|" + "---|" * 7)
+    by = {r["name"]: r for r in old}
+    body = []
+    for kind, n in sorted({(r["map"], r["agents"]) for r in new}):
+        pairs = [(r, by[r["name"]]) for r in new if (r["map"], r["agents"]) == (kind, n) and r["name"] in by]
+        both = [(a, b) for a, b in pairs if a["success"] and b["success"]]
+        only = (sum(a["success"] and not b["success"] for a, b in pairs),
+                sum(b["success"] and not a["success"] for a, b in pairs))
+        cells = [kind, str(n), f"{len(both)}/{len(pairs)}", f"{only[0]} / {only[1]}"]
+        for key, fmt in (("J2", "{:.1f}"), ("cpu_s", "{:.2f}"), ("t2", "{:.1f}")):
+            cells.append(" / ".join(fmt.format(np.mean([r[key] for r in side])) for side in zip(*both))
+                         if both else "-")
+        body.append("| " + " | ".join(cells) + " |")
+    return head + "\n" + "\n".join(body) + "\n"
+
+
+def _render(files: list[str], out: str | None, pair: bool = False) -> int:
     tables = [markdown(summary(*_rows_of(f)), f) for f in files]
+    if pair:
+        tables.append(f"paired: {files[0]} (new) against {files[1]} (old)\n\n"
+                      + paired(_rows_of(files[0])[0], _rows_of(files[1])[0]))
     text = "\n\n".join(tables)
     print(text)
     if out:
@@ -178,9 +201,13 @@ def main(argv=None) -> int:
     ap.add_argument("--table", metavar="JSON", nargs="+",
                     help="only render the summary of earlier runs' --json files (also the rows of the old "
                          "bench_improve on main before the step-2 rework), no solving")
+    ap.add_argument("--paired", action="store_true",
+                    help="with --table NEW.json OLD.json: also compare the two runs on the plans both improved")
     args = ap.parse_args(argv)
     if args.table:
-        return _render(args.table, args.markdown)
+        if args.paired and len(args.table) != 2:
+            ap.error("--paired wants exactly two --table files: NEW.json OLD.json")
+        return _render(args.table, args.markdown, args.paired)
     if not (args.solutions or args.synthetic or args.crossings):
         ap.error("give --solutions DIR, --synthetic N,... and/or --crossings N,...")
 
