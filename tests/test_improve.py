@@ -299,6 +299,33 @@ def test_anytime_result_validates_when_the_deadline_falls_mid_solve():
     assert anytime >= 1
 
 
+
+def test_mesh_finds_states_leaving_their_bounds_between_nodes():
+    """The node bounds hold only at the nodes: a swing of the steering bends beta2 beyond its
+    bound inside an interval whose ends are inside. interval_checks measures how far (against
+    an independent dense simulation) and refine asks for more intervals there."""
+    from dataclasses import replace as dc_replace
+
+    from ompl_mamp.improve import mesh
+    from ompl_mamp.improve.phases import PhasePlan
+
+    p = dc_replace(DEFAULT_PARAMS, beta_max=0.095)
+    ix = p.ix
+    x0 = np.zeros(9)
+    x0[[ix["alpha"], ix["omega"], ix["v1"]]] = 0.4, -0.16, 1.0  # steering swings from left to right
+    u = np.zeros((1, 2))
+    plan, T = PhasePlan(("a",), (5.0,), (1,)), np.array([5.0])
+    X = [simulate(x0, u, 5.0, p, 1000)[0]]  # exact nodes
+    dense = simulate(x0, np.repeat(u, 5000, axis=0), 5.0 / 5000, p, 1)[0]
+    joints = [ix[n] for n in p.joint_names]
+    assert np.abs(X[0][:, joints]).max() < p.beta_max  # both nodes inside the bounds
+    errors, excess = mesh.interval_checks(plan, X, [u], T, p, 1)
+    assert excess[0] == pytest.approx(np.abs(dense[:, joints]).max() - p.beta_max, rel=0.02) and excess[0] > 0.01
+    assert errors[0] == pytest.approx(mesh.local_errors(plan, X, [u], T, p, 1)[0])
+    finer = mesh.refine(plan, T, np.zeros(1), 2e-4, 10.0, excess=excess)
+    assert finer is not None and finer.intervals[0] > 1
+    assert mesh.interval_checks(plan, X, [u], T, DEFAULT_PARAMS, 1)[1][0] == 0.0  # the real bound is far
+
 def test_sweeps_equal_the_joint_optimum_within_one_percent():
     """Gauss-Seidel sweeps of per-agent OCPs (the decomposition for large fleets) against the
     joint multi-phase NLP on the same step-1 plan: three trucks in lanes among obstacles."""

@@ -97,9 +97,10 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
         more = select_rows(Xn, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg,
                            pair_threshold=cfg.pair_prefilter / 2)
         added = merge(rows, more)
-        errors = mesh.local_errors(plan, Xn, Un, Tn, p, cfg.substeps)
-        finer = mesh.refine(plan, Tn, errors, cfg.integration_tol, cfg.max_interval_s)
-        log.update(added_rows=added, max_interval_error=float(errors.max(initial=0.0)), refined=finer is not None)
+        errors, excess = mesh.interval_checks(plan, Xn, Un, Tn, p, cfg.substeps)
+        finer = mesh.refine(plan, Tn, errors, cfg.integration_tol, cfg.max_interval_s, excess=excess)
+        log.update(added_rows=added, max_interval_error=float(errors.max(initial=0.0)),
+                   max_bound_excess=float(excess.max(initial=0.0)), refined=finer is not None)
         if not added and finer is None:
             if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
                 stats["note"] = f"IPOPT returned {status}; kept only if the exact check passes"

@@ -8,8 +8,9 @@ several seconds, and then the OCP's own integrator drifts from the true motion b
 its nodes. That, not the solver, made optimized plans fail the exact check.
 
 So after each solve the error of every interval is measured against a fine integration
-(``local_errors``), and phases whose intervals are too inaccurate, or whose duration sits
-at the cap N_m * ``max_interval_s``, get more intervals (``refine``); the solution is
+(``local_errors``), and phases whose intervals are too inaccurate, whose duration sits at
+the cap N_m * ``max_interval_s`` or whose states leave their bounds between the nodes
+(``interval_checks``), get more intervals (``refine``); the solution is
 resampled onto the new grid (``phases.resample``) and the problem is solved again.
 """
 
@@ -38,8 +39,17 @@ def local_errors(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: n
                  substeps: int) -> np.ndarray:
     """Per phase: the largest gap, over its intervals and moving agents, between the OCP's
     integrator and the fine reference integration from the same node and control."""
+    return interval_checks(plan, X, U, T, p, substeps)[0]
+
+
+def interval_checks(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: np.ndarray, p: VehicleParams,
+                    substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per phase: ``local_errors`` and how far the fine integration leaves the model's state
+    bounds between the nodes (0 when it stays inside). The node bounds hold only at the nodes;
+    the joint angles bend between them, by about h^2, and the validator checks every fine step."""
+    lo, hi = p.state_bounds()
     off = plan.node_offsets
-    out = np.zeros(plan.n_phases)
+    errors, excess = np.zeros(plan.n_phases), np.zeros(plan.n_phases)
     for m in range(plan.n_phases):
         n = plan.intervals[m]
         h = float(T[m]) / n
@@ -49,21 +59,27 @@ def local_errors(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: n
         x = np.concatenate([X[i][k] for i in range(m, plan.n_phases)])
         u = np.concatenate([U[i][k] for i in range(m, plan.n_phases)])
         coarse, _ = rk4_step(x, u, h, p, substeps)
-        fine, _ = rk4_step(x, u, h, p, max(substeps, int(math.ceil(h / FINE_STEP - 1e-9))))
-        out[m] = float(np.max(state_gap(coarse, fine)))
-    return out
+        steps = max(substeps, int(math.ceil(h / FINE_STEP - 1e-9)))
+        fine, worst = x, 0.0
+        for _ in range(steps):
+            fine, _ = rk4_step(fine, u, h / steps, p, 1)
+            worst = max(worst, float(np.max(np.maximum(fine - hi, lo - fine))))
+        errors[m] = float(np.max(state_gap(coarse, fine)))
+        excess[m] = worst
+    return errors, excess
 
 
 def refine(plan: PhasePlan, T: np.ndarray, errors: np.ndarray, tol: float, max_interval_s: float,
-           max_growth: float = 4.0) -> PhasePlan | None:
-    """A plan with more intervals where ``errors`` exceed ``tol`` or a duration sits at its cap
-    (N_m * max_interval_s); None when every phase is fine. RK4's local error ~ h^5 sizes the growth."""
+           max_growth: float = 4.0, excess: np.ndarray | None = None) -> PhasePlan | None:
+    """A plan with more intervals where ``errors`` exceed ``tol``, a duration sits at its cap
+    (N_m * max_interval_s) or a state leaves its bounds between the nodes by more than ``tol``
+    (``excess``); None when every phase is fine. RK4's local error ~ h^5 sizes the growth."""
     new = list(plan.intervals)
     for m, n in enumerate(plan.intervals):
         want = n
         if errors[m] > tol:
             want = math.ceil(n * 1.25 * (errors[m] / tol) ** 0.2)
-        if T[m] >= 0.98 * n * max_interval_s:
+        if T[m] >= 0.98 * n * max_interval_s or (excess is not None and excess[m] > tol):
             want = max(want, math.ceil(n * 1.5))
         new[m] = int(min(want, math.ceil(n * max_growth)))
     if tuple(new) == plan.intervals:
