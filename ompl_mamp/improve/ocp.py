@@ -46,7 +46,7 @@ class OcpConfig:
     """Transcription and solver settings (all in SI units)."""
 
     # s per interval, from the step-1 phase durations: 1 s, not step 1's 0.5 s sample time, halves the NLP
-    # and IPOPT's CPU time for +0.05 % cost (docs/results/step2.md); mesh.py refines where RK4 is not exact
+    # (IPOPT's CPU -33..42 %, cost +0.04 %: docs/results/step2.md); mesh.py refines where RK4 is not exact
     dt_target: float = 1.0
     max_intervals: int = 400  # cap on the total number of intervals (longer intervals beyond)
     min_intervals: int = 2  # per phase
