@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ompl_mamp.single.exact_static import step_free_exact
 from primitives.hlut import h_table
 
 EMPTY = np.int64(-1)
@@ -124,55 +125,55 @@ def window_hit(keys, lo, hi, key, t0, t1):
 
 # -- static check -----------------------------------------------------------------------
 #: Counter slots of the ``cnt`` array the kernels fill (instrumentation, cheap increments).
-C_SUCC, C_STATIC, C_CACHE_HIT, C_REACH_OK, C_STEP_OK, C_LOOKUPS, C_DYN, N_COUNTERS = 0, 1, 2, 3, 4, 5, 6, 8
+C_SUCC, C_STATIC, C_CACHE_HIT, C_REACH_OK, C_STEP_OK, C_LOOKUPS, C_DYN, C_EXACT, N_COUNTERS = 0, 1, 2, 3, 4, 5, 6, 7, 8
 
 
 @njit(cache=True)
-def static_free(p, ix, iy, scale, lat_clear, reach, step_bgx, step_bgy, step_br, step_foot_off,
-                foot_gx, foot_gy, foot_r, n_steps, margin, clear, cnt):
-    """Primitive p from lattice point (ix, iy) clear of static obstacles (tables.PrimitiveFootprints):
-    one lookup when the start point's clearance exceeds p's reach, else per step one lookup at the
-    step's bounding circle, else one per clearance cell met by an inflated disc."""
-    if lat_clear[ix, iy] >= reach[p]:
+def static_free(p, ix, iy, st, cnt):
+    """Primitive p from lattice point (ix, iy) clear of static obstacles (tables.PrimitiveFootprints
+    on ``st``, a kernel_args.StaticArrays): one lookup when the start point's clearance exceeds p's
+    reach, else per step one lookup at the step's bounding circle, else one per clearance cell met by
+    an inflated disc; a step the discs cannot accept gets the exact rectangle check (exact_static)."""
+    if st.lat_clear[ix, iy] >= st.reach[p]:
         cnt[C_REACH_OK] += 1
         return True
-    gx0, gy0 = ix * scale, iy * scale
+    gx0, gy0 = ix * st.scale, iy * st.scale
+    clear = st.clear
     nxc, nyc = clear.shape
-    for j in range(n_steps[p]):
-        bx = gx0 + step_bgx[p, j]
-        by = gy0 + step_bgy[p, j]
-        if bx >= 0 and by >= 0 and bx < nxc and by < nyc and clear[bx, by] >= step_br[p, j] + margin:
+    for j in range(st.n_steps[p]):
+        bx = gx0 + st.step_bgx[p, j]
+        by = gy0 + st.step_bgy[p, j]
+        if bx >= 0 and by >= 0 and bx < nxc and by < nyc and clear[bx, by] >= st.step_br[p, j] + st.margin:
             cnt[C_STEP_OK] += 1
             continue
-        a = step_foot_off[p, j]
-        b = step_foot_off[p, j + 1]
+        a = st.step_foot_off[p, j]
+        b = st.step_foot_off[p, j + 1]
         cnt[C_LOOKUPS] += b - a
         for q in range(a, b):
-            gx = gx0 + foot_gx[q]
-            gy = gy0 + foot_gy[q]
-            if gx < 0 or gy < 0 or gx >= nxc or gy >= nyc:
-                return False
-            if clear[gx, gy] < foot_r[q]:
-                return False
+            gx = gx0 + st.foot_gx[q]
+            gy = gy0 + st.foot_gy[q]
+            if gx < 0 or gy < 0 or gx >= nxc or gy >= nyc or clear[gx, gy] < st.foot_r[q]:
+                cnt[C_EXACT] += 1
+                if not step_free_exact(p, j, ix, iy, st.res, st.k, st.frames, st.half0, st.exact):
+                    return False
+                break
     return True
 
 
 @njit(cache=True)
-def static_free_cached(p, ix, iy, ny, n_prims, cache, scale, lat_clear, reach, step_bgx, step_bgy, step_br,
-                       step_foot_off, foot_gx, foot_gy, foot_r, n_steps, margin, clear, cnt):
+def static_free_cached(p, ix, iy, ny, n_prims, st, cnt):
     cnt[C_STATIC] += 1
+    cache = st.cache
     if len(cache) > 1:
         ci = (ix * ny + iy) * n_prims + p
         c = cache[ci]
         if c != 0:
             cnt[C_CACHE_HIT] += 1
             return c == 1
-        ok = static_free(p, ix, iy, scale, lat_clear, reach, step_bgx, step_bgy, step_br, step_foot_off,
-                         foot_gx, foot_gy, foot_r, n_steps, margin, clear, cnt)
+        ok = static_free(p, ix, iy, st, cnt)
         cache[ci] = 1 if ok else 2
         return ok
-    return static_free(p, ix, iy, scale, lat_clear, reach, step_bgx, step_bgy, step_br, step_foot_off,
-                       foot_gx, foot_gy, foot_r, n_steps, margin, clear, cnt)
+    return static_free(p, ix, iy, st, cnt)
 
 
 # -- heuristic --------------------------------------------------------------------------

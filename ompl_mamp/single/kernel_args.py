@@ -15,6 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ompl_mamp.single.exact_static import ExactMap
+
 # -- kernel return codes ------------------------------------------------------------------
 #: the chunk's expansion budget is used up (call again)
 BUDGET = 0
@@ -91,6 +93,12 @@ class StaticArrays(NamedTuple):
     n_steps: np.ndarray
     margin: float
     clear: np.ndarray
+    # the exact rectangle check of the steps the discs cannot accept (exact_static)
+    res: float  # lattice resolution (m)
+    k: int  # fine samples per step
+    frames: np.ndarray  # (P, max_fine, B, 4) body rectangle centre and cos/sin at every fine sample
+    half0: np.ndarray  # (B, 2) half length and width of the body rectangles (not grown)
+    exact: ExactMap
 
 
 class DynamicArrays(NamedTuple):

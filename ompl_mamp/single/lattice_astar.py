@@ -149,9 +149,7 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
             if v != K.EMPTY and nodes.g[v] <= g2 + 1e-12:
                 continue
             cnt[K.C_SUCC] += 1
-            if not K.static_free_cached(p, ix, iy, dims.ny, P, stat.cache, stat.scale, stat.lat_clear, stat.reach,
-                                        stat.step_bgx, stat.step_bgy, stat.step_br, stat.step_foot_off, stat.foot_gx,
-                                        stat.foot_gy, stat.foot_r, stat.n_steps, stat.margin, stat.clear, cnt):
+            if not K.static_free_cached(p, ix, iy, dims.ny, P, stat, cnt):
                 continue
             checked = n_agents == 0
             if v != K.EMPTY and not checked:  # a cheaper arrival replaces the node's: check it first

@@ -220,10 +220,7 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
             if (not rest or c >= t_cap) and _dominated(nodes, op, sk2, d_lo + n, d_hi + n, base2, w, t_cap, n_states):
                 continue
             cnt[K.C_SUCC] += 1
-            if not K.static_free_cached(p, ix, iy, dims.ny, n_prims, stat.cache, stat.scale, stat.lat_clear,
-                                        stat.reach, stat.step_bgx, stat.step_bgy, stat.step_br, stat.step_foot_off,
-                                        stat.foot_gx, stat.foot_gy, stat.foot_r, pr.n_steps, stat.margin,
-                                        stat.clear, cnt):
+            if not K.static_free_cached(p, ix, iy, dims.ny, n_prims, stat, cnt):
                 continue
             if quiet:
                 out_lo[0] = d_lo

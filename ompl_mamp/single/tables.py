@@ -21,6 +21,7 @@ import numpy as np
 from ompl_mamp import budget
 from ompl_mamp.collision.clearance import ClearanceGrid
 from ompl_mamp.single.base import Constraint, LatticeState, PrimitiveConstraint, StateConstraint
+from ompl_mamp.single.exact_static import ExactMap, exact_map
 from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
                                           StaticArrays)
 from statespaces.geometry import body_half_extents, grown_rect_excess
@@ -60,6 +61,8 @@ class MapTables:
     #: agents against agents: overlapping discs are confirmed with the body rectangles grown by the
     #: margin (True), or discs alone decide (False: the paper's model, more conservative)
     exact_bodies: bool = True
+    #: the map's obstacles for the exact rectangle check of the static check (exact_static)
+    exact: ExactMap | None = None
 
     def dims(self) -> LatticeDims:
         return LatticeDims(self.nx, self.ny, self.n_h, self.n_v, self.zero_v, float(self.pset.lattice.resolution))
@@ -76,7 +79,8 @@ class MapTables:
         f = self.foot
         return StaticArrays(self.static_cache, self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br,
                             f.step_foot_off, f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, float(self.margin),
-                            self.clearance.grid)
+                            self.clearance.grid, float(self.pset.lattice.resolution), self.k,
+                            self.pset.packed.body_frames, body_half_extents(self.pset.params), self.exact)
 
     @property
     def agent_gap(self) -> float:
@@ -277,7 +281,8 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
         end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot=fp,
         lat_clear=lattice_point_clearance(map_spec, nx, ny, res),
         disc_centers=pk.disc_centers, disc_radius=np.asarray(pk.disc_radius, float), step_bc=fp.step_bc,
-        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses, exact_bodies=exact_bodies)
+        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses, exact_bodies=exact_bodies,
+        exact=exact_map(map_spec))
 
 
 # -- per request -----------------------------------------------------------------
