@@ -14,7 +14,7 @@ Constraints, each a small block (``blocks.py``):
 - agent pairs: |c_a - c_b|^2 >= (r_a + r_b + margin)^2 for covering discs a, b of two agents;
 - circles: |c_a - o|^2 >= (r_a + R + margin)^2;
 - convex polygons: separating unit vector n per (disc, piece, node), see ``shapes.py``;
-- border: every disc centre in [r + margin, W - r - margin] x [r + margin, H - r - margin];
+- border: every body corner in [margin, W - margin] x [margin, H - margin] (exact for rectangles);
 - hull: alpha and v1 are exact quadratics of time on an interval (alpha'' = u_omega,
   v1'' = u_a), so with the node bounds, bounding the middle Bezier control point
   x_k + x'_k h / 2 keeps them inside their bounds *between* the nodes too.
@@ -95,7 +95,7 @@ class Shape:
     pairs: bytes  # (R, 5) int rows: node, i, j, disc a, disc b (i, j in phase order)
     circles: bytes  # (R, 4): node, i, disc a, circle c   (c indexes the circle list)
     polys: tuple[tuple[int, bytes], ...]  # per vertex count V: (R, 4): node, i, disc a, piece k
-    border: bytes  # (R, 3): node, i, disc a
+    border: bytes  # (R, 3): node, i, corner q (corner q % 4 of body q // 4)
     n_circles: int
     piece_sizes: tuple[int, ...]
 
@@ -157,6 +157,18 @@ def _onehot_center(x, d, p: VehicleParams):
     return cx, cy
 
 
+def _onehot_corner(x, d, p: VehicleParams):
+    """The body corner picked by the one-hot ``d`` (4 per body, as ``geometry.rectangle_corners``)."""
+    cx = cy = 0
+    for b, ((bx, by, th), rect) in enumerate(zip(geometry.body_poses(x, p), geometry.body_rectangles(p))):
+        c, s = ca.cos(th), ca.sin(th)
+        for k, (lx, ly) in enumerate(((rect.rear, -rect.width / 2), (rect.front, -rect.width / 2),
+                                      (rect.front, rect.width / 2), (rect.rear, rect.width / 2))):
+            cx = cx + d[4 * b + k] * (bx + c * lx - s * ly)
+            cy = cy + d[4 * b + k] * (by + s * lx + c * ly)
+    return cx, cy
+
+
 def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
     key = (p, substeps)
     if key in _BLOCKS:
@@ -179,7 +191,7 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
         return (ax - q[0]) ** 2 + (ay - q[1]) ** 2 - (q[2] + d[D]) ** 2, None
 
     def border(z, q, d):
-        return ca.vertcat(*_onehot_center(z, d[:D], p)), None
+        return ca.vertcat(*_onehot_corner(z, d, p)), None
 
     def hull(z, q, d):  # z: alpha, omega, v1, a1 at node k and T of its phase; d: 1 / N_m
         half = 0.5 * z[4] * d[0]
@@ -189,7 +201,7 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
         "dyn": BlockType.create("dyn", 2 * NX + NU + 1, 0, 1, dyn),
         "pair": BlockType.create("pair", 2 * NX, 0, 2 * D + 1, pair),
         "circle": BlockType.create("circle", NX, 3, D + 1, circle),
-        "border": BlockType.create("border", NX, 0, D, border),
+        "border": BlockType.create("border", NX, 0, 4 * len(p.body_rectangles()), border),
         "hull": BlockType.create("hull", 5, 0, 1, hull),
     }
     _BLOCKS[key] = out
@@ -301,7 +313,7 @@ class BuiltOcp:
     solver: ca.Function
     ng: int
     border_rows: slice
-    border_radius: np.ndarray  # per border row pair: disc radius + margin
+    border_radius: np.ndarray  # per border row pair: the border margin
     poly_normal_idx: list  # per poly group: (R, 2) variable indices of n
     build_s: float
     monitor: Monitor
@@ -418,7 +430,8 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     # border
     br = rows(shape.border, 3)
     z = _xs(lay, br[:, 1], br[:, 0]) if len(br) else np.zeros((0, lay.nx))
-    border_rows = nlp.add(bt["border"], z, data=eye[br[:, 2]] if len(br) else None)
+    corners = np.eye(4 * len(p.body_rectangles()))
+    border_rows = nlp.add(bt["border"], z, data=corners[br[:, 2]] if len(br) else None)
     groups.append(("border", br, border_rows.start, 2))
     monitor = Monitor(lay.nw, nlp.ng, npar)
     opts = {
@@ -430,7 +443,7 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     }
     opts.update({f"ipopt.{k}": v for k, v in cfg.ipopt})
     solver, _ = nlp.build(opts, jit=cfg.jit)
-    built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, cover.radius[br[:, 2]] + bd_m if len(br) else np.zeros(0),
+    built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, np.full(len(br), bd_m),
                      normal_idx, time.perf_counter() - t0, monitor, hull_rows, slice(0, 3 * shape.n_circles), p_polys,
                      groups)
     _CACHE[key] = built

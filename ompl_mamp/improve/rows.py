@@ -2,7 +2,9 @@
 
 Rows are sets of integer tuples keyed by global node index (see ``ocp.Shape``):
 ``pairs`` (node, i, j, disc a, disc b), ``circles`` (node, i, disc a, circle c),
-``polys`` {vertex count: (node, i, disc a, piece k)} and ``border`` (node, i, disc a).
+``polys`` {vertex count: (node, i, disc a, piece k)} and ``border`` (node, i, corner q: corner q % 4
+of body q // 4, ``geometry.rectangle_corners``; the border is checked on the exact bodies, so a
+vehicle parked flush with it can leave).
 Only rows whose discs come near at the given node states are built; a solve is followed
 by a check at every node and the missing rows are added (``joint.py``, ``sweeps.py``).
 """
@@ -65,8 +67,8 @@ def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: f
             d = along.min(polygon_distance(C[i], verts)[0] - r)
             for n, a in zip(*np.nonzero((d < threshold + cfg.obstacle_margin) & mv[:, None])):
                 out["polys"].setdefault(len(verts), set()).add((int(n), i, int(a), k))
-        gap = along.min(np.minimum.reduce([C[i][..., 0] - r, W - r - C[i][..., 0], C[i][..., 1] - r,
-                                           H - r - C[i][..., 1]]))
+        Q = geometry.rectangle_corners(X[i], p).reshape(len(X[i]), -1, 2)  # the exact bodies' corners
+        gap = along.min(np.minimum.reduce([Q[..., 0], W - Q[..., 0], Q[..., 1], H - Q[..., 1]]))
         for n, a in zip(*np.nonzero((gap < threshold + cfg.border_margin) & mv[:, None])):
             out["border"].add((int(n), i, int(a)))
     return out
