@@ -6,7 +6,7 @@
 
 ``--clcbs-build DIR`` holds the CL-CBS binary (``/work/shared/peers/build-clcbs.sh DIR`` builds it
 from the MIT source). For every cell (map50by50, 5 / 10 / 15 / 20 cars, empty / obstacle) the
-first ``--count`` instances are solved by CL-CBS (one batch of all agents, ``-b N``) and by
+first ``--count`` instances valid for the exact car are solved by CL-CBS (one batch of all agents, ``-b N``) and by
 ompl-mamp with the ``car`` vehicle model (step 1: ``--multi``, default lns; step 2 unless
 ``--no-improve``), each plan of ours checked by the exact validator. CL-CBS's poses are integer
 positions with headings 0, +-1.57, 3.14: ours are the same positions with the nearest lattice
@@ -102,6 +102,18 @@ def ours_run(scenario, multi: str, time_limit: float, improve: bool, improve_tim
     return out
 
 
+def warm_up() -> None:
+    """One small car plan with step 2 before the timed runs: numba compiles the kernels, CasADi the
+    OCP, and the car's footprints are built (a newcomer's first run pays this once; the README's
+    demo does the same)."""
+    from ompl_mamp import Scenario, plan
+
+    plan(Scenario.from_dict({"map": {"size": [30, 20]}, "agents": [
+        {"name": "a", "vehicle": "car", "start": [4, 4, 0], "goal": [20, 10, 0]},
+        {"name": "b", "vehicle": "car", "start": [4, 12, 0], "goal": [20, 4, 0]}]}),
+        multi="lns", improve=True, time_limit=120, improve_time_limit=120)
+
+
 def _mean(values) -> float:
     v = [x for x in values if x is not None]
     return float(np.mean(v)) if v else math.nan
@@ -168,28 +180,35 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
+    warm_up()
     res_path = args.out / "results.json"
     rows = json.loads(res_path.read_text()) if res_path.exists() else []  # resume after a kill
     done = {(r["file"]) for r in rows}
     for n in (int(a) for a in args.agents.split(",")):
         for kind in args.kinds.split(","):
             folder = args.benchmark / f"agents{n}" / kind
-            files = sorted(folder.glob("*.yaml"), key=lambda p: int(p.stem.rsplit("ex", 1)[1]))[: args.count]
+            files = sorted(folder.glob("*.yaml"), key=lambda p: int(p.stem.rsplit("ex", 1)[1]))
+            compared = sum(1 for r in rows if (r["kind"], r["agents"]) == (kind, n) and not r.get("excluded"))
             for f in files:
+                if compared >= args.count:
+                    break
                 if str(f) in done:
                     continue
-                row = {"file": str(f), "kind": kind, "agents": n,
-                       "clcbs": clcbs_run(binary, f, n, args.time_limit)}
+                row = {"file": str(f), "kind": kind, "agents": n}
                 scenario, rejected = car_scenario(f)
                 if rejected:
                     row["rejected"] = [r for _, r in rejected]
                     if any(k != MODEL_CLASH for k, _ in rejected):
-                        row["excluded"] = True  # invalid for the exact car: no comparison on it
-                    else:
+                        row["excluded"] = True  # invalid for the exact car: the next instance takes its place
+                        row["clcbs"] = {"solved": False, "time_s": 0.0, "status": "not run"}
+                if not row.get("excluded"):
+                    compared += 1
+                    row["clcbs"] = clcbs_run(binary, f, n, args.time_limit)
+                    if rejected:
                         row["ours"] = {"initial": {"solved": False, "status": "rejected", "time_s": None}}
-                else:
-                    row["ours"] = ours_run(scenario, args.multi, args.time_limit, not args.no_improve,
-                                           args.improve_time_limit)
+                    else:
+                        row["ours"] = ours_run(scenario, args.multi, args.time_limit, not args.no_improve,
+                                               args.improve_time_limit)
                 rows.append(row)
                 res_path.write_text(json.dumps(rows, indent=1) + "\n")
                 o = row.get("ours", {})
@@ -207,15 +226,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 NOTES = """\
-"n (excluded)": instances compared, and those left out because a car at a start or goal overlaps
-an obstacle in exact geometry (CL-CBS's own check is coarser). "ours proven infeasible": step 1
-proves that no plan exists in its collision model, e.g. one car cannot leave its start or reach
-its goal even alone on the lattice (the message of each run is in results.json). Our
-planners check static obstacles and the map border with covering discs inflated by the collision
-margin, which reach past a car's rectangle (0.5 m past its front and rear, 0.25 m past its sides,
-plus the 0.14 m margin); CL-CBS places cars flush with the map border and within a few decimetres of
-obstacles, where only an exact rectangle fits. The sums compare the instances both solved, at
-1 m/s for CL-CBS's steps of 2.12 m; ours accelerate and brake within their bounds.
+"n (excluded)": instances compared (the first 20 of the cell valid for the exact car), and those
+skipped because a car at a start or goal overlaps an obstacle in exact geometry (CL-CBS's own check
+is coarser; CL-CBS is not run on them). "ours proven infeasible": step 1 proves that no plan exists
+on its lattice, e.g. one car alone cannot leave its start or reach its goal with the lattice's
+motions (the message of each run is in results.json). Our planners accept a motion when the covering
+discs, inflated by the collision margin, are clear, and otherwise check the exact body rectangle
+against the obstacles and the border (ompl_mamp/single/exact_static.py), so cars parked flush with
+the border or close to obstacles, as CL-CBS places them, can leave and arrive. The sums compare the
+instances both solved, at 1 m/s for CL-CBS's steps of 2.12 m; ours accelerate and brake within their
+bounds.
 """
 
 
