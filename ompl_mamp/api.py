@@ -74,11 +74,7 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
     sol = Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config,
                    status="initial" if step.status == "solved" else "failed", initial=step, improved=None,
                    vehicles={a.name: a.vehicle for a in scenario.agents})
-    if improve and step.status == "solved" and len(scenario.vehicles) > 1:
-        # the multi-phase OCP holds one vehicle model (ompl_mamp.improve): keep step 1
-        sol.improved = StepResult("failed", 0.0, message="step 2 plans fleets of one vehicle model so far; "
-                                  f"this fleet has {', '.join(scenario.vehicles)}: the step-1 plan is kept")
-    elif improve and step.status == "solved":
+    if improve and step.status == "solved":
         from ompl_mamp.improve import improve_solution  # CasADi: loaded when step 2 runs
 
         limit = time_limit if improve_time_limit is None else improve_time_limit

@@ -261,10 +261,21 @@ def test_step2_improves_a_fleet_of_another_model(name):
     assert validate(sc, sol.improved).ok
 
 
-def test_step2_keeps_step1_for_a_mixed_fleet(mixed):
-    from ompl_mamp.api import plan
+def test_mixed_fleet_plans_with_cbs_and_improves_in_step2():
+    """The three models in one fleet: CBS's plan validates, and step 2 (sweeps of per-agent OCPs,
+    each agent with its own model, the others' discs with theirs) is cheaper and validates too."""
+    from ompl_mamp import Scenario, plan
+    from ompl_mamp.validate import validate
 
-    sc, _ = mixed
-    sol = plan(sc, multi="pbs", improve=True, time_limit=60)
-    assert sol.status == "initial" and sol.improved.status == "failed"
-    assert "one vehicle model" in sol.improved.message
+    sc = Scenario.from_dict(MIXED)
+    sol = plan(sc, multi="cbs", improve=True, time_limit=60, improve_time_limit=60)
+    assert sol.initial.status == "solved", sol.initial.message
+    assert validate(sc, sol.initial).ok
+    assert sol.status == "improved", sol.improved.message
+    assert sol.improved.stats["method"] == "sweeps"
+    assert sol.improved.cost < sol.initial.cost - 1.0
+    for a in sc.agents:
+        assert sol.improved.agents[a.name].x.shape[1] == a.model.nx
+    rep = validate(sc, sol.improved)
+    assert rep.ok, rep.violations
+    assert sum(rep.costs.values()) == pytest.approx(sol.improved.cost, rel=1e-3)

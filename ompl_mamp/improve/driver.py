@@ -97,11 +97,12 @@ def _check_input(scenario, initial: StepResult, p: VehicleParams = DEFAULT_PARAM
         raise Fail("error", "no feasible step-1 plan to improve")
     trajs = {}
     for a in scenario.agents:
+        m = a.model_for(p) if hasattr(a, "model_for") else p
         tr = initial.agents.get(a.name)
         if tr is None:
             raise Fail("error", f"step-1 plan has no trajectory for agent {a.name!r}")
         t, x, u = np.asarray(tr.t, float), np.asarray(tr.x, float), np.asarray(tr.u, float)
-        if (t.ndim != 1 or len(t) < 2 or x.shape != (len(t), p.nx) or u.shape != (len(t) - 1, p.nu)
+        if (t.ndim != 1 or len(t) < 2 or x.shape != (len(t), m.nx) or u.shape != (len(t) - 1, m.nu)
                 or not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(u).all())
                 or np.any(np.diff(t) <= 0) or abs(t[0]) > 1e-9):
             raise Fail("error", f"step-1 trajectory of agent {a.name!r} is malformed (shapes, non-finite "
@@ -124,10 +125,14 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     candidates: list[Candidate] = []
     failure = None
     method = cfg.method if cfg.method != "auto" else ("joint" if len(trajs) <= AUTO_JOINT_MAX else "hybrid")
+    if prob.mixed:  # the joint NLP holds one vehicle model; each sweep subproblem is one agent
+        if cfg.method == "joint":
+            raise Fail("error", "the joint OCP holds one vehicle model; a mixed fleet needs method sweeps or auto")
+        method = "sweeps"
     stats["method"] = method
     try:
         if method in ("sweeps", "hybrid"):
-            plan = sweeps.solve(prob, stop_at, cfg, stats, candidates, _checker(scenario, p))
+            plan = sweeps.solve(prob, stop_at, cfg, stats, candidates, _checker(scenario, prob))
             if method == "hybrid" and time.perf_counter() < stop_at:
                 joint.solve(prob, stop_at, cfg, stats, candidates, initial=plan)
         elif method == "joint":
@@ -143,17 +148,17 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
 AUTO_JOINT_MAX = 5
 
 
-def _checker(scenario, p: VehicleParams):
+def _checker(scenario, prob: Problem):
     """Exact check of one changed agent against the map and the agents whose paths come near it."""
     from dataclasses import replace
 
-    reach = 2 * sweeps.vehicle_reach(p)
+    reach = {n: sweeps.vehicle_reach(prob.vehicle(n)) for n in prob.names}
 
     def check(plan: dict, changed: str) -> str | None:
-        near = [a for a in scenario.agents
-                if a.name == changed or sweeps.paths_near(plan[a.name], plan[changed], reach)]
+        near = [a for a in scenario.agents if a.name == changed
+                or sweeps.paths_near(plan[a.name], plan[changed], reach[a.name] + reach[changed])]
         step = StepResult("solved", 0.0, agents={a.name: plan[a.name] for a in near})
-        report = _validate(replace(scenario, agents=near), step, p)
+        report = _validate(replace(scenario, agents=near), step, prob.p)
         if report is None or report.ok:
             return None
         return str(report.violations[0])

@@ -9,13 +9,14 @@ method stopped without a plan of its own.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ompl_mamp.improve.phases import PhasePlan, resample
 from ompl_mamp.improve.shapes import ObstacleModel
 from ompl_mamp.solution import AgentTrajectory
+from statespaces.model import VehicleModel
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rk4_step
 
 class Fail(Exception):
@@ -35,20 +36,37 @@ class Problem:
     model: ObstacleModel
     W: float
     H: float
-    p: VehicleParams
+    p: VehicleParams  # the fleet's model (a mixed fleet: its first agent's)
     J1: float
+    models: dict[str, VehicleModel] = field(default_factory=dict)  # each agent's own model
 
     @classmethod
     def create(cls, scenario, trajs: dict[str, AgentTrajectory], p: VehicleParams, J1: float) -> Problem:
-        starts, goals = {}, {}
+        """``p``: the caller's model, for the agents of its kind; the others get their registered one."""
+        starts, goals, models = {}, {}, {}
         for a in scenario.agents:
             tr = trajs[a.name]
-            starts[a.name] = wound(a.start, tr.x[0, 2], p)
+            m = models[a.name] = _model_of(a, p)
+            starts[a.name] = wound(a.start, tr.x[0, 2], m)
             starts[a.name][3:] = a.start_state[3:]  # a moving start keeps its motion
-            goals[a.name] = wound(a.goal, tr.x[-1, 2], p)
+            goals[a.name] = wound(a.goal, tr.x[-1, 2], m)
+        first = models[scenario.agents[0].name] if scenario.agents else p
         return cls(tuple(a.name for a in scenario.agents), trajs, starts, goals,
                    ObstacleModel.from_obstacles(scenario.map.obstacles), float(scenario.map.width),
-                   float(scenario.map.height), p, float(J1))
+                   float(scenario.map.height), first, float(J1), models)
+
+    def vehicle(self, name: str) -> VehicleModel:
+        return self.models.get(name, self.p)
+
+    @property
+    def mixed(self) -> bool:
+        """Does the fleet have more than one vehicle model (only the sweeps take it)?"""
+        return len({type(m) for m in self.models.values()}) > 1
+
+
+def _model_of(agent, p: VehicleModel) -> VehicleModel:
+    model_for = getattr(agent, "model_for", None)
+    return p if model_for is None else model_for(p)
 
 
 def wound(pose, theta_ref: float, p: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:

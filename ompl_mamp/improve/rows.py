@@ -100,12 +100,15 @@ class _PathWindow:
         return out
 
 
-def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float):
+def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float,
+                r_j: np.ndarray | None = None):
     """(n, a, b): disc a of i at node n and disc b of j come within thr at nodes n, n' with
-    |t_n - t_n'| <= window_s (either agent's node n gets the row)."""
+    |t_n - t_n'| <= window_s (either agent's node n gets the row). ``r_j``: j's radii when j has
+    another model (default: i's, ``r``)."""
+    rj = r if r_j is None else r_j
     ci, cj = Ci.mean(axis=1), Cj.mean(axis=1)  # vehicle centres and covering radii
     rad_i = np.max(np.linalg.norm(Ci - ci[:, None], axis=-1) + r, axis=1)
-    rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + r, axis=1)
+    rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + rj, axis=1)
     dist = np.linalg.norm(ci[:, None] - cj[None], axis=-1)  # (N, N): i at n, j at m
     t = np.asarray(times, float)
     coarse = (dist < rad_i[:, None] + rad_j[None] + thr) & (np.abs(t[:, None] - t[None]) <= window_s + 1e-9)
@@ -113,7 +116,7 @@ def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times
     found = set()
     for s in range(0, len(n), 4096):  # bounded memory
         nn, mm = n[s:s + 4096], m[s:s + 4096]
-        d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - r[None, :]
+        d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - rj[None, :]
         k, a, b = np.nonzero(d < thr)
         found.update(zip(nn[k].tolist(), a.tolist(), b.tolist()))
         found.update(zip(mm[k].tolist(), a.tolist(), b.tolist()))

@@ -29,8 +29,7 @@ from ompl_mamp.improve.problem import Candidate, Problem, blend, on_grid, trajec
 from ompl_mamp.improve.rows import _near_pairs, count, merge, select_rows, shape_of
 from ompl_mamp.solution import AgentTrajectory
 from statespaces import geometry
-from statespaces.model import ACCEL, OMEGA, SPEED
-from statespaces.tractor_trailer import VehicleParams
+from statespaces.model import ACCEL, OMEGA, SPEED, VehicleModel
 
 #: check(plan, changed agent) -> None when the plan passes the exact check, else the first violation.
 Check = Callable[[dict, str], "str | None"]
@@ -58,7 +57,7 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
     order = sorted(prob.names, key=lambda n: (plan[n].t[-1], n))
     log = stats.setdefault("sweep_log", [])
     dirty = set(order)
-    reach = 2 * vehicle_reach(prob.p)
+    reach = {n: vehicle_reach(prob.vehicle(n)) for n in order}
     for sweep in range(cfg.max_sweeps):
         before = _total(plan)
         accepted = solved = 0
@@ -80,7 +79,7 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
             plan = new
             accepted += 1
             candidates.append(Candidate(_total(plan), "sweeps", trajs=dict(plan)))
-            dirty |= {n for n in order if n != name and paths_near(plan[n], plan[name], reach)}
+            dirty |= {n for n in order if n != name and paths_near(plan[n], plan[name], reach[n] + reach[name])}
         gain = before - _total(plan)
         log.append({"sweep": sweep + 1, "cost": round(_total(plan), 3), "solved": solved, "accepted": accepted})
         stats["sweeps"] = sweep + 1
@@ -93,10 +92,16 @@ def _total(plan: dict) -> float:
     return float(sum(tr.cost for tr in plan.values()))
 
 
-def vehicle_reach(p: VehicleParams) -> float:
-    """Radius about the trailer axle of a circle holding every disc in any configuration."""
+def vehicle_reach(p: VehicleModel) -> float:
+    """Radius about the reference axle of a circle holding every disc in any configuration: the
+    chain of links, each as long as its discs reach (a body's discs lie on its axis), on the most
+    distant configuration; for the 2-trailer L3 + L2 + M1 and the truck's discs."""
     cover = geometry.disc_cover(p)
-    return p.L3 + p.L2 + p.M1 + float(np.max(np.abs(cover.offset) + cover.radius))
+    if hasattr(p, "L3"):
+        return p.L3 + p.L2 + p.M1 + float(np.max(np.abs(cover.offset) + cover.radius))
+    x = p.rest_state(0.0, 0.0, 0.0)
+    return float(sum(np.max(np.abs(cover.offset[cover.body == b]) + cover.radius[cover.body == b])
+                     + float(np.hypot(*np.subtract(pose[:2], x[:2]))) for b, pose in enumerate(p.body_poses(x))))
 
 
 def paths_near(a: AgentTrajectory, b: AgentTrajectory, margin: float) -> bool:
@@ -112,10 +117,11 @@ def improve_agent(prob: Problem, name: str, plan: dict, stop_at: float, cfg: Ocp
     """The cheapest fixed-time solve found by a search on the arrival node K (``next_arrival``),
     from the current arrival; each solve warm-starts from the nearest one solved so far."""
     h = cfg.dt_target
+    p = prob.vehicle(name)
     cur = plan[name]
     others = {n: tr for n, tr in plan.items() if n != name}
     path = float(np.sum(np.hypot(*np.diff(cur.x[:, :2], axis=0).T)))  # the trailer axle is not faster than v1
-    k_min = max(2, parking_bound(prob, name, others, h, cfg), int(math.ceil(0.9 * path / prob.p.v_max / h)))
+    k_min = max(2, parking_bound(prob, name, others, h, cfg), int(math.ceil(0.9 * path / p.v_max / h)))
     K0 = max(k_min, int(round(cur.t[-1] / h)))
     seen: dict[int, Trial | None] = {}
 
@@ -179,14 +185,16 @@ def next_arrival(seen: dict, k_min: int) -> int | None:
 
 def parking_bound(prob: Problem, name: str, others: dict, h: float, cfg: OcpConfig) -> int:
     """Smallest K such that no other agent touches ``name`` parked at its goal from t = K h on."""
-    p = prob.p
+    p = prob.vehicle(name)
     cover = geometry.disc_cover(p)
     goal = cover.centers(prob.goals[name], p)  # (D, 2)
     last = 0.0
-    for tr in others.values():
-        c = cover.centers(tr.x, p)  # (n, D, 2) at the samples
+    for other, tr in others.items():
+        q = prob.vehicle(other)
+        oc = geometry.disc_cover(q)
+        c = oc.centers(tr.x, q)  # (n, D', 2) at the samples
         d = np.linalg.norm(c[:, :, None] - goal[None, None], axis=-1)
-        reach = cover.radius[None, :, None] + cover.radius[None, None, :] + cfg.pair_margin + 2 * p.v_max * h
+        reach = oc.radius[None, :, None] + cover.radius[None, None, :] + cfg.pair_margin + 2 * max(p.v_max, q.v_max) * h
         hit = np.flatnonzero((d < reach).any(axis=(1, 2)))
         if len(hit):
             last = max(last, float(tr.t[hit[-1]]) + h)
@@ -208,14 +216,15 @@ def time_scaled(traj: AgentTrajectory, T: float) -> AgentTrajectory:
 def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K: int, h: float, stop_at: float,
                 cfg: OcpConfig, stats: dict) -> Trial | None:
     """One agent, K intervals of h, the others at its node times as circle obstacles; rounds of
-    missing rows and integrator refinement as in the joint solve. None if IPOPT fails."""
-    p = prob.p
+    missing rows and integrator refinement as in the joint solve. None if IPOPT fails. Each agent
+    has its own model: the others' discs come from theirs (a mixed fleet's pair rows)."""
+    p = prob.vehicle(name)
     T = np.array([K * h])
     plan = PhasePlan((name,), (K * h,), (K,))
     start, goal = prob.starts[name], prob.goals[name]
     X, U = on_grid(plan, [time_scaled(cur, K * h)], T, [start], [goal], p)
     times = h * np.arange(K + 1)
-    discs = _others_discs(others, times, p)
+    discs = _others_discs(others, times, prob)
     slots = MovingDiscs(len(prob.model.circles), p, cfg)
     rows = select_rows(X, plan, prob.model, prob.W, prob.H, p, cfg.prefilter, cfg, cfg.pair_window_s, times,
                        retime_share=cfg.retime_share)
@@ -273,10 +282,15 @@ def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K:
     return None
 
 
-def _others_discs(others: dict, times: np.ndarray, p: VehicleParams) -> dict[str, np.ndarray]:
-    """Covering-disc centres (N, D, 2) of every other agent at the node times."""
-    cover = geometry.disc_cover(p)
-    return {n: cover.centers(states_at(tr.t, tr.x, tr.u, times, p), p) for n, tr in others.items()}
+def _others_discs(others: dict, times: np.ndarray, prob: Problem) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Covering-disc centres (N, D', 2) and radii (D',) of every other agent, with its own model,
+    at the node times."""
+    out = {}
+    for n, tr in others.items():
+        q = prob.vehicle(n)
+        cover = geometry.disc_cover(q)
+        out[n] = (cover.centers(states_at(tr.t, tr.x, tr.u, times, q), q), np.asarray(cover.radius, float))
+    return out
 
 
 class MovingDiscs:
@@ -284,7 +298,7 @@ class MovingDiscs:
     node) -> circle index after the map's circles, radius r_b + pair margin - obstacle margin
     (the circle row adds r_a + obstacle margin)."""
 
-    def __init__(self, n_static: int, p: VehicleParams, cfg: OcpConfig):
+    def __init__(self, n_static: int, p: VehicleModel, cfg: OcpConfig):
         self.n_static, self.p, self.cfg = n_static, p, cfg
         self.cover = geometry.disc_cover(p)
         self.index: dict[tuple[str, int, int], int] = {}
@@ -306,15 +320,15 @@ class MovingDiscs:
         Ci = self.cover.centers(X, self.p)
         K = len(X) - 1
         added = 0
-        for other, Cj in discs.items():
-            for n, a, b in _near_pairs(Ci, Cj, r, threshold + self.cfg.pair_margin, times, window_s):
+        for other, (Cj, rj) in discs.items():
+            for n, a, b in _near_pairs(Ci, Cj, r, threshold + self.cfg.pair_margin, times, window_s, rj):
                 if not 0 < n < K:
                     continue
                 key = (other, int(b), int(n))
                 if key not in self.index:
                     self.index[key] = self.n_static + len(self.rows)
                     cx, cy = Cj[n, b]
-                    self.rows.append((float(cx), float(cy), float(r[b] + self.cfg.pair_margin - self.cfg.obstacle_margin)))
+                    self.rows.append((float(cx), float(cy), float(rj[b] + self.cfg.pair_margin - self.cfg.obstacle_margin)))
                 row = (int(n), 0, int(a), self.index[key])
                 if row not in rows["circles"]:
                     rows["circles"].add(row)
@@ -326,7 +340,7 @@ class MovingDiscs:
         r = self.cover.radius
         Ci = self.cover.centers(X, self.p)
         bad = 0
-        for Cj in discs.values():
-            d = np.linalg.norm(Ci[1:-1, :, None] - Cj[1:-1, None], axis=-1) - r[:, None] - r[None, :]
+        for Cj, rj in discs.values():
+            d = np.linalg.norm(Ci[1:-1, :, None] - Cj[1:-1, None], axis=-1) - r[:, None] - rj[None, :]
             bad += int(np.count_nonzero(d < self.cfg.pair_margin - 1e-4))
         return bad
