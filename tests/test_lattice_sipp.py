@@ -107,12 +107,16 @@ def test_waiting_costs_lattice_sipp_fewer_expansions(planners, pset):
 
 @pytest.mark.parametrize("kind", ["lattice", "lattice-sipp"])
 def test_suboptimality_bound(planners, kind):
+    """The cost bound holds for every factor; a weighted search need not expand fewer nodes (at 1.5
+    here it expands a few more than the optimum, which hugs the circle), but at 2 it does."""
     s, g = (10, 10, 2, Z), (70, 40, 5, Z)
     opt = planners[(kind, True)].plan(PlanRequest("a", s, g))
-    w = planners[(kind, True)].plan(PlanRequest("a", s, g, suboptimality=1.5))
-    assert opt.status == w.status == "solved"
-    assert opt.cost - 1e-9 <= w.cost <= 1.5 * opt.cost + 1e-9
-    assert w.expansions <= opt.expansions
+    assert opt.status == "solved"
+    for factor in (1.5, 2.0):
+        w = planners[(kind, True)].plan(PlanRequest("a", s, g, suboptimality=factor))
+        assert w.status == "solved"
+        assert opt.cost - 1e-9 <= w.cost <= factor * opt.cost + 1e-9
+    assert w.expansions < opt.expansions / 2
 
 
 @pytest.mark.parametrize("kind", ["lattice", "lattice-sipp"])
