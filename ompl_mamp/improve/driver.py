@@ -24,7 +24,7 @@ import numpy as np
 from ompl_mamp import budget
 from ompl_mamp.improve import joint, sweeps
 from ompl_mamp.improve.ocp import OcpConfig
-from ompl_mamp.improve.problem import Candidate, Fail, Problem
+from ompl_mamp.improve.problem import Candidate, Fail, Problem, agent_model
 from ompl_mamp.solution import AgentTrajectory, Solution, StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
@@ -97,7 +97,7 @@ def _check_input(scenario, initial: StepResult, p: VehicleParams = DEFAULT_PARAM
         raise Fail("error", "no feasible step-1 plan to improve")
     trajs = {}
     for a in scenario.agents:
-        m = a.model_for(p) if hasattr(a, "model_for") else p
+        m = agent_model(a, p)
         tr = initial.agents.get(a.name)
         if tr is None:
             raise Fail("error", f"step-1 plan has no trajectory for agent {a.name!r}")

@@ -46,7 +46,7 @@ class Problem:
         starts, goals, models = {}, {}, {}
         for a in scenario.agents:
             tr = trajs[a.name]
-            m = models[a.name] = _model_of(a, p)
+            m = models[a.name] = agent_model(a, p)
             starts[a.name] = wound(a.start, tr.x[0, 2], m)
             starts[a.name][3:] = a.start_state[3:]  # a moving start keeps its motion
             goals[a.name] = wound(a.goal, tr.x[-1, 2], m)
@@ -64,7 +64,8 @@ class Problem:
         return len({type(m) for m in self.models.values()}) > 1
 
 
-def _model_of(agent, p: VehicleModel) -> VehicleModel:
+def agent_model(agent, p: VehicleModel) -> VehicleModel:
+    """An agent's model when the caller's is ``p`` (``AgentSpec.model_for``; ``p`` for plain records)."""
     model_for = getattr(agent, "model_for", None)
     return p if model_for is None else model_for(p)
 
