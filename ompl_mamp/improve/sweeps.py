@@ -93,15 +93,17 @@ def _total(plan: dict) -> float:
 
 
 def vehicle_reach(p: VehicleModel) -> float:
-    """Radius about the reference axle of a circle holding every disc in any configuration: the
-    chain of links, each as long as its discs reach (a body's discs lie on its axis), on the most
-    distant configuration; for the 2-trailer L3 + L2 + M1 and the truck's discs."""
+    """Radius about the reference axle of a circle holding every disc in any configuration (a
+    prefilter: too big only costs time). The 2-trailer: L3 + L2 + M1 and the truck's discs; any
+    other model: the sum over its bodies of the body's distance from the axle at rest, straight,
+    and its discs' reach along the body."""
     cover = geometry.disc_cover(p)
     if hasattr(p, "L3"):
         return p.L3 + p.L2 + p.M1 + float(np.max(np.abs(cover.offset) + cover.radius))
     x = p.rest_state(0.0, 0.0, 0.0)
-    return float(sum(np.max(np.abs(cover.offset[cover.body == b]) + cover.radius[cover.body == b])
-                     + float(np.hypot(*np.subtract(pose[:2], x[:2]))) for b, pose in enumerate(p.body_poses(x))))
+    return float(sum(np.hypot(pose[0] - x[0], pose[1] - x[1])
+                     + np.max(np.abs(cover.offset[cover.body == b]) + cover.radius[cover.body == b])
+                     for b, pose in enumerate(p.body_poses(x))))
 
 
 def paths_near(a: AgentTrajectory, b: AgentTrajectory, margin: float) -> bool:
