@@ -2,7 +2,9 @@
 
 Rows are sets of integer tuples keyed by global node index (see ``ocp.Shape``):
 ``pairs`` (node, i, j, disc a, disc b), ``circles`` (node, i, disc a, circle c),
-``polys`` {vertex count: (node, i, disc a, piece k)} and ``border`` (node, i, disc a).
+``polys`` {vertex count: (node, i, disc a, piece k)} and ``border`` (node, i, corner q: corner q % 4
+of body q // 4, ``geometry.rectangle_corners``; the border is checked on the exact bodies, so a
+vehicle parked flush with it can leave).
 Only rows whose discs come near at the given node states are built; a solve is followed
 by a check at every node and the missing rows are added (``joint.py``, ``sweeps.py``).
 """
@@ -65,8 +67,8 @@ def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: f
             d = along.min(polygon_distance(C[i], verts)[0] - r)
             for n, a in zip(*np.nonzero((d < threshold + cfg.obstacle_margin) & mv[:, None])):
                 out["polys"].setdefault(len(verts), set()).add((int(n), i, int(a), k))
-        gap = along.min(np.minimum.reduce([C[i][..., 0] - r, W - r - C[i][..., 0], C[i][..., 1] - r,
-                                           H - r - C[i][..., 1]]))
+        Q = geometry.rectangle_corners(X[i], p).reshape(len(X[i]), -1, 2)  # the exact bodies' corners
+        gap = along.min(np.minimum.reduce([Q[..., 0], W - Q[..., 0], Q[..., 1], H - Q[..., 1]]))
         for n, a in zip(*np.nonzero((gap < threshold + cfg.border_margin) & mv[:, None])):
             out["border"].add((int(n), i, int(a)))
     return out
@@ -98,12 +100,15 @@ class _PathWindow:
         return out
 
 
-def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float):
+def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float,
+                r_j: np.ndarray | None = None):
     """(n, a, b): disc a of i at node n and disc b of j come within thr at nodes n, n' with
-    |t_n - t_n'| <= window_s (either agent's node n gets the row)."""
+    |t_n - t_n'| <= window_s (either agent's node n gets the row). ``r_j``: j's radii when j has
+    another model (default: i's, ``r``)."""
+    rj = r if r_j is None else r_j
     ci, cj = Ci.mean(axis=1), Cj.mean(axis=1)  # vehicle centres and covering radii
     rad_i = np.max(np.linalg.norm(Ci - ci[:, None], axis=-1) + r, axis=1)
-    rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + r, axis=1)
+    rad_j = np.max(np.linalg.norm(Cj - cj[:, None], axis=-1) + rj, axis=1)
     dist = np.linalg.norm(ci[:, None] - cj[None], axis=-1)  # (N, N): i at n, j at m
     t = np.asarray(times, float)
     coarse = (dist < rad_i[:, None] + rad_j[None] + thr) & (np.abs(t[:, None] - t[None]) <= window_s + 1e-9)
@@ -111,7 +116,7 @@ def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times
     found = set()
     for s in range(0, len(n), 4096):  # bounded memory
         nn, mm = n[s:s + 4096], m[s:s + 4096]
-        d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - r[None, :]
+        d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - rj[None, :]
         k, a, b = np.nonzero(d < thr)
         found.update(zip(nn[k].tolist(), a.tolist(), b.tolist()))
         found.update(zip(mm[k].tolist(), a.tolist(), b.tolist()))
