@@ -83,7 +83,8 @@ def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = T
         elif res.expansions != e:
             print(f"a different search: {e} expansions then, {res.expansions} now")
     print(f"{len(log)} calls, total: then {sum(then):.2f} s, now {sum(now):.2f} s; now p50 "
-          f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms")
+          f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms, p99 "
+          f"{1000 * np.percentile(now, 99):.1f} ms")
 
 
 def spread(scenarios: list[str], limit: float, track_cache: bool, single: str) -> None:
