@@ -309,10 +309,11 @@ def test_step2_stopped_while_building_keeps_step_1_and_says_so_once(tmp_path, mo
     shorter than that stops the build, keeps step 1, and the message says so once."""
     import time
 
-    from ompl_mamp.improve import improve, synthetic
+    from ompl_mamp.improve import improve, jit, synthetic
     from ompl_mamp.commands.solve import kept_step_1
 
-    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))  # an empty JIT cache
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))  # an empty JIT cache on disk ...
+    monkeypatch.setattr(jit, "_LOADED", {})  # ... and in this process (earlier tests loaded the same functions)
     case = synthetic.parallel(2, length=5.0, lane_change=False)
     limit = 1.0
     t0 = time.perf_counter()
