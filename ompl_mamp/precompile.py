@@ -81,9 +81,12 @@ def ensure_compiled(single: str) -> None:
     try:
         stamp.parent.mkdir(parents=True, exist_ok=True)
         with open(errors, "wb") as err:
+            # the child imports what this process imported: `-m` would put its working directory first,
+            # and run from a source tree next to an installed copy it compiled (and stamped) the other one
+            path = os.pathsep.join(p for p in sys.path if p)
             proc = subprocess.Popen([sys.executable, "-m", "ompl_mamp.precompile", single], stdin=subprocess.DEVNULL,
                                     stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
-                                    env={**os.environ, SWITCH: "0"})
+                                    cwd=stamp.parent, env={**os.environ, SWITCH: "0", "PYTHONPATH": path})
     except OSError as err:  # e.g. a read-only cache: numba compiles in this run, as without the child
         log.warning("cannot compile the search kernels in a child process (%s): compiling them in this run", err)
         return
