@@ -42,7 +42,6 @@ class Track:
     #: the obstacle's own sample arrays, kept alive while the track is cached (their ids key it)
     keep: tuple = field(default=(), repr=False, compare=False)
 
-
     def nbytes(self) -> int:
         return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
 
@@ -132,9 +131,7 @@ def _samples(o: DynamicObstacle, attr: str, from_moves, parked, F: int, end: int
     """An obstacle's per-fine-sample array (its own ``attr`` when given: padded parked), F samples."""
     own = getattr(o, attr, None)
     if own is not None:
-        own = np.asarray(own, dtype=float)
-        n = min(len(own), F)
-        return np.concatenate([own[:n], np.repeat(own[-1:], F - n, axis=0)])
+        return _fit(np.asarray(own, dtype=float), F)
     if o.moves:
         return from_moves(list(o.moves), tables.pset, int(o.end_step), end, tuple(o.final_state), tables.params)
     return np.repeat(parked(tuple(o.final_state), tables.pset.lattice, tables.params)[None], F, axis=0)
