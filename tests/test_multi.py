@@ -106,7 +106,11 @@ def test_pbs_solves_and_every_plan_is_valid(case, single, pset):
     if single == "sipp-ip" and case in ("narrow", "goal-block"):
         # SIPP-IP's cell-based checks are more conservative (as in the paper): in "narrow" a cannot
         # leave its start by the wall (proven for a alone); in "goal-block" a's replan around b's
-        # parked trailer does not end within the limit (a search of ~1 M expansions), or PBS gives up
+        # parked trailer takes ~1 M expansions: within the limit on a quiet machine only, else PBS
+        # times out or gives up; a plan it does find must be valid
+        if case == "goal-block" and step.status == "solved":
+            _check_solved(sc, step, pset)
+            return
         expected = ("infeasible",) if case == "narrow" else ("failed", "timeout")
         assert step.status in expected, step.message
         assert step.message and not step.agents
