@@ -95,8 +95,9 @@ class Budget:
             self._next_mem = now + MEMORY_POLL_EVERY
             used = self.used()
             if used > self.memory_limit:
-                raise MemoryLimitReached(f"memory limit {fmt_bytes(self.memory_limit)} reached "
-                                         f"({fmt_bytes(used)} used by this run)")
+                raise MemoryLimitReached(
+                    f"memory limit {fmt_bytes(self.memory_limit)} reached ({fmt_bytes(used)} used by this run)"
+                )
         if self.on_progress is not None and now >= self._next_progress:
             self._emit(now)
 
@@ -107,8 +108,10 @@ class Budget:
             return
         used = self.used()
         if used + nbytes > self.memory_limit:
-            raise MemoryLimitReached(f"{what} needs about {fmt_bytes(nbytes)}, {fmt_bytes(used)} already used by "
-                                     f"this run, over the memory limit {fmt_bytes(self.memory_limit)}")
+            raise MemoryLimitReached(
+                f"{what} needs about {fmt_bytes(nbytes)}, {fmt_bytes(used)} already used by "
+                f"this run, over the memory limit {fmt_bytes(self.memory_limit)}"
+            )
 
     def used(self) -> int:
         """Bytes the resident memory has grown by since the memory limit was set."""
@@ -157,8 +160,13 @@ def remaining() -> float:
 
 
 @contextlib.contextmanager
-def run(time_limit: float | None = None, memory_limit: int | None = None, on_progress: ProgressSink | None = None,
-        start: float | None = None, **fields: Any) -> Iterator[Budget]:
+def run(
+    time_limit: float | None = None,
+    memory_limit: int | None = None,
+    on_progress: ProgressSink | None = None,
+    start: float | None = None,
+    **fields: Any,
+) -> Iterator[Budget]:
     """Install a budget for the block: deadline ``start`` (default now) + ``time_limit``, never
     later than the enclosing budget's; the memory limit and progress sink default to the
     enclosing ones (a new limit counts from the resident memory now, an inherited one from where
@@ -167,9 +175,14 @@ def run(time_limit: float | None = None, memory_limit: int | None = None, on_pro
     t0 = time.monotonic() if start is None else start
     dl = outer.deadline if time_limit is None else min(outer.deadline, t0 + float(time_limit))
     inherit = memory_limit is None
-    b = Budget(deadline=dl, memory_limit=outer.memory_limit if inherit else int(memory_limit),
-               baseline=outer.baseline if inherit else resident_bytes(), on_progress=on_progress or outer.on_progress,
-               started=outer.started if outer is not _UNLIMITED else t0, state={**outer.state, **fields})
+    b = Budget(
+        deadline=dl,
+        memory_limit=outer.memory_limit if inherit else int(memory_limit),
+        baseline=outer.baseline if inherit else resident_bytes(),
+        on_progress=on_progress or outer.on_progress,
+        started=outer.started if outer is not _UNLIMITED else t0,
+        state={**outer.state, **fields},
+    )
     token = _current.set(b)
     try:
         yield b
@@ -253,8 +266,22 @@ def address_space_cap(memory_limit: int, headroom: int = 1 << 30) -> Iterator[No
         resource.setrlimit(resource.RLIMIT_AS, old)
 
 
-_UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "mib": 1 << 20,
-          "g": 1 << 30, "gb": 1 << 30, "gib": 1 << 30, "t": 1 << 40, "tb": 1 << 40, "tib": 1 << 40}
+_UNITS = {
+    "": 1,
+    "b": 1,
+    "k": 1 << 10,
+    "kb": 1 << 10,
+    "kib": 1 << 10,
+    "m": 1 << 20,
+    "mb": 1 << 20,
+    "mib": 1 << 20,
+    "g": 1 << 30,
+    "gb": 1 << 30,
+    "gib": 1 << 30,
+    "t": 1 << 40,
+    "tb": 1 << 40,
+    "tib": 1 << 40,
+}
 
 
 def parse_bytes(text: str) -> int:

@@ -38,7 +38,7 @@ def kind_of(v: Any) -> str:
         return f"a boolean ({v})"
     if isinstance(v, str):
         return f"a string ({v[:30]!r})"
-    if isinstance(v, int) and abs(v) > 10 ** 20:
+    if isinstance(v, int) and abs(v) > 10**20:
         return f"a number ({len(str(abs(v)))} digits)"
     if isinstance(v, (int, float)):
         return f"a number ({v})"

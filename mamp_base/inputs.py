@@ -47,8 +47,15 @@ def read_bytes(path: str | Path, what: str, fix: str | None = None, head: int | 
     if stat.S_ISDIR(st.st_mode):
         raise UserError(Problem(src, "", "is a directory, not a file", f"pass the {what} file inside it"))
     if head is None and stat.S_ISREG(st.st_mode) and st.st_size > MAX_BYTES:
-        raise UserError(Problem(src, "", f"{st.st_size / 2**20:.0f} MiB is larger than the {MAX_BYTES >> 20} MiB "
-                                f"an ompl-mamp {what} file may have", fix))
+        raise UserError(
+            Problem(
+                src,
+                "",
+                f"{st.st_size / 2**20:.0f} MiB is larger than the {MAX_BYTES >> 20} MiB "
+                f"an ompl-mamp {what} file may have",
+                fix,
+            )
+        )
     try:
         with open(p, "rb") as f:
             raw = f.read(MAX_BYTES + 1 if head is None else head)  # bounded even for /dev/zero or a pipe
@@ -72,8 +79,9 @@ def read_document(path: str | Path, what: str = "scenario", fix: str | None = No
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise UserError(Problem(src, f"byte {err.start}", "not UTF-8 text (binary file?)",
-                                "save the file as UTF-8")) from None
+        raise UserError(
+            Problem(src, f"byte {err.start}", "not UTF-8 text (binary file?)", "save the file as UTF-8")
+        ) from None
     if text.startswith("\ufeff"):
         text = text[1:]
     try:
@@ -131,8 +139,14 @@ def _parse_yaml(text: str, src: str) -> Any:
             return None
         n = expanded_size(node, MAX_VALUES)
         if n > MAX_VALUES:
-            raise UserError(Problem(src, "", f"YAML aliases expand to more than {MAX_VALUES:,} values (an alias "
-                                    f"bomb?)", "write the values out, without anchors (&) and aliases (*)"))
+            raise UserError(
+                Problem(
+                    src,
+                    "",
+                    f"YAML aliases expand to more than {MAX_VALUES:,} values (an alias bomb?)",
+                    "write the values out, without anchors (&) and aliases (*)",
+                )
+            )
         return loader.construct_document(node)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
@@ -214,8 +228,12 @@ def format_problem(value: Any, expected: str, src: str, what: str, where: str = 
     if value is None:
         return Problem(src, where, f"missing key {where!r}", f"an ompl-mamp {what} file has {where}: {expected}")
     if m and m.group(1) == name and int(m.group(2)) > int(version):
-        return Problem(src, where, f"format {value!r} is newer than this ompl-mamp reads ({expected})",
-                       "upgrade ompl-mamp (pip install -U ompl-mamp), or write the file with this version")
+        return Problem(
+            src,
+            where,
+            f"format {value!r} is newer than this ompl-mamp reads ({expected})",
+            "upgrade ompl-mamp (pip install -U ompl-mamp), or write the file with this version",
+        )
     return Problem(src, where, f"not an ompl-mamp {what} file (format is {value!r}, expected {expected!r})")
 
 

@@ -29,11 +29,21 @@ DEFAULT_MULTI = "lns"
 DEFAULT_SINGLE = "lattice"
 
 
-def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, improve: bool = True,
-         time_limit: float = 100.0,
-         improve_time_limit: float | None = None, options: Any = None, params: VehicleParams = DEFAULT_PARAMS,
-         pset=None, hlut=None, start: float | None = None, collision: str = "bodies",
-         strict_lattice: bool = False) -> Solution:
+def plan(
+    scenario,
+    multi: str = DEFAULT_MULTI,
+    single: str = DEFAULT_SINGLE,
+    improve: bool = True,
+    time_limit: float = 100.0,
+    improve_time_limit: float | None = None,
+    options: Any = None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    pset=None,
+    hlut=None,
+    start: float | None = None,
+    collision: str = "bodies",
+    strict_lattice: bool = False,
+) -> Solution:
     """Step 1 (CBS, PBS or LNS over a single-agent planner) and, with ``improve``, step 2 (the
     multi-phase OCP). Status 'improved', 'initial' (step 1 only, or step 2 failed and the
     feasible step-1 plan is kept) or 'failed'.
@@ -62,25 +72,57 @@ def plan(scenario, multi: str = DEFAULT_MULTI, single: str = DEFAULT_SINGLE, imp
         lat_set = pset if pset is not None else load_default(scenario.vehicles[0])
         if not connect.on_lattice(scenario, lat_set.lattice):
             if scenario.vehicles != [DEFAULT_VEHICLE]:  # ompl_mamp.connect's maneuvers are the 2-trailer's
-                raise UserError(Problem(scenario.source, "agents", "poses off the lattice or moving starts are "
-                                        f"joined to it for 2-trailer fleets only so far (this fleet has "
-                                        f"{', '.join(scenario.vehicles)})", "give lattice poses at rest"))
-            conn = connect.connect(scenario, lat_set.lattice, params, lat_set.collision_margin,
-                                   max(1.0, 0.5 * (t0 + time_limit - time.monotonic())))
+                raise UserError(
+                    Problem(
+                        scenario.source,
+                        "agents",
+                        "poses off the lattice or moving starts are "
+                        f"joined to it for 2-trailer fleets only so far (this fleet has "
+                        f"{', '.join(scenario.vehicles)})",
+                        "give lattice poses at rest",
+                    )
+                )
+            conn = connect.connect(
+                scenario,
+                lat_set.lattice,
+                params,
+                lat_set.collision_margin,
+                max(1.0, 0.5 * (t0 + time_limit - time.monotonic())),
+            )
     if step is None:
-        step = _step1(conn.lattice if conn else scenario, multi, single,
-                      max(0.0, t0 + time_limit - time.monotonic()), options, params, pset, hlut, time.monotonic(),
-                      collision)
+        step = _step1(
+            conn.lattice if conn else scenario,
+            multi,
+            single,
+            max(0.0, t0 + time_limit - time.monotonic()),
+            options,
+            params,
+            pset,
+            hlut,
+            time.monotonic(),
+            collision,
+        )
     if conn is not None:
         step = connect.stitch(conn, step, params)
         step.time_s = time.monotonic() - t0
-    config = {"multi": multi, "single": single, "improve": bool(improve), "time_limit": time_limit,
-              "collision": collision}
+    config = {
+        "multi": multi,
+        "single": single,
+        "improve": bool(improve),
+        "time_limit": time_limit,
+        "collision": collision,
+    }
     if improve_time_limit is not None:
         config["improve_time_limit"] = improve_time_limit
-    sol = Solution(scenario=scenario.to_dict(), vehicle=params.to_dict(), config=config,
-                   status="initial" if step.status == "solved" else "failed", initial=step, improved=None,
-                   vehicles={a.name: a.vehicle for a in scenario.agents})
+    sol = Solution(
+        scenario=scenario.to_dict(),
+        vehicle=params.to_dict(),
+        config=config,
+        status="initial" if step.status == "solved" else "failed",
+        initial=step,
+        improved=None,
+        vehicles={a.name: a.vehicle for a in scenario.agents},
+    )
     if improve and step.status == "solved":
         from ompl_mamp.improve import improve_solution  # CasADi: loaded when step 2 runs
 
@@ -103,8 +145,7 @@ def _compile_kernels(single: str, time_limit: float, t0: float) -> StepResult | 
     return None
 
 
-def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float, collision: str
-           ) -> StepResult:
+def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0: float, collision: str) -> StepResult:
     from ompl_mamp.multi import solve_multi
 
     with budget.run(time_limit=time_limit, start=t0, step="step 1") as b:
@@ -113,16 +154,23 @@ def _step1(scenario, multi, single, time_limit, options, params, pset, hlut, t0:
             if len(scenario.agents) == 1:
                 from ompl_mamp.single.solve import solve_single
 
-                return solve_single(scenario, single, remaining, pset=pset, hlut=hlut, params=params,
-                                    collision=collision)
-            return solve_multi(scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params,
-                               collision=collision)
+                return solve_single(
+                    scenario, single, remaining, pset=pset, hlut=hlut, params=params, collision=collision
+                )
+            return solve_multi(
+                scenario, multi, single, remaining, options, pset=pset, hlut=hlut, params=params, collision=collision
+            )
         except (budget.BudgetExceeded, MemoryError) as err:
             phase = b.state.get("phase")
             status = err.status if isinstance(err, budget.BudgetExceeded) else "out_of_memory"
             what = str(err) or f"out of memory ({type(err).__name__})"
-            return StepResult(status, time.monotonic() - t0, None, {},
-                              message=f"step 1 stopped{f' while {phase}' if phase else ''}: {what}")
+            return StepResult(
+                status,
+                time.monotonic() - t0,
+                None,
+                {},
+                message=f"step 1 stopped{f' while {phase}' if phase else ''}: {what}",
+            )
 
 
 def load_primitives(path: str | Path | None = None, vehicle: str = DEFAULT_VEHICLE):
@@ -132,15 +180,27 @@ def load_primitives(path: str | Path | None = None, vehicle: str = DEFAULT_VEHIC
     return load(path, params=None, lattice=None) if path else load_default(vehicle)
 
 
-def build_primitives(out: str | Path | None = None, workers: int = 2, seed: int = 0, progress: bool = True,
-                     select: list[int] | None = None, vehicle: str = DEFAULT_VEHICLE) -> dict:
+def build_primitives(
+    out: str | Path | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    progress: bool = True,
+    select: list[int] | None = None,
+    vehicle: str = DEFAULT_VEHICLE,
+) -> dict:
     """Optimise the primitive set of model ``vehicle`` into ``out`` (default: its shipped file); the
     build's report."""
     from primitives.build import build
     from primitives.store import default_path
 
-    return build(out or default_path(vehicle), params=vehicle_model(vehicle), workers=workers, seed=seed,
-                 progress=progress, select=select)
+    return build(
+        out or default_path(vehicle),
+        params=vehicle_model(vehicle),
+        workers=workers,
+        seed=seed,
+        progress=progress,
+        select=select,
+    )
 
 
 def vehicles() -> list[dict[str, Any]]:
@@ -157,6 +217,23 @@ def build_hlut(pset, rho: int, out: str | Path | None = None, progress: bool = T
     return table, table.save(out or cached_path(pset.key(), rho))
 
 
-__all__ = ["plan", "pair_problem", "Solution", "StepResult", "DEFAULT_MULTI", "DEFAULT_SINGLE", "MULTI_KINDS",
-           "SINGLE_KINDS", "COLLISION_MODELS", "DEFAULT_PARAMS", "VehicleParams", "validate", "load_primitives",
-           "build_primitives", "build_hlut", "vehicles", "VEHICLES", "DEFAULT_VEHICLE"]
+__all__ = [
+    "plan",
+    "pair_problem",
+    "Solution",
+    "StepResult",
+    "DEFAULT_MULTI",
+    "DEFAULT_SINGLE",
+    "MULTI_KINDS",
+    "SINGLE_KINDS",
+    "COLLISION_MODELS",
+    "DEFAULT_PARAMS",
+    "VehicleParams",
+    "validate",
+    "load_primitives",
+    "build_primitives",
+    "build_hlut",
+    "vehicles",
+    "VEHICLES",
+    "DEFAULT_VEHICLE",
+]

@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 
 
-
 def _process_start() -> float:
     """time.monotonic() of this process's start (Linux /proc; else now): deadlines then count
     the interpreter's start and the imports too."""
@@ -49,8 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="ompl-mamp", description="Multi-agent motion planning for tractor-trailers.")
     parser.add_argument("--version", action="version", version=f"ompl-mamp {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="more log lines on stderr (-v info, -vv debug)")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more log lines on stderr (-v info, -vv debug)"
+    )
     parser.add_argument("--log-level", choices=LOG_LEVELS, default=None, help="log level (default warning)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     import ompl_mamp.commands as commands
@@ -64,10 +64,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def setup_logging(args: argparse.Namespace) -> None:
     """Log records as ``time level logger: message`` on stderr (messages carry key=value fields)."""
-    level = args.log_level.upper() if args.log_level else ("DEBUG" if args.verbose > 1 else
-                                                           "INFO" if args.verbose else "WARNING")
-    logging.basicConfig(level=level, stream=sys.stderr,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S")
+    level = (
+        args.log_level.upper()
+        if args.log_level
+        else ("DEBUG" if args.verbose > 1 else "INFO" if args.verbose else "WARNING")
+    )
+    logging.basicConfig(
+        level=level, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

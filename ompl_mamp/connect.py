@@ -63,12 +63,14 @@ class Connections:
 
 def on_lattice(scenario: Scenario, lattice) -> bool:
     """Every start a lattice state at rest and every goal a lattice pose."""
-    return all(not a.moving and lattice.is_lattice_pose(*a.start) and lattice.is_lattice_pose(*a.goal)
-               for a in scenario.agents)
+    return all(
+        not a.moving and lattice.is_lattice_pose(*a.start) and lattice.is_lattice_pose(*a.goal) for a in scenario.agents
+    )
 
 
-def connect(scenario: Scenario, lattice, params: VehicleParams, margin: float = 0.0,
-            time_limit: float = 60.0) -> Connections:
+def connect(
+    scenario: Scenario, lattice, params: VehicleParams, margin: float = 0.0, time_limit: float = 60.0
+) -> Connections:
     """Maneuvers for every agent off the lattice; UserError with one line per unreachable pose."""
     from ompl_mamp.improve.shapes import ObstacleModel
     from ompl_mamp.validate import World
@@ -95,24 +97,38 @@ def connect(scenario: Scenario, lattice, params: VehicleParams, margin: float = 
                 from ompl_mamp.improve.maneuver import maneuver
 
                 x0, x1 = (exact, x) if key == "start" else (x, exact)
-                tr = maneuver(x0, x1, model, world.map.width, world.map.height, params,
-                              min(t_end, time.perf_counter() + MANEUVER_TIME))
+                tr = maneuver(
+                    x0,
+                    x1,
+                    model,
+                    world.map.width,
+                    world.map.height,
+                    params,
+                    min(t_end, time.perf_counter() + MANEUVER_TIME),
+                )
                 if tr is not None and _valid(scenario.map, a.name, x0, x1, tr, params):
                     found = (pose, tr)
                     break
             if found is None:
-                problems.append(Problem(
-                    scenario.source, f"agents[{i}].{key}",
-                    f"agent {a.name!r}: no feasible maneuver between the {key} {_fmt(exact)} and a lattice pose "
-                    f"within {DISTANCES[-1]:g} m ahead of or behind it (obstacles, the border or other trucks in "
-                    f"the way)", "move the pose into the open, or give a lattice pose"))
+                problems.append(
+                    Problem(
+                        scenario.source,
+                        f"agents[{i}].{key}",
+                        f"agent {a.name!r}: no feasible maneuver between the {key} {_fmt(exact)} and a lattice pose "
+                        f"within {DISTANCES[-1]:g} m ahead of or behind it (obstacles, the border or other trucks in "
+                        f"the way)",
+                        "move the pose into the open, or give a lattice pose",
+                    )
+                )
                 continue
             chosen[key][a.name] = rest_state(*found[0])
             (prefix if key == "start" else tail)[a.name] = found[1]
     if problems:
         raise UserError(problems)
-    agents = [AgentSpec(a.name, _pose(chosen["start"].get(a.name), a.start),
-                        _pose(chosen["goal"].get(a.name), a.goal)) for a in scenario.agents]
+    agents = [
+        AgentSpec(a.name, _pose(chosen["start"].get(a.name), a.start), _pose(chosen["goal"].get(a.name), a.goal))
+        for a in scenario.agents
+    ]
     lattice_sc = replace(scenario, agents=agents, name=scenario.name)
     conn = Connections(scenario, lattice_sc, prefix, tail)
     _check_together(conn, params)
@@ -135,8 +151,11 @@ def candidates(x: np.ndarray, lattice, params: VehicleParams, ahead: bool) -> li
         for d in DISTANCES:
             q = np.asarray(x[:2]) + sgn * d * e
             for h in order[:2]:
-                pose = (round(q[0] / lattice.resolution) * lattice.resolution,
-                        round(q[1] / lattice.resolution) * lattice.resolution, float(lattice.headings[h]))
+                pose = (
+                    round(q[0] / lattice.resolution) * lattice.resolution,
+                    round(q[1] / lattice.resolution) * lattice.resolution,
+                    float(lattice.headings[h]),
+                )
                 if pose not in out:
                     out.append(pose)
     return out
@@ -150,8 +169,10 @@ def _free(world, x: np.ndarray, others: list, params: VehicleParams, margin: flo
     cover = geometry.disc_cover(params)
     mine = cover.centers(x, params)
     radii = np.asarray(cover.radius) + margin
-    return not any(geometry.disc_clashes([mine, cover.centers(o, params)], radii)
-                   or world.vehicle_overlap(x, o) is not None for o in others)
+    return not any(
+        geometry.disc_clashes([mine, cover.centers(o, params)], radii) or world.vehicle_overlap(x, o) is not None
+        for o in others
+    )
 
 
 def _valid(map_spec, name: str, x0: np.ndarray, x1: np.ndarray, tr: AgentTrajectory, params: VehicleParams) -> bool:
@@ -167,21 +188,38 @@ def _check_together(conn: Connections, params: VehicleParams) -> None:
     their starts; the same for the goal maneuvers. UserError naming the pairs that meet."""
     from ompl_mamp.validate import validate
 
-    for key, moves, src, dst in (("start", conn.prefix, conn.exact, conn.lattice),
-                                 ("goal", conn.tail, conn.lattice, conn.exact)):
+    for key, moves, src, dst in (
+        ("start", conn.prefix, conn.exact, conn.lattice),
+        ("goal", conn.tail, conn.lattice, conn.exact),
+    ):
         if not moves:
             continue
         agents, trajs = [], {}
         for a, b in zip(src.agents, dst.agents):
             x0 = a.start_state if key == "start" else a.goal_state
-            agents.append(AgentSpec(a.name, a.start if key == "start" else a.goal, b.start if key == "start"
-                                    else b.goal, a.motion if key == "start" else ()))
+            agents.append(
+                AgentSpec(
+                    a.name,
+                    a.start if key == "start" else a.goal,
+                    b.start if key == "start" else b.goal,
+                    a.motion if key == "start" else (),
+                )
+            )
             trajs[a.name] = moves.get(a.name) or AgentTrajectory([0.0], x0[None], np.zeros((0, NU)), 0.0)
         rep = validate(Scenario(src.name, src.map, agents), StepResult("solved", 0.0, agents=trajs), params)
         clashes = [v for v in rep.violations if v.kind == "collision"]
         if clashes:
-            raise UserError([Problem(conn.exact.source, f"{key}s", f"the maneuvers between the exact {key}s and the "
-                                     f"lattice meet: {v}", "move these poses further apart") for v in clashes])
+            raise UserError(
+                [
+                    Problem(
+                        conn.exact.source,
+                        f"{key}s",
+                        f"the maneuvers between the exact {key}s and the lattice meet: {v}",
+                        "move these poses further apart",
+                    )
+                    for v in clashes
+                ]
+            )
 
 
 def stitch(conn: Connections, step: StepResult, params: VehicleParams) -> StepResult:
@@ -202,8 +240,15 @@ def stitch(conn: Connections, step: StepResult, params: VehicleParams) -> StepRe
         if a.name in conn.tail:
             pieces.append(conn.tail[a.name])
         agents[a.name] = _join(pieces)
-    stats = {**step.stats, "connections": {"prefix": sorted(conn.prefix), "tail": sorted(conn.tail),
-                                           "t_pre": round(t_pre, 3), "t_tails": round(t_all, 3)}}
+    stats = {
+        **step.stats,
+        "connections": {
+            "prefix": sorted(conn.prefix),
+            "tail": sorted(conn.tail),
+            "t_pre": round(t_pre, 3),
+            "t_tails": round(t_all, 3),
+        },
+    }
     return StepResult("solved", step.time_s, agents=agents, message=step.message, stats=stats)
 
 
@@ -243,8 +288,9 @@ def _fmt(x: np.ndarray) -> str:
     return f"[{x[0]:g}, {x[1]:g}, {x[2]:g}]" + (f" (moving at v1 = {x[7]:g} m/s)" if moving else "")
 
 
-def goal_maneuver(x0: np.ndarray, goal: np.ndarray, map_spec, params: VehicleParams, seconds: float,
-                  forward_only: bool = False) -> AgentTrajectory | None:
+def goal_maneuver(
+    x0: np.ndarray, goal: np.ndarray, map_spec, params: VehicleParams, seconds: float, forward_only: bool = False
+) -> AgentTrajectory | None:
     """A maneuver from x0 (possibly moving) to the exact goal at rest, clear of the map's obstacles
     and border (not of other trucks), found within ``seconds``: the goal connection of the OMPL
     control planners (``single.ompl_control``), which sit a layer below step 2's OCP."""
@@ -252,9 +298,17 @@ def goal_maneuver(x0: np.ndarray, goal: np.ndarray, map_spec, params: VehiclePar
     from ompl_mamp.improve.shapes import ObstacleModel
 
     model = ObstacleModel.from_obstacles(map_spec.obstacles)
-    return maneuver(np.asarray(x0, float), np.asarray(goal, float), model, map_spec.width, map_spec.height, params,
-                    time.perf_counter() + seconds, reverse=False if forward_only else None,
-                    cfg=replace(MANEUVER_CONFIG, stop_after=GOAL_MANEUVER_ITERATIONS))
+    return maneuver(
+        np.asarray(x0, float),
+        np.asarray(goal, float),
+        model,
+        map_spec.width,
+        map_spec.height,
+        params,
+        time.perf_counter() + seconds,
+        reverse=False if forward_only else None,
+        cfg=replace(MANEUVER_CONFIG, stop_after=GOAL_MANEUVER_ITERATIONS),
+    )
 
 
 ompl_control.use_goal_connector(goal_maneuver)

@@ -26,5 +26,12 @@ def reverses(traj: AgentTrajectory) -> bool:
 
 def gear_report(plans: dict[str, AgentTrajectory], solo: dict[str, AgentTrajectory]) -> dict[str, dict]:
     """Per truck: gear changes and reversing in the fleet plan against the solo plan."""
-    return {n: {"gear_changes": gear_changes(t), "solo_gear_changes": gear_changes(solo[n]),
-                "reverses": reverses(t), "solo_reverses": reverses(solo[n])} for n, t in plans.items()}
+    return {
+        n: {
+            "gear_changes": gear_changes(t),
+            "solo_gear_changes": gear_changes(solo[n]),
+            "reverses": reverses(t),
+            "solo_reverses": reverses(solo[n]),
+        }
+        for n, t in plans.items()
+    }

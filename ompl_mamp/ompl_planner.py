@@ -49,8 +49,16 @@ class RunRecord:
 class LatticePlanner(ob.Planner):
     """OMPL planner running a lattice single-agent planner (lattice A* by default)."""
 
-    def __init__(self, si: oc.SpaceInformation, map_spec: Any = None, single: Any = None, kind: str = "lattice",
-                 params: VehicleParams = DEFAULT_PARAMS, name: str | None = None, agent: str = "ompl"):
+    def __init__(
+        self,
+        si: oc.SpaceInformation,
+        map_spec: Any = None,
+        single: Any = None,
+        kind: str = "lattice",
+        params: VehicleParams = DEFAULT_PARAMS,
+        name: str | None = None,
+        agent: str = "ompl",
+    ):
         super().__init__(si, name or f"Lattice{'AStar' if kind == 'lattice' else kind.upper()}")
         if single is None and map_spec is None:
             raise ValueError("LatticePlanner needs a map (to build the planner) or a single-agent planner")
@@ -98,8 +106,9 @@ class LatticePlanner(ob.Planner):
         except ValueError as err:
             kind = "invalid_goal" if "goal" in str(err) else "invalid_start"
             self.last_error = str(err)
-            return self._done(kind, t0, ob.PlannerStatus.INVALID_GOAL if kind == "invalid_goal"
-                              else ob.PlannerStatus.INVALID_START)
+            return self._done(
+                kind, t0, ob.PlannerStatus.INVALID_GOAL if kind == "invalid_goal" else ob.PlannerStatus.INVALID_START
+            )
         request = PlanRequest(self.agent, start, goal, deadline=None)
         result = self._run(request, ptc)
         self.last_result = result
@@ -124,8 +133,10 @@ class LatticePlanner(ob.Planner):
         lat = self.lattice
         x = np.asarray(x, dtype=float)
         if not lat.is_lattice_pose(x[0], x[1], x[2], tol=SNAP_TOL):
-            raise ValueError(f"{which} {np.round(x[:3], 6).tolist()} is not a lattice pose; nearest is "
-                             f"{lat.nearest_pose(x[0], x[1], x[2])}")
+            raise ValueError(
+                f"{which} {np.round(x[:3], 6).tolist()} is not a lattice pose; nearest is "
+                f"{lat.nearest_pose(x[0], x[1], x[2])}"
+            )
         if len(x) > 3 and at_rest and np.abs(x[3:]).max() > SNAP_TOL:
             raise ValueError(f"{which} must be at rest and straight (beta, alpha, omega, v1, a1 = 0), got {x[3:]}")
         ix, iy, ih = lat.pose_index(x[0], x[1], x[2])
@@ -182,8 +193,9 @@ def trajectory_to_path(si: oc.SpaceInformation, traj) -> oc.PathControl:
     return path
 
 
-def add_lattice_planner(setup: osp.TractorTrailerSetup, map_spec: Any = None, single: Any = None,
-                        **kw: Any) -> LatticePlanner:
+def add_lattice_planner(
+    setup: osp.TractorTrailerSetup, map_spec: Any = None, single: Any = None, **kw: Any
+) -> LatticePlanner:
     """A LatticePlanner on ``setup`` (its propagation step should equal the lattice t_s)."""
     planner = LatticePlanner(setup.si, map_spec, single, params=setup.params, **kw)
     osp.keep_alive(planner)

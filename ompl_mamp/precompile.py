@@ -46,8 +46,14 @@ _done: set[str] = set()
 def kernel_sources() -> tuple[Path, ...]:
     """Our source files that define numba kernels (a change in one invalidates numba's cache)."""
     here = Path(__file__).resolve()
-    return tuple(sorted(p for pkg in PACKAGES for p in (here.parent.parent / pkg).rglob("*.py")
-                        if p != here and b"njit" in p.read_bytes()))
+    return tuple(
+        sorted(
+            p
+            for pkg in PACKAGES
+            for p in (here.parent.parent / pkg).rglob("*.py")
+            if p != here and b"njit" in p.read_bytes()
+        )
+    )
 
 
 def stamp_path(single: str) -> Path:
@@ -84,9 +90,15 @@ def ensure_compiled(single: str) -> None:
             # the child imports what this process imported: `-m` would put its working directory first,
             # and run from a source tree next to an installed copy it compiled (and stamped) the other one
             path = os.pathsep.join(p for p in sys.path if p)
-            proc = subprocess.Popen([sys.executable, "-m", "ompl_mamp.precompile", single], stdin=subprocess.DEVNULL,
-                                    stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
-                                    cwd=stamp.parent, env={**os.environ, SWITCH: "0", "PYTHONPATH": path})
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "ompl_mamp.precompile", single],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+                start_new_session=True,
+                cwd=stamp.parent,
+                env={**os.environ, SWITCH: "0", "PYTHONPATH": path},
+            )
     except OSError as err:  # e.g. a read-only cache: numba compiles in this run, as without the child
         log.warning("cannot compile the search kernels in a child process (%s): compiling them in this run", err)
         return
@@ -97,12 +109,16 @@ def ensure_compiled(single: str) -> None:
             raise budget.DeadlineReached(
                 f"compiling the search kernels (once after an install or upgrade) did not finish in the "
                 f"{time.monotonic() - t0:.1f} s the time limit left; it goes on in the background "
-                f"(pid {proc.pid}): run again in a minute") from None
+                f"(pid {proc.pid}): run again in a minute"
+            ) from None
         time.sleep(POLL)
     if not stamp.exists():
         lines = errors.read_text(errors="replace").strip().splitlines() if errors.exists() else []
-        log.warning("compiling the search kernels in a child process failed (exit %s): %s; compiling them in "
-                    "this run", proc.returncode, lines[-1] if lines else "no message")
+        log.warning(
+            "compiling the search kernels in a child process failed (exit %s): %s; compiling them in this run",
+            proc.returncode,
+            lines[-1] if lines else "no message",
+        )
         return
     errors.unlink(missing_ok=True)
     log.info("compiled the search kernels (%s) in %.1f s", single, time.monotonic() - t0)

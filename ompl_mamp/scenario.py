@@ -113,8 +113,9 @@ class Scenario:
         return cls.from_dict(data, str(path), params, default_name=path.stem)
 
     @classmethod
-    def from_dict(cls, d: Any, source: str = "<scenario>", params: VehicleModel = DEFAULT_PARAMS,
-                  default_name: str = "scenario") -> Scenario:
+    def from_dict(
+        cls, d: Any, source: str = "<scenario>", params: VehicleModel = DEFAULT_PARAMS, default_name: str = "scenario"
+    ) -> Scenario:
         """Build and validate; UserError listing every problem (structure first, then geometry)."""
         parser = _Parser(source)
         scenario = parser.scenario(d, default_name)
@@ -145,11 +146,15 @@ class Scenario:
                 pose = getattr(a, key)
                 if not lattice.is_lattice_pose(*pose):
                     near = lattice.nearest_pose(*pose)
-                    problems.append(Problem(
-                        self.source, f"agents[{i}].{key}",
-                        f"agent {a.name!r}: {_fmt_pose(pose)} is not a lattice pose "
-                        f"(grid {lattice.resolution:g} m, {lattice.n_headings} headings)",
-                        f"nearest lattice pose is {_fmt_pose(near)}"))
+                    problems.append(
+                        Problem(
+                            self.source,
+                            f"agents[{i}].{key}",
+                            f"agent {a.name!r}: {_fmt_pose(pose)} is not a lattice pose "
+                            f"(grid {lattice.resolution:g} m, {lattice.n_headings} headings)",
+                            f"nearest lattice pose is {_fmt_pose(near)}",
+                        )
+                    )
         if problems:
             raise UserError(problems)
 
@@ -200,8 +205,11 @@ class DocumentChecker:
         for k in d:
             if k not in allowed:
                 close = difflib.get_close_matches(str(k), allowed, n=1)
-                self.bad(_join(where, str(k)), f"unknown key {k!r}",
-                         f"did you mean {close[0]!r}?" if close else f"allowed keys: {', '.join(allowed)}")
+                self.bad(
+                    _join(where, str(k)),
+                    f"unknown key {k!r}",
+                    f"did you mean {close[0]!r}?" if close else f"allowed keys: {', '.join(allowed)}",
+                )
         for k in required:
             if k not in d:
                 self.bad(_join(where, k) if where else k, f"missing key {k!r}")
@@ -267,8 +275,11 @@ class _Parser(DocumentChecker):
         size = self.vector(m["size"], "map.size", 2, "[width, height]", positive=True) if "size" in m else None
         for i, side in enumerate(size or ()):
             if side > MAX_MAP_SIDE:
-                self.bad(f"map.size[{i}]", f"{side:g} m is larger than the largest supported map side "
-                         f"({MAX_MAP_SIDE:g} m)", "give the size in metres")
+                self.bad(
+                    f"map.size[{i}]",
+                    f"{side:g} m is larger than the largest supported map side ({MAX_MAP_SIDE:g} m)",
+                    "give the size in metres",
+                )
                 size = None
         obstacles: list[Obstacle] = []
         obs = m.get("obstacles", [])
@@ -288,16 +299,20 @@ class _Parser(DocumentChecker):
     def obstacle(self, d: Any, where: str) -> Obstacle | None:
         kinds = list(_OBSTACLE_KINDS)
         if not isinstance(d, dict) or len(d) != 1:
-            self.bad(where, f"expected a mapping with exactly one of the keys {kinds}, got "
-                     + (f"keys {list(d)}" if isinstance(d, dict) else _kind(d)),
-                     "e.g. {circle: {center: [50, 60], radius: 5}}")
+            self.bad(
+                where,
+                f"expected a mapping with exactly one of the keys {kinds}, got "
+                + (f"keys {list(d)}" if isinstance(d, dict) else _kind(d)),
+                "e.g. {circle: {center: [50, 60], radius: 5}}",
+            )
             return None
-        (kind, body), = d.items()
+        ((kind, body),) = d.items()
         w = f"{where}.{kind}"
         if kind not in _OBSTACLE_KINDS:
             close = difflib.get_close_matches(str(kind), kinds, n=1)
-            self.bad(w, f"unknown obstacle kind {kind!r}", f"did you mean {close[0]!r}?" if close
-                     else f"use one of {kinds}")
+            self.bad(
+                w, f"unknown obstacle kind {kind!r}", f"did you mean {close[0]!r}?" if close else f"use one of {kinds}"
+            )
             return None
         if kind == "polygon":
             return self.polygon(body, w)
@@ -317,12 +332,18 @@ class _Parser(DocumentChecker):
 
     def polygon(self, body: Any, where: str) -> Polygon | None:
         if not isinstance(body, list) or len(body) < 3:
-            self.bad(where, "expected a list of at least 3 vertices [x, y], got "
-                     + (f"{len(body)} items" if isinstance(body, list) else _kind(body)))
+            self.bad(
+                where,
+                "expected a list of at least 3 vertices [x, y], got "
+                + (f"{len(body)} items" if isinstance(body, list) else _kind(body)),
+            )
             return None
         if len(body) > MAX_POLYGON_VERTICES:
-            self.bad(where, f"{len(body)} vertices; at most {MAX_POLYGON_VERTICES} are supported",
-                     "simplify the outline or split it into several polygons")
+            self.bad(
+                where,
+                f"{len(body)} vertices; at most {MAX_POLYGON_VERTICES} are supported",
+                "simplify the outline or split it into several polygons",
+            )
             return None
         verts = [self.vector(v, f"{where}[{i}]", 2, "a vertex [x, y]") for i, v in enumerate(body)]
         if any(v is None for v in verts):
@@ -349,8 +370,10 @@ class _Parser(DocumentChecker):
 
     def agents(self, d: Any) -> list[AgentSpec] | None:
         if not isinstance(d, list) or not d:
-            self.bad("agents", "expected a non-empty list of agents, got "
-                     + ("an empty list" if isinstance(d, list) else _kind(d)))
+            self.bad(
+                "agents",
+                "expected a non-empty list of agents, got " + ("an empty list" if isinstance(d, list) else _kind(d)),
+            )
             return None
         out: list[AgentSpec] = []
         seen: dict[str, int] = {}
@@ -366,8 +389,11 @@ class _Parser(DocumentChecker):
                 self.bad(f"{w}.name", f"expected a non-empty string, got {_kind(name)}")
                 continue
             if name in seen:
-                self.bad(f"{w}.name", f"duplicate agent name {name!r} (also agents[{seen[name]}])",
-                         "give every agent its own name")
+                self.bad(
+                    f"{w}.name",
+                    f"duplicate agent name {name!r} (also agents[{seen[name]}])",
+                    "give every agent its own name",
+                )
             seen.setdefault(name, i)
             kind = self.vehicle(m.get("vehicle", DEFAULT_VEHICLE), f"{w}.vehicle")
             model = vehicle(kind or DEFAULT_VEHICLE)
@@ -383,9 +409,13 @@ class _Parser(DocumentChecker):
         if isinstance(v, str) and v in VEHICLES:
             return v
         close = difflib.get_close_matches(str(v), list(VEHICLES), n=1)
-        self.bad(where, f"unknown vehicle {v!r}" if isinstance(v, str) else f"expected a vehicle name, got {_kind(v)}",
-                 f"did you mean {close[0]!r}?" if close else f"registered vehicles: {', '.join(VEHICLES)} "
-                 "(`ompl-mamp vehicles`)")
+        self.bad(
+            where,
+            f"unknown vehicle {v!r}" if isinstance(v, str) else f"expected a vehicle name, got {_kind(v)}",
+            f"did you mean {close[0]!r}?"
+            if close
+            else f"registered vehicles: {', '.join(VEHICLES)} (`ompl-mamp vehicles`)",
+        )
         return None
 
 
@@ -423,7 +453,7 @@ def _close_pairs(states: list[np.ndarray], reach: float) -> list[tuple[int, int]
     order = np.argsort(xy[:, 0], kind="stable")
     out = []
     for a, i in enumerate(order):
-        for j in order[a + 1:]:
+        for j in order[a + 1 :]:
             if xy[j, 0] - xy[i, 0] > reach:
                 break
             if math.hypot(*(xy[j] - xy[i])) <= reach:
@@ -452,8 +482,9 @@ def geometry_findings(scenario: Scenario, params: VehicleModel = DEFAULT_PARAMS)
 
     budget.progress(phase="checking the scenario")
     by_model: dict[VehicleModel, Any] = {}
-    worlds = [by_model.setdefault(m, exact.World(scenario.map, m))
-              for m in (a.model_for(params) for a in scenario.agents)]
+    worlds = [
+        by_model.setdefault(m, exact.World(scenario.map, m)) for m in (a.model_for(params) for a in scenario.agents)
+    ]
     src = scenario.source
     problems: list[tuple[str, Problem]] = []
     for i, a in enumerate(scenario.agents):
@@ -461,9 +492,18 @@ def geometry_findings(scenario: Scenario, params: VehicleModel = DEFAULT_PARAMS)
         for c in range(3, len(lo)):
             value = a.start_state[c]
             if not lo[c] <= value <= hi[c]:
-                problems.append((BOUND_KIND, Problem(
-                    src, f"agents[{i}].start[{c}]", f"agent {a.name!r}: {worlds[i].p.state_names[c]} = {value:g} at "
-                    f"the start is outside its bounds [{lo[c]:g}, {hi[c]:g}]", "give a state the vehicle can be in")))
+                problems.append(
+                    (
+                        BOUND_KIND,
+                        Problem(
+                            src,
+                            f"agents[{i}].start[{c}]",
+                            f"agent {a.name!r}: {worlds[i].p.state_names[c]} = {value:g} at "
+                            f"the start is outside its bounds [{lo[c]:g}, {hi[c]:g}]",
+                            "give a state the vehicle can be in",
+                        ),
+                    )
+                )
     for key in ("start", "goal"):
         states = [a.start_state if key == "start" else a.goal_state for a in scenario.agents]
         for i, (a, x) in enumerate(zip(scenario.agents, states)):
@@ -472,21 +512,46 @@ def geometry_findings(scenario: Scenario, params: VehicleModel = DEFAULT_PARAMS)
             where = f"agents[{i}].{key}"
             out = world.outside(x[None])[0]
             if out > exact.GEOMETRY_TOL:
-                problems.append(("map_border", Problem(
-                    src, where, f"agent {a.name!r}: the vehicle at {key} {_fmt_pose(getattr(a, key))} sticks "
-                    f"{out:.3g} m out of the map [0, {scenario.map.width:g}] x [0, {scenario.map.height:g}]",
-                    f"move it inwards (the {a.vehicle}'s front is {world.p.extent()[1]:.3g} m ahead of its "
-                    "reference axle)")))
+                problems.append(
+                    (
+                        "map_border",
+                        Problem(
+                            src,
+                            where,
+                            f"agent {a.name!r}: the vehicle at {key} {_fmt_pose(getattr(a, key))} sticks "
+                            f"{out:.3g} m out of the map [0, {scenario.map.width:g}] x [0, {scenario.map.height:g}]",
+                            f"move it inwards (the {a.vehicle}'s front is {world.p.extent()[1]:.3g} m ahead of its "
+                            "reference axle)",
+                        ),
+                    )
+                )
             for k, depth in world.obstacle_hits(x):
-                problems.append(("obstacle", Problem(
-                    src, where, f"agent {a.name!r}: the vehicle at {key} hits map.obstacles[{k}] (depth {depth:.3g} m)",
-                    "move the pose or the obstacle")))
+                problems.append(
+                    (
+                        "obstacle",
+                        Problem(
+                            src,
+                            where,
+                            f"agent {a.name!r}: the vehicle at {key} hits map.obstacles[{k}] (depth {depth:.3g} m)",
+                            "move the pose or the obstacle",
+                        ),
+                    )
+                )
         for i, j in _close_pairs(states, 2 * max(w.vehicle_radius for w in worlds)):
             budget.check()
             depth = worlds[i].vehicle_overlap(states[i], states[j], other=worlds[j])
             if depth is not None:
                 a, b = scenario.agents[i], scenario.agents[j]
-                problems.append(("overlap", Problem(
-                    src, f"agents[{j}].{key}", f"agent {b.name!r}: {key} overlaps the {key} of agent {a.name!r} "
-                    f"(agents[{i}]) (depth {depth:.3g} m)", "move one of them apart")))
+                problems.append(
+                    (
+                        "overlap",
+                        Problem(
+                            src,
+                            f"agents[{j}].{key}",
+                            f"agent {b.name!r}: {key} overlaps the {key} of agent {a.name!r} "
+                            f"(agents[{i}]) (depth {depth:.3g} m)",
+                            "move one of them apart",
+                        ),
+                    )
+                )
     return problems

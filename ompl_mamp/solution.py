@@ -68,8 +68,12 @@ class StepResult:
             self.cost = float(sum(a.cost for a in self.agents.values()))
 
     def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"status": self.status, "time_s": self.time_s,
-                             "cost": self.cost, "agents": {k: a.to_dict() for k, a in self.agents.items()}}
+        d: dict[str, Any] = {
+            "status": self.status,
+            "time_s": self.time_s,
+            "cost": self.cost,
+            "agents": {k: a.to_dict() for k, a in self.agents.items()},
+        }
         if self.message is not None:
             d["message"] = self.message
         if self.stats:
@@ -78,9 +82,14 @@ class StepResult:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> StepResult:
-        return cls(status=d["status"], time_s=float(d.get("time_s", 0.0)), cost=d.get("cost"),
-                   agents={k: AgentTrajectory.from_dict(a) for k, a in d.get("agents", {}).items()},
-                   message=d.get("message"), stats=d.get("stats") or {})
+        return cls(
+            status=d["status"],
+            time_s=float(d.get("time_s", 0.0)),
+            cost=d.get("cost"),
+            agents={k: AgentTrajectory.from_dict(a) for k, a in d.get("agents", {}).items()},
+            message=d.get("message"),
+            stats=d.get("stats") or {},
+        )
 
 
 @dataclass
@@ -111,10 +120,15 @@ class Solution:
         return None
 
     def to_dict(self) -> dict[str, Any]:
-        d = {"format": FORMAT, "scenario": self.scenario, "vehicle": self.vehicle, "config": self.config,
-             "status": self.status,
-             "initial": self.initial.to_dict() if self.initial else None,
-             "improved": self.improved.to_dict() if self.improved else None}
+        d = {
+            "format": FORMAT,
+            "scenario": self.scenario,
+            "vehicle": self.vehicle,
+            "config": self.config,
+            "status": self.status,
+            "initial": self.initial.to_dict() if self.initial else None,
+            "improved": self.improved.to_dict() if self.improved else None,
+        }
         if self.vehicles:
             d["vehicles"] = dict(self.vehicles)
         return d
@@ -123,11 +137,15 @@ class Solution:
     def from_dict(cls, d: dict[str, Any]) -> Solution:
         if d.get("format") != FORMAT:
             raise ValueError(f"not an {FORMAT} file (format is {d.get('format')!r})")
-        return cls(scenario=d.get("scenario") or {}, vehicle=d.get("vehicle") or {}, config=d.get("config") or {},
-                   status=d["status"],
-                   initial=StepResult.from_dict(d["initial"]) if d.get("initial") else None,
-                   improved=StepResult.from_dict(d["improved"]) if d.get("improved") else None,
-                   vehicles=dict(d.get("vehicles") or {}))
+        return cls(
+            scenario=d.get("scenario") or {},
+            vehicle=d.get("vehicle") or {},
+            config=d.get("config") or {},
+            status=d["status"],
+            initial=StepResult.from_dict(d["initial"]) if d.get("initial") else None,
+            improved=StepResult.from_dict(d["improved"]) if d.get("improved") else None,
+            vehicles=dict(d.get("vehicles") or {}),
+        )
 
     def save(self, path: str | Path) -> None:
         """Write atomically (temp file + rename; non-regular targets such as ``-`` or a device
@@ -222,14 +240,16 @@ def _solution_problems(d: Any, need_scenario: bool = True) -> list[tuple[str, st
             out.append((f"{key}.stats", f"expected an object, got {_kind(step['stats'])}", None))
         agents = step.get("agents", {})
         if not isinstance(agents, dict):
-            out.append((f"{key}.agents", f"expected an object mapping agent names to trajectories, got "
-                        f"{_kind(agents)}", None))
+            out.append(
+                (f"{key}.agents", f"expected an object mapping agent names to trajectories, got {_kind(agents)}", None)
+            )
             continue
         for name, a in agents.items():
             out.extend(_trajectory_problems(a, f"{key}.agents.{name}", kinds.get(name, DEFAULT_VEHICLE)))
     if status in ("improved", "initial") and not isinstance(d.get(status), dict):
-        out.append((status, f"status is {status!r} but that step is missing",
-                    f"add the {status!r} step or fix the status"))
+        out.append(
+            (status, f"status is {status!r} but that step is missing", f"add the {status!r} step or fix the status")
+        )
     return out
 
 
@@ -241,8 +261,15 @@ def _agent_vehicles(d: dict, out: list) -> dict[str, str]:
     if kinds is None:
         sc = d.get("scenario")
         agents = sc.get("agents") if isinstance(sc, dict) else None
-        kinds = {a["name"]: a["vehicle"] for a in agents if isinstance(a, dict) and isinstance(a.get("name"), str)
-                 and isinstance(a.get("vehicle"), str)} if isinstance(agents, list) else {}
+        kinds = (
+            {
+                a["name"]: a["vehicle"]
+                for a in agents
+                if isinstance(a, dict) and isinstance(a.get("name"), str) and isinstance(a.get("vehicle"), str)
+            }
+            if isinstance(agents, list)
+            else {}
+        )
     elif not isinstance(kinds, dict):
         out.append(("vehicles", f"expected an object mapping agent names to vehicle models, got {_kind(kinds)}", None))
         return {}
@@ -293,17 +320,24 @@ def _trajectory_problems(a: Any, where: str, vehicle_name: str = DEFAULT_VEHICLE
         m = a[key]
         if not isinstance(m, list) or len(m) != rows:
             n = f"{len(m)}" if isinstance(m, list) else _kind(m)
-            out.append((f"{where}.{key}", f"expected {rows} rows (one per {'time' if key == 'x' else 'interval'}), "
-                        f"got {n}", None))
+            out.append(
+                (
+                    f"{where}.{key}",
+                    f"expected {rows} rows (one per {'time' if key == 'x' else 'interval'}), got {n}",
+                    None,
+                )
+            )
             continue
         for i, row in enumerate(m):
             if not isinstance(row, list) or len(row) != width:
-                out.append((f"{where}.{key}[{i}]", f"expected {width} numbers ({vehicle_name}), got {_kind(row)}",
-                            None))
+                out.append(
+                    (f"{where}.{key}[{i}]", f"expected {width} numbers ({vehicle_name}), got {_kind(row)}", None)
+                )
                 break
             bad = [j for j, v in enumerate(row) if not _is_number(v)]
             if bad:
-                out.append((f"{where}.{key}[{i}][{bad[0]}]", f"expected a finite number, got {_kind(row[bad[0]])}",
-                            None))
+                out.append(
+                    (f"{where}.{key}[{i}][{bad[0]}]", f"expected a finite number, got {_kind(row[bad[0]])}", None)
+                )
                 break
     return out

@@ -81,14 +81,17 @@ class ValidationReport:
 
     def summary(self) -> str:
         head = "valid" if self.ok else f"INVALID: {len(self.violations)} violation(s)"
-        return (f"{head}; {len(self.costs)} agents, re-computed cost {sum(self.costs.values()):.4f}, "
-                f"max re-integration residual {self.max_residual:.3g}, {self.grid_points} common times checked, "
-                f"{self.time_s:.2f} s")
+        return (
+            f"{head}; {len(self.costs)} agents, re-computed cost {sum(self.costs.values()):.4f}, "
+            f"max re-integration residual {self.max_residual:.3g}, {self.grid_points} common times checked, "
+            f"{self.time_s:.2f} s"
+        )
 
 
 # -- integration --------------------------------------------------------------------
-def integrate(x: np.ndarray, u: np.ndarray, tau: np.ndarray, p: VehicleModel, steps: int,
-              keep: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def integrate(
+    x: np.ndarray, u: np.ndarray, tau: np.ndarray, p: VehicleModel, steps: int, keep: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """RK4 of each row x[i] under the held control u[i] for time tau[i] in ``steps`` equal steps.
 
     Returns (end states, cost integrals, intermediate states (N, steps, 9) if keep)."""
@@ -160,7 +163,7 @@ def state_error(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = np.asarray(a, float) - np.asarray(b, float)
     pos = np.hypot(d[..., 0], d[..., 1])
     ang = np.abs(wrap_angle(d[..., _ANGLE]))
-    other = np.max(np.abs(d[..., _ANGLE + 1:]), axis=-1)
+    other = np.max(np.abs(d[..., _ANGLE + 1 :]), axis=-1)
     return pos, np.maximum(ang, other)
 
 
@@ -251,8 +254,9 @@ class World:
                 out.append((k, dep))
         return out
 
-    def pair_candidates(self, xa: np.ndarray, xb: np.ndarray, other: World | None = None
-                        ) -> tuple[np.ndarray, np.ndarray]:
+    def pair_candidates(
+        self, xa: np.ndarray, xb: np.ndarray, other: World | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Rows where some disc of vehicle a (this world's model) overlaps some disc of vehicle b
         (``other``'s model, default the same), and for each such row the (Ba, Bb) mask of body
         pairs whose discs overlap (only those can touch)."""
@@ -280,8 +284,9 @@ class World:
         """Radius about the reference axle of a circle holding every body in every joint configuration."""
         return self.p.reach
 
-    def vehicle_overlap(self, xa: np.ndarray, xb: np.ndarray, bodies: np.ndarray | None = None,
-                        other: World | None = None) -> float | None:
+    def vehicle_overlap(
+        self, xa: np.ndarray, xb: np.ndarray, bodies: np.ndarray | None = None, other: World | None = None
+    ) -> float | None:
         """Deepest overlap (m) between the bodies of two vehicles (b of ``other``'s model, default
         the same), None when clear; ``bodies`` (Ba, Bb) restricts the body pairs tested (from
         pair_candidates)."""
@@ -300,8 +305,7 @@ class World:
 
 
 # -- the check ----------------------------------------------------------------------
-def _runs(times: np.ndarray, idx: np.ndarray, amounts: np.ndarray, kind: str, agent: str, what: str
-          ) -> list[Violation]:
+def _runs(times: np.ndarray, idx: np.ndarray, amounts: np.ndarray, kind: str, agent: str, what: str) -> list[Violation]:
     """Merge consecutive grid indices into one violation each: first time, worst amount."""
     out = []
     if len(idx) == 0:
@@ -317,17 +321,32 @@ def _runs(times: np.ndarray, idx: np.ndarray, amounts: np.ndarray, kind: str, ag
     return out
 
 
-def _bounds(kind: str, agent: str, values: np.ndarray, times: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            names: Sequence[str], tol: float, where: str) -> list[Violation]:
+def _bounds(
+    kind: str,
+    agent: str,
+    values: np.ndarray,
+    times: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    names: Sequence[str],
+    tol: float,
+    where: str,
+) -> list[Violation]:
     out = []
     excess = np.maximum(values - hi, lo - values)  # (N, C)
     for c in range(values.shape[1]):
         bad = np.flatnonzero(excess[:, c] > tol)
         if len(bad):
             w = bad[np.argmax(excess[bad, c])]
-            out.append(Violation(kind, agent, float(times[w]), float(excess[w, c]),
-                                 f"{names[c]} = {values[w, c]:.6g} exceeds its bound {hi[c]:g} {where} "
-                                 f"({len(bad)} point(s))"))
+            out.append(
+                Violation(
+                    kind,
+                    agent,
+                    float(times[w]),
+                    float(excess[w, c]),
+                    f"{names[c]} = {values[w, c]:.6g} exceeds its bound {hi[c]:g} {where} ({len(bad)} point(s))",
+                )
+            )
     return out
 
 
@@ -336,8 +355,16 @@ def _agent_checks(name: str, spec, traj, p: VehicleModel, rep: ValidationReport)
     v = rep.violations
     t, x, u = traj.t, traj.x, traj.u
     if x.ndim != 2 or x.shape[1] != p.nx or u.shape != (max(len(t) - 1, 0), p.nu) or len(t) == 0:
-        v.append(Violation("format", name, 0.0, 0.0, f"shapes t {t.shape}, x {x.shape}, u {u.shape}: "
-                           f"need (n,), (n, {p.nx}), (n-1, {p.nu}) for vehicle {p.name!r}"))
+        v.append(
+            Violation(
+                "format",
+                name,
+                0.0,
+                0.0,
+                f"shapes t {t.shape}, x {x.shape}, u {u.shape}: "
+                f"need (n,), (n, {p.nx}), (n-1, {p.nu}) for vehicle {p.name!r}",
+            )
+        )
         return None
     if not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(u).all() and math.isfinite(traj.cost)):
         v.append(Violation("format", name, 0.0, 0.0, "non-finite numbers in t, x, u or cost"))
@@ -347,9 +374,16 @@ def _agent_checks(name: str, spec, traj, p: VehicleModel, rep: ValidationReport)
     dt = np.diff(t)
     if (dt <= 0).any():
         k = int(np.argmin(dt))
-        v.append(Violation("time", name, float(t[k]), float(-dt[k]),
-                           f"t not strictly increasing ({int((dt <= 0).sum())} interval(s), e.g. t[{k}] = {t[k]:.6g}, "
-                           f"t[{k + 1}] = {t[k + 1]:.6g})"))
+        v.append(
+            Violation(
+                "time",
+                name,
+                float(t[k]),
+                float(-dt[k]),
+                f"t not strictly increasing ({int((dt <= 0).sum())} interval(s), e.g. t[{k}] = {t[k]:.6g}, "
+                f"t[{k + 1}] = {t[k + 1]:.6g})",
+            )
+        )
         return None
     for key, row, when in (("start", 0, float(t[0])), ("goal", -1, float(t[-1]))):
         want = _spec_state(spec, key, p)
@@ -362,15 +396,23 @@ def _agent_checks(name: str, spec, traj, p: VehicleModel, rep: ValidationReport)
             which = "last" if row else "first"
             what = "in its given state" if moving else "at rest"
             expect = "the given state" if moving else "at rest, straight: the heading as in the pose, all else 0"
-            v.append(Violation(key, name, when, float(max(pos, other)),
-                               f"{which} state is not the {key} {list(getattr(spec, key))} {what}: reference axle "
-                               f"off by {pos:.3g} m" + (f"; {', '.join(off)} ({expect})" if off else "")))
+            v.append(
+                Violation(
+                    key,
+                    name,
+                    when,
+                    float(max(pos, other)),
+                    f"{which} state is not the {key} {list(getattr(spec, key))} {what}: reference axle "
+                    f"off by {pos:.3g} m" + (f"; {', '.join(off)} ({expect})" if off else ""),
+                )
+            )
     lo, hi = p.state_bounds()
     v.extend(_bounds("state_bound", name, x, t, lo, hi, p.state_names, STATE_BOUND_TOL, "at a sample"))
     ulo, uhi = p.control_bounds()
     if len(u):
-        v.extend(_bounds("control_bound", name, u, t[:-1], ulo, uhi, p.control_names, CONTROL_BOUND_TOL,
-                         "on an interval"))
+        v.extend(
+            _bounds("control_bound", name, u, t[:-1], ulo, uhi, p.control_names, CONTROL_BOUND_TOL, "on an interval")
+        )
     fine = FineTrajectory.build(t, x, u, p)
     cost = float(fine.costs.sum())
     if len(u):
@@ -379,18 +421,42 @@ def _agent_checks(name: str, spec, traj, p: VehicleModel, rep: ValidationReport)
         rep.max_residual = max(rep.max_residual, float(res.max()))
         bad = np.flatnonzero((pos > RESIDUAL_POS_TOL) | (other > RESIDUAL_TOL))
         for k in bad[:5]:
-            v.append(Violation("dynamics", name, float(t[k]), float(res[k]),
-                               f"re-integrating u[{k}] over [{t[k]:.3f}, {t[k + 1]:.3f}] s misses x[{k + 1}] by "
-                               f"{pos[k]:.3g} m (other components {other[k]:.3g})"))
+            v.append(
+                Violation(
+                    "dynamics",
+                    name,
+                    float(t[k]),
+                    float(res[k]),
+                    f"re-integrating u[{k}] over [{t[k]:.3f}, {t[k + 1]:.3f}] s misses x[{k + 1}] by "
+                    f"{pos[k]:.3g} m (other components {other[k]:.3g})",
+                )
+            )
         if len(bad) > 5:
-            v.append(Violation("dynamics", name, float(t[bad[5]]), float(res[bad[5:]].max()),
-                               f"... and {len(bad) - 5} more intervals"))
-        v.extend(_bounds("state_bound", name, fine.x, fine.t, lo, hi, p.state_names, INTERVAL_BOUND_TOL,
-                         "inside an interval"))
+            v.append(
+                Violation(
+                    "dynamics",
+                    name,
+                    float(t[bad[5]]),
+                    float(res[bad[5:]].max()),
+                    f"... and {len(bad) - 5} more intervals",
+                )
+            )
+        v.extend(
+            _bounds(
+                "state_bound", name, fine.x, fine.t, lo, hi, p.state_names, INTERVAL_BOUND_TOL, "inside an interval"
+            )
+        )
     rep.costs[name] = cost
     if abs(traj.cost - cost) > COST_REL_TOL * max(1.0, abs(cost)):
-        v.append(Violation("cost", name, float(t[-1]), abs(traj.cost - cost),
-                           f"reported cost {traj.cost:.6g} but the integral of l is {cost:.6g}"))
+        v.append(
+            Violation(
+                "cost",
+                name,
+                float(t[-1]),
+                abs(traj.cost - cost),
+                f"reported cost {traj.cost:.6g} but the integral of l is {cost:.6g}",
+            )
+        )
     return fine
 
 
@@ -408,8 +474,15 @@ def validate(scenario, step, params: VehicleModel = DEFAULT_PARAMS, check_dt: fl
     rep = ValidationReport()
     v = rep.violations
     if step.status != "solved":
-        v.append(Violation("status", None, 0.0, 0.0, f"step status is {step.status!r}, not 'solved'"
-                           + (f": {step.message}" if step.message else "")))
+        v.append(
+            Violation(
+                "status",
+                None,
+                0.0,
+                0.0,
+                f"step status is {step.status!r}, not 'solved'" + (f": {step.message}" if step.message else ""),
+            )
+        )
         rep.time_s = _time.perf_counter() - t_start
         return rep
     specs = {a.name: a for a in scenario.agents}
@@ -428,9 +501,15 @@ def validate(scenario, step, params: VehicleModel = DEFAULT_PARAMS, check_dt: fl
     if step.cost is not None and len(usable) == len(specs):
         total = sum(rep.costs.values())
         if not math.isfinite(step.cost) or abs(step.cost - total) > COST_REL_TOL * max(1.0, abs(total)):
-            v.append(Violation("total_cost", None, 0.0, abs(step.cost - total),
-                               f"reported total cost {step.cost:.6g} but the agents' integrals of l sum to "
-                               f"{total:.6g}"))
+            v.append(
+                Violation(
+                    "total_cost",
+                    None,
+                    0.0,
+                    abs(step.cost - total),
+                    f"reported total cost {step.cost:.6g} but the agents' integrals of l sum to {total:.6g}",
+                )
+            )
     if usable:
         _geometry_checks(scenario, usable, [step.agents[n].t for n in usable], params, check_dt, rep)
     rep.time_s = _time.perf_counter() - t_start
@@ -443,8 +522,14 @@ def _model(spec, params: VehicleModel) -> VehicleModel:
     return params if model_for is None else model_for(params)
 
 
-def _geometry_checks(scenario, trajs: dict[str, FineTrajectory], samples: list[np.ndarray], p: VehicleModel,
-                     check_dt: float, rep: ValidationReport) -> None:
+def _geometry_checks(
+    scenario,
+    trajs: dict[str, FineTrajectory],
+    samples: list[np.ndarray],
+    p: VehicleModel,
+    check_dt: float,
+    rep: ValidationReport,
+) -> None:
     specs = {a.name: a for a in scenario.agents}
     models = {n: _model(specs[n], p) for n in trajs}
     worlds_by_model: dict[VehicleModel, World] = {}
@@ -473,8 +558,19 @@ def _geometry_checks(scenario, trajs: dict[str, FineTrajectory], samples: list[n
             a, b = names[i], names[j]
             wa, wb = worlds[a], worlds[b]
             cand, bodies = wa.pair_candidates(states[a], states[b], wb)
-            lst = [(n, dep) for n, mask in zip(cand, bodies)
-                   if (dep := wa.vehicle_overlap(states[a][n], states[b][n], mask, wb)) is not None]
+            lst = [
+                (n, dep)
+                for n, mask in zip(cand, bodies)
+                if (dep := wa.vehicle_overlap(states[a][n], states[b][n], mask, wb)) is not None
+            ]
             if lst:
-                v.extend(_runs(grid, np.array([n for n, _ in lst]), np.array([d for _, d in lst]), "collision",
-                               f"{a}/{b}", f"bodies of {a} and {b} overlap"))
+                v.extend(
+                    _runs(
+                        grid,
+                        np.array([n for n, _ in lst]),
+                        np.array([d for _, d in lst]),
+                        "collision",
+                        f"{a}/{b}",
+                        f"bodies of {a} and {b} overlap",
+                    )
+                )

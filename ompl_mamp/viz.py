@@ -39,15 +39,31 @@ def agent_colors(n: int) -> list:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def draw_vehicle(ax, x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS, color: Any = "k", fill: bool = False,
-                 lw: float = 1.0, zorder: int = 3, arrow: bool = False) -> list:
+def draw_vehicle(
+    ax,
+    x: np.ndarray,
+    p: VehicleParams = DEFAULT_PARAMS,
+    color: Any = "k",
+    fill: bool = False,
+    lw: float = 1.0,
+    zorder: int = 3,
+    arrow: bool = False,
+) -> list:
     """The bodies of one vehicle (model ``p``) in state x as polygons; returns the patches."""
     from matplotlib.patches import Polygon as MplPolygon
 
     patches = []
     for corners in rectangle_corners(np.asarray(x, float), p):
-        patch = MplPolygon(corners, closed=True, fill=fill, facecolor=color if fill else "none",
-                           edgecolor=color, alpha=0.45 if fill else 1.0, lw=lw, zorder=zorder)
+        patch = MplPolygon(
+            corners,
+            closed=True,
+            fill=fill,
+            facecolor=color if fill else "none",
+            edgecolor=color,
+            alpha=0.45 if fill else 1.0,
+            lw=lw,
+            zorder=zorder,
+        )
         ax.add_patch(patch)
         patches.append(patch)
     if arrow:  # a small wedge on the front body's front edge shows which way the vehicle faces
@@ -57,8 +73,14 @@ def draw_vehicle(ax, x: np.ndarray, p: VehicleParams = DEFAULT_PARAMS, color: An
         f = front.front
         h = 0.35 * front.width
         tip = np.array([[f - 1.2 * h, -h], [f, 0.0], [f - 1.2 * h, h]])
-        wedge = MplPolygon(np.column_stack([bx + c * tip[:, 0] - s * tip[:, 1], by + s * tip[:, 0] + c * tip[:, 1]]),
-                           closed=True, facecolor=color, edgecolor=color, lw=0.5, zorder=zorder)
+        wedge = MplPolygon(
+            np.column_stack([bx + c * tip[:, 0] - s * tip[:, 1], by + s * tip[:, 0] + c * tip[:, 1]]),
+            closed=True,
+            facecolor=color,
+            edgecolor=color,
+            lw=0.5,
+            zorder=zorder,
+        )
         ax.add_patch(wedge)
         patches.append(wedge)
     return patches
@@ -79,8 +101,15 @@ def draw_scenario(ax, scenario, p: VehicleParams = DEFAULT_PARAMS, labels: bool 
         draw_vehicle(ax, xg, m, color, fill=True, lw=1.0, arrow=True)
         if labels:
             for x, txt in ((xs, a.name), (xg, a.name)):
-                ax.annotate(txt, (x[0], x[1]), fontsize=7, ha="center", va="center", zorder=6,
-                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+                ax.annotate(
+                    txt,
+                    (x[0], x[1]),
+                    fontsize=7,
+                    ha="center",
+                    va="center",
+                    zorder=6,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7),
+                )
     ax.set_xlim(-0.02 * W, 1.02 * W)
     ax.set_ylim(-0.02 * H, 1.02 * H)
     ax.set_aspect("equal")
@@ -132,11 +161,18 @@ def figure(scenario, solution=None, p: VehicleParams = DEFAULT_PARAMS, truck: bo
             step = getattr(solution, name, None)
             if step is not None and step.status == "solved" and step.agents:
                 draw_step(ax, scenario, step, name, p, truck)
-                parts.append(f"{'step 1' if name == 'initial' else 'step 2'} ({STEP_STYLES[name]['ls']}) "
-                             f"cost {step.cost:.1f}")
+                parts.append(
+                    f"{'step 1' if name == 'initial' else 'step 2'} ({STEP_STYLES[name]['ls']}) cost {step.cost:.1f}"
+                )
     ax.set_title(title or (scenario.name + (": " + ", ".join(parts) if parts else "")), fontsize=10)
-    _legend(ax, [name for name in ("initial", "improved") if solution is not None
-                 and getattr(solution, name, None) is not None and getattr(solution, name).agents])
+    _legend(
+        ax,
+        [
+            name
+            for name in ("initial", "improved")
+            if solution is not None and getattr(solution, name, None) is not None and getattr(solution, name).agents
+        ],
+    )
     fig.tight_layout()
     return fig
 
@@ -145,10 +181,14 @@ def _legend(ax, steps: list[str]) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    handles = [Patch(facecolor="none", edgecolor="k", label="start"),
-               Patch(facecolor="0.6", alpha=0.6, edgecolor="0.4", label="goal (agent colour)")]
-    handles += [Line2D([], [], color="0.2", label=f"{'step 1' if s == 'initial' else 'step 2'} trailer axle",
-                       **STEP_STYLES[s]) for s in steps]
+    handles = [
+        Patch(facecolor="none", edgecolor="k", label="start"),
+        Patch(facecolor="0.6", alpha=0.6, edgecolor="0.4", label="goal (agent colour)"),
+    ]
+    handles += [
+        Line2D([], [], color="0.2", label=f"{'step 1' if s == 'initial' else 'step 2'} trailer axle", **STEP_STYLES[s])
+        for s in steps
+    ]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.8)
 
 
@@ -157,8 +197,14 @@ def _format(out: Path) -> str:
     return out.suffix.lstrip(".").lower() or "png"
 
 
-def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams = DEFAULT_PARAMS,
-         truck: bool = False, dpi: int = 120) -> Path:
+def plot(
+    scenario,
+    solution=None,
+    out: str | Path = "plan.png",
+    p: VehicleParams = DEFAULT_PARAMS,
+    truck: bool = False,
+    dpi: int = 120,
+) -> Path:
     """Write the scenario (and solution) picture to ``out`` (format from the suffix)."""
     plt = _pyplot()
     fig = figure(scenario, solution, p, truck)
@@ -171,8 +217,16 @@ def plot(scenario, solution=None, out: str | Path = "plan.png", p: VehicleParams
     return out
 
 
-def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, fps: int = 10,
-            max_frames: int = 150, dpi: int = 80, ghost=None) -> Path:
+def animate(
+    scenario,
+    step,
+    out: str | Path,
+    p: VehicleParams = DEFAULT_PARAMS,
+    fps: int = 10,
+    max_frames: int = 150,
+    dpi: int = 80,
+    ghost=None,
+) -> Path:
     """GIF of every vehicle moving through ``step``; parked agents stay at their goals.
     ``ghost`` (another step, e.g. step 1 behind an improved step 2) moves along as outlines, so
     the picture shows what the improvement changed: who goes earlier, who cuts a corner.
@@ -187,8 +241,11 @@ def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, 
     plt = _pyplot()
     models = {a.name: _model(a, p) for a in scenario.agents}
     fines = {n: FineTrajectory.build(tr.t, tr.x, tr.u, models.get(n, p)) for n, tr in step.agents.items()}
-    ghosts = {} if ghost is None else {n: FineTrajectory.build(tr.t, tr.x, tr.u, models.get(n, p))
-                                       for n, tr in ghost.agents.items()}
+    ghosts = (
+        {}
+        if ghost is None
+        else {n: FineTrajectory.build(tr.t, tr.x, tr.u, models.get(n, p)) for n, tr in ghost.agents.items()}
+    )
     t_end = max((f.t_last for f in [*fines.values(), *ghosts.values()]), default=0.0)
     times = np.linspace(0.0, t_end, max(2, min(max_frames, int(np.ceil(t_end * 2)) + 1)))
     states = {n: f.states_at(times, models.get(n, p)) for n, f in fines.items()}
@@ -199,14 +256,45 @@ def animate(scenario, step, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, 
     colors = dict(zip([a.name for a in scenario.agents], agent_colors(len(scenario.agents))))
     for n, tr in step.agents.items():
         ax.plot(tr.x[:, 0], tr.x[:, 1], color=colors.get(n, "k"), lw=0.8, alpha=0.5, zorder=3)
-    for n, tr in (ghost.agents.items() if ghost else ()):
+    for n, tr in ghost.agents.items() if ghost else ():
         ax.plot(tr.x[:, 0], tr.x[:, 1], color=colors.get(n, "k"), lw=0.6, alpha=0.4, ls="--", zorder=3)
-    bodies = {n: [ax.add_patch(MplPolygon(np.zeros((4, 2)), closed=True, facecolor=colors.get(n, "k"),
-                                          edgecolor="k", lw=0.8, alpha=0.85, zorder=5, animated=True))
-                  for _ in models.get(n, p).body_names] for n in states}
-    outlines = {n: [ax.add_patch(MplPolygon(np.zeros((4, 2)), closed=True, fill=False, edgecolor=colors.get(n, "k"),
-                                            lw=0.9, ls="--", alpha=0.8, zorder=4, animated=True))
-                    for _ in models.get(n, p).body_names] for n in ghost_states}
+    bodies = {
+        n: [
+            ax.add_patch(
+                MplPolygon(
+                    np.zeros((4, 2)),
+                    closed=True,
+                    facecolor=colors.get(n, "k"),
+                    edgecolor="k",
+                    lw=0.8,
+                    alpha=0.85,
+                    zorder=5,
+                    animated=True,
+                )
+            )
+            for _ in models.get(n, p).body_names
+        ]
+        for n in states
+    }
+    outlines = {
+        n: [
+            ax.add_patch(
+                MplPolygon(
+                    np.zeros((4, 2)),
+                    closed=True,
+                    fill=False,
+                    edgecolor=colors.get(n, "k"),
+                    lw=0.9,
+                    ls="--",
+                    alpha=0.8,
+                    zorder=4,
+                    animated=True,
+                )
+            )
+            for _ in models.get(n, p).body_names
+        ]
+        for n in ghost_states
+    }
     label = ax.text(1.0, 1.01, "", transform=ax.transAxes, ha="right", va="bottom", fontsize=9, animated=True)
     canvas = fig.canvas
     canvas.draw()
@@ -238,6 +326,9 @@ def animate_solution(scenario, solution, out: str | Path, p: VehicleParams = DEF
     step = solution.best() or solution.initial
     if step is None or not step.agents:
         raise ValueError("the solution has no trajectories to animate")
-    ghost = solution.initial if step is solution.improved and solution.initial is not None \
-        and solution.initial.agents else None
+    ghost = (
+        solution.initial
+        if step is solution.improved and solution.initial is not None and solution.initial.agents
+        else None
+    )
     return animate(scenario, step, out, p, ghost=ghost)

@@ -86,8 +86,20 @@ def solve_maneuver(m: Maneuver, lattice: Lattice, params: VehicleModel = DEFAULT
     if best is None:
         return ManeuverOutcome(m, None, counts, time.perf_counter() - t0)
     (cx, cy), prim = best
-    rec = ClassPrimitive(m.start_heading, m.start_v, int(cx), int(cy), m.end_heading % lattice.n_headings, m.end_v,
-                         prim.n_steps, prim.cost, m.kind, prim.x, prim.u, m.name)
+    rec = ClassPrimitive(
+        m.start_heading,
+        m.start_v,
+        int(cx),
+        int(cy),
+        m.end_heading % lattice.n_headings,
+        m.end_v,
+        prim.n_steps,
+        prim.cost,
+        m.kind,
+        prim.x,
+        prim.u,
+        m.name,
+    )
     return ManeuverOutcome(m, rec, counts, time.perf_counter() - t0)
 
 
@@ -102,8 +114,20 @@ def mirror_record(g: Symmetry, r: ClassPrimitive, name: str) -> ClassPrimitive:
     x = g.states(r.x)  # the heading is component 2 of every model's state
     x[:, 2] += 2 * math.pi * round((r.x[0, 2] - x[0, 2]) / (2 * math.pi))
     dx, dy = g.cell(r.dx, r.dy)
-    return ClassPrimitive(r.start_heading, r.start_v, int(dx), int(dy), g.heading(r.end_heading), r.end_v,
-                          r.n_steps, r.cost, r.kind, x, g.controls(r.u), name)
+    return ClassPrimitive(
+        r.start_heading,
+        r.start_v,
+        int(dx),
+        int(dy),
+        g.heading(r.end_heading),
+        r.end_v,
+        r.n_steps,
+        r.cost,
+        r.kind,
+        x,
+        g.controls(r.u),
+        name,
+    )
 
 
 def plan_work(lattice: Lattice, settings: ManeuverSettings) -> tuple[list[Maneuver], list[int | None]]:
@@ -139,9 +163,17 @@ def settings_for(params: VehicleModel) -> ManeuverSettings:
     return ManeuverSettings(turn_radius_guess=float(params.turn_radius_guess))
 
 
-def build(out: str | Path, *, params: VehicleModel = DEFAULT_PARAMS, lattice: Lattice | None = None,
-          settings: ManeuverSettings | None = None, workers: int = 2, seed: int = 0,
-          progress: bool = True, select: Sequence[int] | None = None) -> dict[str, Any]:
+def build(
+    out: str | Path,
+    *,
+    params: VehicleModel = DEFAULT_PARAMS,
+    lattice: Lattice | None = None,
+    settings: ManeuverSettings | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    progress: bool = True,
+    select: Sequence[int] | None = None,
+) -> dict[str, Any]:
     """Build and save a primitive set for model ``params``; returns a report (counts, timings, file size).
 
     ``settings``: default ``settings_for(params)``; ``select``: optional maneuver indices (in
@@ -172,8 +204,11 @@ def build(out: str | Path, *, params: VehicleModel = DEFAULT_PARAMS, lattice: La
     dropped: list[str] = []
     totals = {"solves": 0, "failed": 0, "rejected": 0}
     for i, m in enumerate(all_m):
-        if select is not None and i not in set(select) and not (mirror_of[i] is not None
-                                                                and mirror_of[i] in set(select)):
+        if (
+            select is not None
+            and i not in set(select)
+            and not (mirror_of[i] is not None and mirror_of[i] in set(select))
+        ):
             continue
         src = mirror_of[i]
         if src is None:
@@ -191,13 +226,27 @@ def build(out: str | Path, *, params: VehicleModel = DEFAULT_PARAMS, lattice: La
     k, disp = choose_fine_k(records, lattice.t_s, params)
     for r in records:
         finalize(r, lattice, params, k, disp)
-    meta = {"generator_version": GENERATOR_VERSION, "seed": int(seed), "maneuver_settings": settings.to_dict(),
-            "max_fine_displacement": disp, "ocp_counts": totals, "dropped_maneuvers": dropped,
-            "n_maneuvers": len(all_m) if select is None else len(records) + len(dropped)}
+    meta = {
+        "generator_version": GENERATOR_VERSION,
+        "seed": int(seed),
+        "maneuver_settings": settings.to_dict(),
+        "max_fine_displacement": disp,
+        "ocp_counts": totals,
+        "dropped_maneuvers": dropped,
+        "n_maneuvers": len(all_m) if select is None else len(records) + len(dropped),
+    }
     path = save(out, lattice, params, records, k, meta)
-    return {"path": str(path), "bytes": path.stat().st_size, "class_primitives": len(records),
-            "dropped": dropped, "ocp": totals, "fine_k": k, "max_fine_displacement": disp,
-            "seconds_optimise": t_opt, "seconds_total": time.perf_counter() - t0}
+    return {
+        "path": str(path),
+        "bytes": path.stat().st_size,
+        "class_primitives": len(records),
+        "dropped": dropped,
+        "ocp": totals,
+        "fine_k": k,
+        "max_fine_displacement": disp,
+        "seconds_optimise": t_opt,
+        "seconds_total": time.perf_counter() - t0,
+    }
 
 
 def _progress(it, total: int, enabled: bool):

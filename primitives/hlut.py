@@ -76,8 +76,9 @@ class HLUTArrays(NamedTuple):
 
 
 @nb.njit(cache=True)
-def h_lookup(table, quantum, half, class_index, inv_mat, heading_map, zero_v, fallback_scale,
-             sx, sy, sh, sv, gx, gy, gh, gv):
+def h_lookup(
+    table, quantum, half, class_index, inv_mat, heading_map, zero_v, fallback_scale, sx, sy, sh, sv, gx, gy, gh, gv
+):
     """The HLUT heuristic from lattice state (sx, sy, sh, sv) to goal (gx, gy, gh, gv)."""
     ddx = gx - sx
     ddy = gy - sy
@@ -98,8 +99,24 @@ def h_lookup(table, quantum, half, class_index, inv_mat, heading_map, zero_v, fa
 @nb.njit(cache=True)
 def h_table(heur, sx, sy, sh, sv, gx, gy, gh, gv):
     """``h_lookup`` on the HLUTArrays bundle."""
-    return h_lookup(heur.table, heur.quantum, heur.half, heur.class_index, heur.inv_mat, heur.heading_map,
-                    heur.zero_v, heur.fallback_scale, sx, sy, sh, sv, gx, gy, gh, gv)
+    return h_lookup(
+        heur.table,
+        heur.quantum,
+        heur.half,
+        heur.class_index,
+        heur.inv_mat,
+        heur.heading_map,
+        heur.zero_v,
+        heur.fallback_scale,
+        sx,
+        sy,
+        sh,
+        sv,
+        gx,
+        gy,
+        gh,
+        gv,
+    )
 
 
 @dataclass
@@ -130,8 +147,9 @@ class HLUT:
                 mx, my = g.cell(a, b)
                 mat[sh, 0, col], mat[sh, 1, col] = int(mx), int(my)
             hm[sh] = [g.heading(h) for h in range(H)]
-        return HLUTArrays(self.table, float(self.quantum), self.half, ci, mat, hm, lat.zero_velocity_index,
-                          self.fallback_scale)
+        return HLUTArrays(
+            self.table, float(self.quantum), self.half, ci, mat, hm, lat.zero_velocity_index, self.fallback_scale
+        )
 
     def h(self, start: tuple[int, int, int, int], goal: tuple[int, int, int, int]) -> float:
         """Heuristic cost from lattice state ``start`` (ix, iy, ih, iv) to ``goal``."""
@@ -161,9 +179,17 @@ class HLUT:
         except OSError as err:
             raise UserError(Problem(str(path.parent), "", f"cannot create the folder: {err.strerror or err}")) from None
         table = np.ascontiguousarray(self.table, dtype=np.uint16)
-        meta = dict(self.meta, format=FORMAT, rho=self.rho, key=self.key, lattice=self.lattice.to_dict(),
-                    fallback_scale=self.fallback_scale, quantum=self.quantum, encoding=ENCODING,
-                    sha256=digest(table, full=True))
+        meta = dict(
+            self.meta,
+            format=FORMAT,
+            rho=self.rho,
+            key=self.key,
+            lattice=self.lattice.to_dict(),
+            fallback_scale=self.fallback_scale,
+            quantum=self.quantum,
+            encoding=ENCODING,
+            sha256=digest(table, full=True),
+        )
         with output(path, "HLUT") as tmp:
             np.savez_compressed(tmp, meta=np.array(json.dumps(meta, sort_keys=True)), table_delta=encode(table))
         return path
@@ -177,14 +203,19 @@ class HLUT:
         fix = "rebuild it with `ompl-mamp hlut build`"
         fields = {"rho": int, "key": str, "lattice": dict, "fallback_scale": float}
         try:
-            meta, arrays = load_npz(path, "HLUT", Schema(FORMAT, {**fields, "quantum": float}, optional={"sha256": str},
-                                                        arrays={"table_delta": 5}), fix)
+            meta, arrays = load_npz(
+                path,
+                "HLUT",
+                Schema(FORMAT, {**fields, "quantum": float}, optional={"sha256": str}, arrays={"table_delta": 5}),
+                fix,
+            )
             table = decode(arrays["table_delta"])
         except UserError as err:
             if not any(FORMAT_V1 in str(p) for p in err.problems):
                 raise
-            meta, arrays = load_npz(path, "HLUT", Schema(FORMAT_V1, fields, optional={"sha256": str},
-                                                        arrays={"table": 5}), fix)
+            meta, arrays = load_npz(
+                path, "HLUT", Schema(FORMAT_V1, fields, optional={"sha256": str}, arrays={"table": 5}), fix
+            )
             table = arrays["table"]
         src = str(path)
         if "sha256" in meta and digest(table, full=True) != meta["sha256"]:
@@ -199,8 +230,15 @@ class HLUT:
             raise UserError(Problem(src, "lattice", f"bad lattice ({err})", fix)) from None
         if table.dtype != np.uint16:  # format 1: float32 costs
             table = quantize(table)
-        return cls(lattice, int(meta["rho"]), table, meta["key"], float(meta["fallback_scale"]), meta,
-                   float(meta.get("quantum", QUANTUM)))
+        return cls(
+            lattice,
+            int(meta["rho"]),
+            table,
+            meta["key"],
+            float(meta["fallback_scale"]),
+            meta,
+            float(meta.get("quantum", QUANTUM)),
+        )
 
 
 #: How the table is stored in the file: uint16 differences along the goal's y (wrapping), which
@@ -312,8 +350,19 @@ def search(pset: PrimitiveSet, R: int, sh: int, sv: int) -> np.ndarray:
     """Dijkstra from lattice state (0, 0, sh, sv) within |ix|, |iy| <= R: costs (W, W, H, V)."""
     pk = pset.packed
     lat = pset.lattice
-    return dijkstra(pk.start_offsets, pk.dx, pk.dy, pk.end_heading, pk.end_v, pk.cost, int(R),
-                    lat.n_headings, len(lat.velocities), int(sh), int(sv))
+    return dijkstra(
+        pk.start_offsets,
+        pk.dx,
+        pk.dy,
+        pk.end_heading,
+        pk.end_v,
+        pk.cost,
+        int(R),
+        lat.n_headings,
+        len(lat.velocities),
+        int(sh),
+        int(sv),
+    )
 
 
 def default_margin(pset: PrimitiveSet) -> int:
@@ -321,8 +370,7 @@ def default_margin(pset: PrimitiveSet) -> int:
     return int(math.ceil(2 * pset.params.overall_length / pset.lattice.resolution))
 
 
-def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = None,
-               progress: bool = False) -> HLUT:
+def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = None, progress: bool = False) -> HLUT:
     """Run the searches (one per class representative and velocity level) and crop the table."""
     lat = pset.lattice
     half = int(round(rho / (2 * lat.resolution)))
@@ -342,7 +390,7 @@ def build_hlut(pset: PrimitiveSet, rho: int = DEFAULT_RHO, margin: int | None = 
         it = tqdm(jobs, desc="hlut", unit="search")
     for ci, c, iv in it:
         d = search(pset, R, c, iv)
-        table[ci, iv] = quantize(d[margin: margin + S, margin: margin + S, :, iz])
+        table[ci, iv] = quantize(d[margin : margin + S, margin : margin + S, :, iz])
     fb = pset.params.time_weight * lat.resolution / (axle_speed_ratio(pset.params) * pset.params.v_max)
     meta = {"margin": margin, "seconds": time.perf_counter() - t0, "goal_velocity": "zero only"}
     return HLUT(lat, int(rho), table, pset.key(), fb, meta)
@@ -379,8 +427,11 @@ def load_hlut(pset: PrimitiveSet | None = None, rho: int = DEFAULT_RHO, build: b
             if h.rho >= rho:
                 return h
     if not build:
-        raise UserError(Problem("", "hlut", f"no HLUT with rho >= {rho} for this primitive set",
-                                "build it with `ompl-mamp hlut build`"))
+        raise UserError(
+            Problem(
+                "", "hlut", f"no HLUT with rho >= {rho} for this primitive set", "build it with `ompl-mamp hlut build`"
+            )
+        )
     h = build_hlut(pset, rho)
     try:
         h.save(cached_path(key, rho))
@@ -423,8 +474,9 @@ def _load_checked(path: Path, key: str, then: str) -> HLUT:
         return HLUT.load(path, key)
     except CorruptFile as err:
         if Path(path).parent == cache_dir():
-            logging.getLogger("ompl_mamp.hlut").warning("corrupt cache file %s (%s): removed, %s", path,
-                                                        err.problems[0].what, then)
+            logging.getLogger("ompl_mamp.hlut").warning(
+                "corrupt cache file %s (%s): removed, %s", path, err.problems[0].what, then
+            )
             Path(path).unlink(missing_ok=True)
         raise
 

@@ -21,8 +21,22 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 #: Directions of the 16 irregular headings, counter-clockwise from (1, 0).
 DEFAULT_HEADING_VECTORS: tuple[tuple[int, int], ...] = (
-    (1, 0), (2, 1), (1, 1), (1, 2), (0, 1), (-1, 2), (-1, 1), (-2, 1),
-    (-1, 0), (-2, -1), (-1, -1), (-1, -2), (0, -1), (1, -2), (1, -1), (2, -1),
+    (1, 0),
+    (2, 1),
+    (1, 1),
+    (1, 2),
+    (0, 1),
+    (-1, 2),
+    (-1, 1),
+    (-2, 1),
+    (-1, 0),
+    (-2, -1),
+    (-1, -1),
+    (-1, -2),
+    (0, -1),
+    (1, -2),
+    (1, -1),
+    (2, -1),
 )
 
 
@@ -81,8 +95,9 @@ class Lattice:
 
     def state(self, ix: int, iy: int, ih: int, iv: int) -> np.ndarray:
         """The full state of lattice state (ix, iy, ih, iv)."""
-        return self.vehicle.rest_state(ix * self.resolution, iy * self.resolution,
-                                       float(self.headings[ih % self.n_headings]), self.velocities[iv])
+        return self.vehicle.rest_state(
+            ix * self.resolution, iy * self.resolution, float(self.headings[ih % self.n_headings]), self.velocities[iv]
+        )
 
     # -- symmetry -----------------------------------------------------------
     def symmetries(self) -> Iterator[Symmetry]:
@@ -103,14 +118,22 @@ class Lattice:
 
     # -- files --------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        return {"resolution": self.resolution, "heading_vectors": [list(v) for v in self.heading_vectors],
-                "velocities": list(self.velocities), "t_s": self.t_s}
+        return {
+            "resolution": self.resolution,
+            "heading_vectors": [list(v) for v in self.heading_vectors],
+            "velocities": list(self.velocities),
+            "t_s": self.t_s,
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], vehicle: VehicleModel = DEFAULT_PARAMS) -> Lattice:
-        return cls(resolution=float(d["resolution"]),
-                   heading_vectors=tuple(tuple(int(c) for c in v) for v in d["heading_vectors"]),
-                   velocities=tuple(float(v) for v in d["velocities"]), t_s=float(d["t_s"]), vehicle=vehicle)
+        return cls(
+            resolution=float(d["resolution"]),
+            heading_vectors=tuple(tuple(int(c) for c in v) for v in d["heading_vectors"]),
+            velocities=tuple(float(v) for v in d["velocities"]),
+            t_s=float(d["t_s"]),
+            vehicle=vehicle,
+        )
 
 
 @dataclass(frozen=True)
@@ -164,4 +187,3 @@ class Symmetry:
         a = self.rot * math.pi / 2
         c, s = math.cos(a), math.sin(a)
         return np.stack([c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1]], axis=-1)
-

@@ -89,17 +89,41 @@ def maneuvers(lattice: Lattice, c: int, iv: int, s: ManeuverSettings = ManeuverS
     def straight(name: str, end_v: int, direction: int, lengths: tuple[float, ...]) -> None:
         steps = sorted({max(1, round(L / (lattice.resolution * norm))) for L in lengths})
         for m in steps:
-            out.append(Maneuver(f"{name}{m}", "straight", c, iv, end_v, direction, c, 0.0, "fixed",
-                                target=(direction * m * hv[0], direction * m * hv[1])))
+            out.append(
+                Maneuver(
+                    f"{name}{m}",
+                    "straight",
+                    c,
+                    iv,
+                    end_v,
+                    direction,
+                    c,
+                    0.0,
+                    "fixed",
+                    target=(direction * m * hv[0], direction * m * hv[1]),
+                )
+            )
 
     def turns(name: str, end_v: int, direction: int, steps: tuple[int, ...]) -> None:
         for k in steps:
             for side in (1, -1):
                 h = (c + side * k) % nh
                 dth = float(np.angle(np.exp(1j * (heads[h] - heads[c]))))
-                out.append(Maneuver(f"{name}{'+' if side > 0 else '-'}{k}", "turn", c, iv, end_v, direction, h,
-                                    dth, "free", guess=_turn_guess(hv, dth, direction, s.turn_radius_guess),
-                                    side=side))
+                out.append(
+                    Maneuver(
+                        f"{name}{'+' if side > 0 else '-'}{k}",
+                        "turn",
+                        c,
+                        iv,
+                        end_v,
+                        direction,
+                        h,
+                        dth,
+                        "free",
+                        guess=_turn_guess(hv, dth, direction, s.turn_radius_guess),
+                        side=side,
+                    )
+                )
 
     def lanes(name: str, end_v: int, direction: int, offsets: tuple[float, ...]) -> None:
         # offset line: cross(hv, p) = q  <=>  -hv1 x + hv0 y = q; lateral distance q / |hv|
@@ -110,8 +134,22 @@ def maneuvers(lattice: Lattice, c: int, iv: int, s: ManeuverSettings = ManeuverS
                 along = direction * (10.0 + 6.0 * abs(lat))
                 gx = along * hv[0] / norm - lat * hv[1] / norm
                 gy = along * hv[1] / norm + lat * hv[0] / norm
-                out.append(Maneuver(f"{name}{'+' if side > 0 else '-'}{q}", "lane", c, iv, end_v, direction, c,
-                                    0.0, "line", line=(-hv[1], hv[0], side * q), guess=(gx, gy), side=side))
+                out.append(
+                    Maneuver(
+                        f"{name}{'+' if side > 0 else '-'}{q}",
+                        "lane",
+                        c,
+                        iv,
+                        end_v,
+                        direction,
+                        c,
+                        0.0,
+                        "line",
+                        line=(-hv[1], hv[0], side * q),
+                        guess=(gx, gy),
+                        side=side,
+                    )
+                )
 
     if v0 != 0:
         d = 1 if v0 > 0 else -1
@@ -165,6 +203,7 @@ def candidates(lattice: Lattice, m: Maneuver, end_xy: tuple[float, float], keep:
 
 def _line_point(a: int, b: int, q: int) -> tuple[int, int]:
     """An integer point on a x + b y = q (gcd(a, b) = 1 for the lattice's heading vectors)."""
+
     def egcd(x: int, y: int) -> tuple[int, int, int]:
         if y == 0:
             return (x, 1, 0)

@@ -39,8 +39,12 @@ T_MIN, T_MAX = 0.25, 200.0
 RESIM_TOL = 0.01
 
 IPOPT_OPTIONS = {
-    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-    "ipopt.mumps_pivot_order": 0, "ipopt.max_iter": 400, "ipopt.tol": 1e-8,
+    "ipopt.print_level": 0,
+    "print_time": False,
+    "ipopt.sb": "yes",
+    "ipopt.mumps_pivot_order": 0,
+    "ipopt.max_iter": 400,
+    "ipopt.tol": 1e-8,
 }
 
 
@@ -118,9 +122,18 @@ class PrimitiveOCP:
         return self._solvers[key]
 
     # -- solving --------------------------------------------------------------
-    def solve(self, x0: np.ndarray, xg: np.ndarray, *, N: int | None = None, end_pos: str = "fixed",
-              line: tuple[float, float, float] | None = None, guess: OCPResult | None = None,
-              T_guess: float | None = None, direction: int = 0) -> OCPResult:
+    def solve(
+        self,
+        x0: np.ndarray,
+        xg: np.ndarray,
+        *,
+        N: int | None = None,
+        end_pos: str = "fixed",
+        line: tuple[float, float, float] | None = None,
+        guess: OCPResult | None = None,
+        T_guess: float | None = None,
+        direction: int = 0,
+    ) -> OCPResult:
         """optimizePrimitive. N=None: free final time on N_FREE intervals; else duration N * t_s.
 
         end_pos: "fixed" (end position = xg's), "free", or "line" (n0 x + n1 y = n2 with
@@ -160,8 +173,7 @@ class PrimitiveOCP:
         X0, U0, T0 = self._initial_guess(x0, xg, n, guess, T_guess)
         z0 = [X0.ravel(order="F"), U0.ravel(order="F")] + ([[T0]] if free_time else [])
         par = np.array(line if line is not None else (0.0, 0.0, 0.0), dtype=float)
-        sol = solver(x0=np.concatenate(z0), lbx=np.concatenate(lbz), ubx=np.concatenate(ubz),
-                     lbg=lbg, ubg=ubg, p=par)
+        sol = solver(x0=np.concatenate(z0), lbx=np.concatenate(lbz), ubx=np.concatenate(ubz), lbg=lbg, ubg=ubg, p=par)
         st = solver.stats()
         self.stats["solves"] += 1
         ok = bool(st.get("success", False))
@@ -169,7 +181,7 @@ class PrimitiveOCP:
             self.stats["failures"] += 1
         z = np.asarray(sol["x"]).ravel()
         X = z[: NX * (n + 1)].reshape((NX, n + 1), order="F").T
-        U = z[NX * (n + 1): NX * (n + 1) + NU * n].reshape((NU, n), order="F").T
+        U = z[NX * (n + 1) : NX * (n + 1) + NU * n].reshape((NU, n), order="F").T
         T = float(z[-1]) if free_time else n * self.t_s
         return OCPResult(ok, str(st.get("return_status", "")), T, X, U, float(sol["f"]))
 
@@ -218,9 +230,14 @@ class PrimitiveOCP:
         return X, np.zeros((n, NU)), T
 
     # -- Algorithm 1 ----------------------------------------------------------
-    def time_synchronous(self, x0: np.ndarray, xg: np.ndarray, guess: OCPResult | None = None,
-                         direction: int = 0, T_free: float | None = None
-                         ) -> tuple[PrimitiveResult | None, dict[str, int]]:
+    def time_synchronous(
+        self,
+        x0: np.ndarray,
+        xg: np.ndarray,
+        guess: OCPResult | None = None,
+        direction: int = 0,
+        T_free: float | None = None,
+    ) -> tuple[PrimitiveResult | None, dict[str, int]]:
         """Algorithm 1 for one terminal state: free-time solve, then durations floor/ceil(T/t_s).
 
         ``T_free``: the known free-time optimum (skips that solve). Returns the cheapest verified

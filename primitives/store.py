@@ -168,8 +168,15 @@ MARGIN_EXTRA = 0.05
 class PrimitiveSet:
     """Every primitive from every start heading; ids 0..P-1 dense, sorted by start state."""
 
-    def __init__(self, lattice: Lattice, params: VehicleModel, class_primitives: Sequence[ClassPrimitive],
-                 fine_k: int, meta: dict[str, Any] | None = None, cover=None):
+    def __init__(
+        self,
+        lattice: Lattice,
+        params: VehicleModel,
+        class_primitives: Sequence[ClassPrimitive],
+        fine_k: int,
+        meta: dict[str, Any] | None = None,
+        cover=None,
+    ):
         if lattice.vehicle.name != params.name:
             raise ValueError(f"the lattice is made for {lattice.vehicle.name!r}, the primitives for {params.name!r}")
         self.lattice = lattice
@@ -229,8 +236,11 @@ class PrimitiveSet:
         h.update(json.dumps(head, sort_keys=True).encode())
         for p in self.class_primitives:
             h.update(np.ascontiguousarray(p.u, dtype=np.float64).tobytes())
-            h.update(np.array([p.start_heading, p.start_v, p.dx, p.dy, p.end_heading, p.end_v, p.n_steps],
-                              dtype=np.int64).tobytes())
+            h.update(
+                np.array(
+                    [p.start_heading, p.start_v, p.dx, p.dy, p.end_heading, p.end_v, p.n_steps], dtype=np.int64
+                ).tobytes()
+            )
         if self.base is not None:  # a fleet's layout: other discs, maybe another fine grid
             h.update(np.concatenate([self.cover.body, self.cover.offset, self.cover.radius, [self.fine_k]]).tobytes())
         return h.hexdigest()[:16]
@@ -271,8 +281,13 @@ def max_disc_displacement(fine_x: np.ndarray, p: VehicleModel) -> float:
     return float(np.linalg.norm(np.diff(c, axis=0), axis=-1).max())
 
 
-def choose_fine_k(records: Iterable[ClassPrimitive], t_s: float, p: VehicleModel,
-                  limit: float = MAX_FINE_DISPLACEMENT, k_max: int = 64) -> tuple[int, float]:
+def choose_fine_k(
+    records: Iterable[ClassPrimitive],
+    t_s: float,
+    p: VehicleModel,
+    limit: float = MAX_FINE_DISPLACEMENT,
+    k_max: int = 64,
+) -> tuple[int, float]:
     """Smallest k such that every disc centre moves at most ``limit`` between samples t_s / k apart."""
     records = list(records)
     k = 1
@@ -283,8 +298,9 @@ def choose_fine_k(records: Iterable[ClassPrimitive], t_s: float, p: VehicleModel
         k = max(k + 1, int(math.ceil(k * worst / limit)))
 
 
-def cells_touched(centers: np.ndarray, radius: np.ndarray, times: np.ndarray, res: float,
-                  half_dt: float, duration: float) -> np.ndarray:
+def cells_touched(
+    centers: np.ndarray, radius: np.ndarray, times: np.ndarray, res: float, half_dt: float, duration: float
+) -> np.ndarray:
     """(S, 4) rows (i, j, t_enter, t_exit) of the grid cells overlapped by discs.
 
     centers (F, D, 2) at ``times`` (F,); radius (D,). Spans are widened by ``half_dt`` and
@@ -313,8 +329,14 @@ def cells_touched(centers: np.ndarray, radius: np.ndarray, times: np.ndarray, re
     t_out = np.full(len(uniq), -np.inf)
     np.minimum.at(t_in, inv, tt)
     np.maximum.at(t_out, inv, tt)
-    rows = np.column_stack([uniq // w + lo_i, uniq % w + lo_j,
-                            np.clip(t_in - half_dt, 0.0, duration), np.clip(t_out + half_dt, 0.0, duration)])
+    rows = np.column_stack(
+        [
+            uniq // w + lo_i,
+            uniq % w + lo_j,
+            np.clip(t_in - half_dt, 0.0, duration),
+            np.clip(t_out + half_dt, 0.0, duration),
+        ]
+    )
     return rows.astype(float)
 
 
@@ -326,8 +348,7 @@ def finalize(rec: ClassPrimitive, lattice: Lattice, p: VehicleModel, k: int, max
     centers = cover.centers(rec.fine_x, p)
     times = np.arange(len(rec.fine_x)) * (t_s / k)
     dur = rec.n_steps * t_s
-    rec.swept_cells = cells_touched(centers, cover.radius + max_disp / 2, times, lattice.resolution,
-                                    0.5 * t_s / k, dur)
+    rec.swept_cells = cells_touched(centers, cover.radius + max_disp / 2, times, lattice.resolution, 0.5 * t_s / k, dur)
     end = lattice.state(rec.dx, rec.dy, rec.end_heading, rec.end_v)
     term = cells_touched(cover.centers(end[None], p), cover.radius, np.zeros(1), lattice.resolution, 0.0, 0.0)
     rec.terminal_cells = term[:, :2].astype(np.int64)
@@ -376,14 +397,32 @@ def _expand(lattice: Lattice, p: VehicleModel, recs: Sequence[ClassPrimitive], k
                 x = _map_states(g, r.x, float(heads[ih]))
                 fx = _map_states(g, r.fine_x, float(heads[ih]))
                 term = _map_cells(g, r.terminal_cells).astype(np.int64)
-                prims.append(Primitive(
-                    id=len(prims), start_heading=ih, start_v=iv, dx=int(dx), dy=int(dy),
-                    end_heading=g.heading(r.end_heading), end_v=r.end_v, n_steps=r.n_steps, cost=float(r.cost),
-                    kind=r.kind, name=r.name, x=x, u=g.controls(r.u), fine_x=fx,
-                    disc_centers=cover.centers(fx, p), body_frames=body_frames(fx, p),
-                    swept_cells=_map_cells(g, r.swept_cells),
-                    terminal_cells=term, source=i, symmetry=(g.rot, g.mirror), _t_s=lattice.t_s,
-                    _v=p.ix["v1"]))
+                prims.append(
+                    Primitive(
+                        id=len(prims),
+                        start_heading=ih,
+                        start_v=iv,
+                        dx=int(dx),
+                        dy=int(dy),
+                        end_heading=g.heading(r.end_heading),
+                        end_v=r.end_v,
+                        n_steps=r.n_steps,
+                        cost=float(r.cost),
+                        kind=r.kind,
+                        name=r.name,
+                        x=x,
+                        u=g.controls(r.u),
+                        fine_x=fx,
+                        disc_centers=cover.centers(fx, p),
+                        body_frames=body_frames(fx, p),
+                        swept_cells=_map_cells(g, r.swept_cells),
+                        terminal_cells=term,
+                        source=i,
+                        symmetry=(g.rot, g.mirror),
+                        _t_s=lattice.t_s,
+                        _v=p.ix["v1"],
+                    )
+                )
     return prims
 
 
@@ -402,11 +441,11 @@ def _pack(ps: PrimitiveSet) -> PackedPrimitives:
     xs = np.empty((P, ms, ps.params.nx))
     for i, p in enumerate(prims):
         dc[i, : len(p.disc_centers)] = p.disc_centers
-        dc[i, len(p.disc_centers):] = p.disc_centers[-1]
+        dc[i, len(p.disc_centers) :] = p.disc_centers[-1]
         bf[i, : len(p.body_frames)] = p.body_frames
-        bf[i, len(p.body_frames):] = p.body_frames[-1]
+        bf[i, len(p.body_frames) :] = p.body_frames[-1]
         xs[i, : len(p.x)] = p.x
-        xs[i, len(p.x):] = p.x[-1]
+        xs[i, len(p.x) :] = p.x[-1]
     co = np.concatenate([[0], np.cumsum([len(p.swept_cells) for p in prims])]).astype(np.int64)
     cells = np.concatenate([p.swept_cells for p in prims]) if P else np.zeros((0, 4))
     to = np.concatenate([[0], np.cumsum([len(p.terminal_cells) for p in prims])]).astype(np.int64)
@@ -416,20 +455,40 @@ def _pack(ps: PrimitiveSet) -> PackedPrimitives:
         return np.array([getattr(p, name) for p in prims], dtype=dtype)
 
     return PackedPrimitives(
-        start_offsets=start_offsets, start_heading=col("start_heading"), start_v=col("start_v"),
-        dx=col("dx"), dy=col("dy"), end_heading=col("end_heading"), end_v=col("end_v"),
-        n_steps=col("n_steps"), cost=col("cost", np.float64), n_fine=n_fine, disc_centers=dc,
-        disc_radius=np.array(ps.cover.radius, dtype=float), body_frames=bf, x=xs, cell_offsets=co,
-        cells=np.ascontiguousarray(cells[:, :2]).astype(np.int64), cell_times=np.ascontiguousarray(cells[:, 2:]),
-        terminal_offsets=to, terminal_cells=np.ascontiguousarray(term, dtype=np.int64))
+        start_offsets=start_offsets,
+        start_heading=col("start_heading"),
+        start_v=col("start_v"),
+        dx=col("dx"),
+        dy=col("dy"),
+        end_heading=col("end_heading"),
+        end_v=col("end_v"),
+        n_steps=col("n_steps"),
+        cost=col("cost", np.float64),
+        n_fine=n_fine,
+        disc_centers=dc,
+        disc_radius=np.array(ps.cover.radius, dtype=float),
+        body_frames=bf,
+        x=xs,
+        cell_offsets=co,
+        cells=np.ascontiguousarray(cells[:, :2]).astype(np.int64),
+        cell_times=np.ascontiguousarray(cells[:, 2:]),
+        terminal_offsets=to,
+        terminal_cells=np.ascontiguousarray(term, dtype=np.int64),
+    )
 
 
 # -- files ---------------------------------------------------------------------
 _SCALARS = ("start_heading", "start_v", "dx", "dy", "end_heading", "end_v", "n_steps", "cost", "kind", "name")
 
 
-def save(path: str | Path, lattice: Lattice, params: VehicleModel, recs: Sequence[ClassPrimitive], fine_k: int,
-         meta: dict[str, Any]) -> Path:
+def save(
+    path: str | Path,
+    lattice: Lattice,
+    params: VehicleModel,
+    recs: Sequence[ClassPrimitive],
+    fine_k: int,
+    meta: dict[str, Any],
+) -> Path:
     """Write a primitive-set file (deterministic bytes for the same content)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -440,8 +499,14 @@ def save(path: str | Path, lattice: Lattice, params: VehicleModel, recs: Sequenc
         d.update(n_cells=len(r.swept_cells), n_terminal=len(r.terminal_cells))
         items.append(d)
     full_meta = dict(meta)
-    full_meta.update(format=FORMAT, vehicle=params.to_dict(), lattice=lattice.to_dict(), t_s=lattice.t_s,
-                     fine_k=int(fine_k), primitives=items)
+    full_meta.update(
+        format=FORMAT,
+        vehicle=params.to_dict(),
+        lattice=lattice.to_dict(),
+        t_s=lattice.t_s,
+        fine_k=int(fine_k),
+        primitives=items,
+    )
     if params.name != DEFAULT_VEHICLE:  # files of the 2-trailer stay as they were
         full_meta["vehicle_model"] = params.name
     arrays = {
@@ -483,8 +548,9 @@ def _schema():
     return Schema(FORMAT, _SCHEMA_KEYS, arrays={"x": 2, "u": 2, "fine_x": 2, "cells": 2, "terminal": 2})
 
 
-def load(path: str | Path = DEFAULT_PATH, params: VehicleModel | None = DEFAULT_PARAMS,
-         lattice: Lattice | None = None) -> PrimitiveSet:
+def load(
+    path: str | Path = DEFAULT_PATH, params: VehicleModel | None = DEFAULT_PARAMS, lattice: Lattice | None = None
+) -> PrimitiveSet:
     """Load a primitive-set file made for the model ``params`` and ``lattice`` (None: accept the
     file's own; its ``vehicle_model``, default the 2-trailer, names the model).
 
@@ -502,18 +568,34 @@ def load(path: str | Path = DEFAULT_PATH, params: VehicleModel | None = DEFAULT_
         raise UserError(Problem(str(path), "meta", f"bad vehicle or lattice ({err})", _FIX)) from None
     problems = []
     if params is not None and file_params.name != params.name:
-        problems.append(Problem(str(path), "vehicle_model", f"primitives were made for the vehicle "
-                                f"{file_params.name!r}, not {params.name!r}",
-                                f"use the set of {params.name!r} or build one with "
-                                f"`ompl-mamp primitives build --vehicle {params.name}`"))
+        problems.append(
+            Problem(
+                str(path),
+                "vehicle_model",
+                f"primitives were made for the vehicle {file_params.name!r}, not {params.name!r}",
+                f"use the set of {params.name!r} or build one with "
+                f"`ompl-mamp primitives build --vehicle {params.name}`",
+            )
+        )
     elif params is not None and file_params != params:
         diff = sorted(k for k, v in params.to_dict().items() if meta["vehicle"].get(k) != v)
-        problems.append(Problem(str(path), "vehicle", f"primitives were made for other vehicle parameters "
-                                f"(differ in {', '.join(diff)})",
-                                "rebuild them with `ompl-mamp primitives build` for these parameters"))
+        problems.append(
+            Problem(
+                str(path),
+                "vehicle",
+                f"primitives were made for other vehicle parameters (differ in {', '.join(diff)})",
+                "rebuild them with `ompl-mamp primitives build` for these parameters",
+            )
+        )
     if lattice is not None and file_lattice != lattice:
-        problems.append(Problem(str(path), "lattice", f"primitives were made for another lattice "
-                                f"({meta['lattice']})", "rebuild them with `ompl-mamp primitives build`"))
+        problems.append(
+            Problem(
+                str(path),
+                "lattice",
+                f"primitives were made for another lattice ({meta['lattice']})",
+                "rebuild them with `ompl-mamp primitives build`",
+            )
+        )
     if problems:
         raise UserError(problems)
     X, U, FX, C, T = (arrays[k] for k in ("x", "u", "fine_x", "cells", "terminal"))
@@ -522,8 +604,9 @@ def load(path: str | Path = DEFAULT_PATH, params: VehicleModel | None = DEFAULT_
         recs = _records(meta["primitives"], k, X, U, FX, C, T)
         return PrimitiveSet(file_lattice, file_params, recs, k, meta)
     except (KeyError, TypeError, ValueError, IndexError) as err:
-        raise UserError(Problem(str(path), "meta.primitives", f"inconsistent with the arrays ({type(err).__name__}: "
-                                f"{err})", _FIX)) from None
+        raise UserError(
+            Problem(str(path), "meta.primitives", f"inconsistent with the arrays ({type(err).__name__}: {err})", _FIX)
+        ) from None
 
 
 def _records(items, k: int, X, U, FX, C, T) -> list[ClassPrimitive]:
@@ -531,10 +614,10 @@ def _records(items, k: int, X, U, FX, C, T) -> list[ClassPrimitive]:
     ox = ou = of = oc = ot = 0
     for d in items:
         n = int(d["n_steps"])
-        r = ClassPrimitive(**{key: d[key] for key in _SCALARS}, x=X[ox: ox + n + 1], u=U[ou: ou + n])
-        r.fine_x = FX[of: of + n * k + 1]
-        r.swept_cells = C[oc: oc + d["n_cells"]]
-        r.terminal_cells = T[ot: ot + d["n_terminal"]]
+        r = ClassPrimitive(**{key: d[key] for key in _SCALARS}, x=X[ox : ox + n + 1], u=U[ou : ou + n])
+        r.fine_x = FX[of : of + n * k + 1]
+        r.swept_cells = C[oc : oc + d["n_cells"]]
+        r.terminal_cells = T[ot : ot + d["n_terminal"]]
         ox, ou, of, oc, ot = ox + n + 1, ou + n, of + n * k + 1, oc + d["n_cells"], ot + d["n_terminal"]
         if len(r.x) != n + 1 or len(r.u) != n or len(r.fine_x) != n * k + 1:
             raise ValueError(f"primitive {len(recs)} runs past the end of the arrays")

@@ -92,8 +92,12 @@ def _timed(argv: list[str], tmp: Path, fresh_env: dict[str, str] | None) -> floa
     if fresh_env is not None:
         env.update(fresh_env, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp), OMPL_MAMP_CACHE=tempfile.mkdtemp(dir=tmp))
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv, "--out", str(tmp / "s.json")],
-                         capture_output=True, text=True, env=env)
+    out = subprocess.run(
+        [sys.executable, "-m", "ompl_mamp.cli", *argv, "--out", str(tmp / "s.json")],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     wall = time.perf_counter() - t0
     m = re.search(r"in the background \(pid (\d+)\)", out.stdout + out.stderr)
     if m:
@@ -109,8 +113,13 @@ def main() -> int:
     ap.add_argument("--limits", type=float, nargs="+", default=[5.0, 10.0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--busy", type=int, default=os.cpu_count() or 2, help="spinning processes (default: one per core)")
-    ap.add_argument("--planner-limits", type=float, nargs="+", default=[0.05, 0.3, 20.0],
-                    help="deadlines of the single-agent planners (s)")
+    ap.add_argument(
+        "--planner-limits",
+        type=float,
+        nargs="+",
+        default=[0.05, 0.3, 20.0],
+        help="deadlines of the single-agent planners (s)",
+    )
     ap.add_argument("--fresh", action="store_true", help="add crossing4 from empty caches (a fresh install)")
     args = ap.parse_args()
     from ompl_mamp import precompile
@@ -128,19 +137,47 @@ def main() -> int:
             big.write_bytes(gzip.decompress((H / "obstacles_1e5.yaml.gz").read_bytes()))
             for limit in args.limits:
                 cases = {
-                    "1000 agents, step 1": (["solve", str(H / "agents_1000.yaml"), "--no-improve",
-                                             "--time-limit", f"{limit:g}"], limit),
-                    "10^5 obstacles, loading": (["solve", str(big), "--no-improve", "--time-limit", f"{limit:g}"],
-                                                limit),
-                    "crossing4, step 1 + 2": (["solve", str(ROOT / "ompl_mamp/examples/crossing4.yaml"),
-                                               "--time-limit", f"{limit:g}", "--improve-time-limit", "1"],
-                                              limit + 1.0),
+                    "1000 agents, step 1": (
+                        ["solve", str(H / "agents_1000.yaml"), "--no-improve", "--time-limit", f"{limit:g}"],
+                        limit,
+                    ),
+                    "10^5 obstacles, loading": (
+                        ["solve", str(big), "--no-improve", "--time-limit", f"{limit:g}"],
+                        limit,
+                    ),
+                    "crossing4, step 1 + 2": (
+                        [
+                            "solve",
+                            str(ROOT / "ompl_mamp/examples/crossing4.yaml"),
+                            "--time-limit",
+                            f"{limit:g}",
+                            "--improve-time-limit",
+                            "1",
+                        ],
+                        limit + 1.0,
+                    ),
                 }
-                c4 = (["solve", str(ROOT / "ompl_mamp/examples/crossing4.yaml"), "--no-improve",
-                       "--time-limit", f"{limit:g}"], limit)
-                fresh = {"crossing4, fresh install: kernels compiled by a child": (*c4, {}),
-                         "crossing4, fresh install, old: compiled in the run (reference)":
-                             (*c4, {"OMPL_MAMP_PRECOMPILE": "0"})} if args.fresh else {}
+                c4 = (
+                    [
+                        "solve",
+                        str(ROOT / "ompl_mamp/examples/crossing4.yaml"),
+                        "--no-improve",
+                        "--time-limit",
+                        f"{limit:g}",
+                    ],
+                    limit,
+                )
+                fresh = (
+                    {
+                        "crossing4, fresh install: kernels compiled by a child": (*c4, {}),
+                        "crossing4, fresh install, old: compiled in the run (reference)": (
+                            *c4,
+                            {"OMPL_MAMP_PRECOMPILE": "0"},
+                        ),
+                    }
+                    if args.fresh
+                    else {}
+                )
                 for name, (argv, budget, *env) in {**cases, **fresh}.items():
                     walls = []
                     for _ in range(args.repeats):

@@ -56,10 +56,12 @@ def main() -> None:
     ap.add_argument("--instances", type=int, help="the first N scenarios of each set (default: all)")
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
-    lines = [f"| set | {args.technique} | solved | mean time [s] (solved) | median expansions | mean cost (both) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"| set | {args.technique} | solved | mean time [s] (solved) | median expansions | mean cost (both) |",
+        "|---|---|---|---|---|---|",
+    ]
     for d in args.dirs:
-        res = run(sorted(d.glob("*.yaml"))[:args.instances], args.time_limit, args.technique)
+        res = run(sorted(d.glob("*.yaml"))[: args.instances], args.time_limit, args.technique)
         both = [i for i, (a, b) in enumerate(zip(res[True], res[False])) if a[0] == b[0] == "solved"]
         for use in (True, False):
             rows = res[use]
@@ -67,8 +69,9 @@ def main() -> None:
             mean = statistics.mean(r[1] for r in ok) if ok else float("nan")
             med = statistics.median(r[2] for r in rows)
             cost = statistics.mean(rows[i][3] for i in both) if both else float("nan")
-            lines.append(f"| {d.name} | {'on' if use else 'off'} | {len(ok)}/{len(rows)} | {mean:.2f} | {med:.0f} | "
-                         f"{cost:.1f} |")
+            lines.append(
+                f"| {d.name} | {'on' if use else 'off'} | {len(ok)}/{len(rows)} | {mean:.2f} | {med:.0f} | {cost:.1f} |"
+            )
     text = "\n".join(lines)
     print(text)
     if args.out:

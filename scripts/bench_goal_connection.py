@@ -59,8 +59,19 @@ def one_seed(seed: int, drives: list[float]) -> list[dict]:
         z = lat.zero_velocity_index
         new_connect = planner.connect
 
-        def both(start_x, controls, goal_x, arrive_after, forward_only, deadline, planner=planner, ocp=ocp,
-                 new_connect=new_connect, seed=seed, d=d):
+        def both(
+            start_x,
+            controls,
+            goal_x,
+            arrive_after,
+            forward_only,
+            deadline,
+            planner=planner,
+            ocp=ocp,
+            new_connect=new_connect,
+            seed=seed,
+            d=d,
+        ):
             xs, us = planner.ompl_states(start_x, controls)
             t = time.perf_counter()
             old_ok = old_connection(ocp, xs, us, goal_x, planner.t_s)
@@ -69,8 +80,17 @@ def one_seed(seed: int, drives: list[float]) -> list[dict]:
             t = time.perf_counter()
             traj = new_connect(start_x, controls, goal_x, arrive_after, forward_only, deadline)
             new_s = time.perf_counter() - t
-            rows.append({"seed": seed, "drive": d, "old_ok": old_ok, "old_s": old_s, "new_ok": traj is not None,
-                         "new_s": new_s, "maneuvers": planner.stats["maneuvers"] - calls["maneuvers"]})
+            rows.append(
+                {
+                    "seed": seed,
+                    "drive": d,
+                    "old_ok": old_ok,
+                    "old_s": old_s,
+                    "new_ok": traj is not None,
+                    "new_s": new_s,
+                    "maneuvers": planner.stats["maneuvers"] - calls["maneuvers"],
+                }
+            )
             return traj
 
         planner.connect = both
@@ -91,14 +111,20 @@ def main() -> None:
         return
     rows = []
     for seed in (int(s) for s in args.seeds.split(",")):
-        r = subprocess.run([sys.executable, __file__, "--drives", args.drives, "--one-seed", str(seed)],
-                           capture_output=True, text=True, check=True)
+        r = subprocess.run(
+            [sys.executable, __file__, "--drives", args.drives, "--one-seed", str(seed)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         rows += json.loads(r.stdout.strip().splitlines()[-1])
     lines = ["| connection | region arrivals | connected | median s | max s | total s |", "|---|---|---|---|---|---|"]
     for name, ok, s in (("maneuver (now)", "new_ok", "new_s"), ("primitive OCP (before)", "old_ok", "old_s")):
         times = [r[s] for r in rows]
-        lines.append(f"| {name} | {len(rows)} | {sum(r[ok] for r in rows)} | {statistics.median(times):.2f} | "
-                     f"{max(times):.2f} | {sum(times):.1f} |")
+        lines.append(
+            f"| {name} | {len(rows)} | {sum(r[ok] for r in rows)} | {statistics.median(times):.2f} | "
+            f"{max(times):.2f} | {sum(times):.1f} |"
+        )
     text = "\n".join(lines)
     print(text)
     if args.out:

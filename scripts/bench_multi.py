@@ -23,10 +23,12 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-PAPER = {("free", "cbs"): {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 3.49)},
-         ("obstacles", "cbs"): {2: (75, 1.68), 3: (49, 1.57), 4: (32, 3.98), 5: (13, 11.77)},
-         ("free", "pbs"): {2: (86, 0.56), 3: (82, 1.29), 4: (71, 2.11), 5: (49, 7.40)},
-         ("obstacles", "pbs"): {2: (75, 4.21), 3: (49, 6.48), 4: (32, 6.13), 5: (13, 16.86)}}
+PAPER = {
+    ("free", "cbs"): {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 3.49)},
+    ("obstacles", "cbs"): {2: (75, 1.68), 3: (49, 1.57), 4: (32, 3.98), 5: (13, 11.77)},
+    ("free", "pbs"): {2: (86, 0.56), 3: (82, 1.29), 4: (71, 2.11), 5: (49, 7.40)},
+    ("obstacles", "pbs"): {2: (75, 4.21), 3: (49, 6.48), 4: (32, 6.13), 5: (13, 16.86)},
+}
 
 
 def cbs_variants() -> dict:
@@ -37,11 +39,17 @@ def cbs_variants() -> dict:
     from ompl_mamp.multi import CBSOptions
 
     imp = CBSOptions.improved()
-    return {"paper": CBSOptions.paper(), "sound": CBSOptions.sound(), "improved": imp,
-            "no-avoid": replace(imp, avoid=False, focal_w=1.0), "w1.2": replace(imp, focal_w=1.2),
-            "no-window": replace(imp, window=0), "no-bypass": replace(imp, bypass=False),
-            "no-equivalent": replace(imp, equivalent=False, window_mode="move"),
-            "prioritize": replace(imp, prioritize=True)}
+    return {
+        "paper": CBSOptions.paper(),
+        "sound": CBSOptions.sound(),
+        "improved": imp,
+        "no-avoid": replace(imp, avoid=False, focal_w=1.0),
+        "w1.2": replace(imp, focal_w=1.2),
+        "no-window": replace(imp, window=0),
+        "no-bypass": replace(imp, bypass=False),
+        "no-equivalent": replace(imp, equivalent=False, window_mode="move"),
+        "prioritize": replace(imp, prioritize=True),
+    }
 
 
 CONFIGS = tuple(cbs_variants())
@@ -65,8 +73,9 @@ def _instances(args: argparse.Namespace):
     check = lattice_check(args.check_time_limit)
     for maps in args.maps:
         for n in args.agents:
-            cfg = GeneratorConfig(agents=n, obstacles=(maps == "obstacles"), seed=args.seed,
-                                  check_time_limit=args.check_time_limit)
+            cfg = GeneratorConfig(
+                agents=n, obstacles=(maps == "obstacles"), seed=args.seed, check_time_limit=args.check_time_limit
+            )
             for i in range(args.count):
                 t0 = time.monotonic()
                 inst = generate_instance(cfg, i, check)
@@ -96,12 +105,25 @@ def run(args: argparse.Namespace) -> None:
                     rep = validate(sc, step)
                     valid = rep.ok
                 s = step.stats
-                row = {"maps": maps, "agents": n, "index": i, "name": sc.name, "planner": name,
-                       "config": conf, "status": step.status, "time_s": round(step.time_s, 4),
-                       "search_s": round(s.get("time_s", step.time_s), 4), "cost": step.cost,
-                       "valid": valid, "nodes": s.get("nodes_expanded"),
-                       "low_level_calls": s.get("low_level_calls"), "root_conflicts": s.get("root_conflicts"),
-                       "rss_mb": round(_rss_mb(), 1), "gen_s": round(gen_s, 2), "message": step.message}
+                row = {
+                    "maps": maps,
+                    "agents": n,
+                    "index": i,
+                    "name": sc.name,
+                    "planner": name,
+                    "config": conf,
+                    "status": step.status,
+                    "time_s": round(step.time_s, 4),
+                    "search_s": round(s.get("time_s", step.time_s), 4),
+                    "cost": step.cost,
+                    "valid": valid,
+                    "nodes": s.get("nodes_expanded"),
+                    "low_level_calls": s.get("low_level_calls"),
+                    "root_conflicts": s.get("root_conflicts"),
+                    "rss_mb": round(_rss_mb(), 1),
+                    "gen_s": round(gen_s, 2),
+                    "message": step.message,
+                }
                 line = json.dumps(row)
                 print(line, flush=True)
                 if out:
@@ -117,8 +139,10 @@ def table(rows: list[dict]) -> str:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in rows:
         groups[(r["maps"], r["planner"], r["config"], r["agents"])].append(r)
-    lines = ["| map | planner | config | n | solved | mean t [s] | mean cost | invalid | paper solved/100, t [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| map | planner | config | n | solved | mean t [s] | mean cost | invalid | paper solved/100, t [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for key in sorted(groups, key=lambda k: (k[0], k[1], k[2] != "paper", k[3])):
         rs = groups[key]
         ok = [r for r in rs if r["status"] == "solved"]
@@ -134,16 +158,20 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         if r["status"] == "solved":
             both[(r["maps"], r["planner"], r["agents"])][r["index"]][r["config"]] = r
-    extra = ["", "| map | planner | n | both solved | mean cost paper | mean cost improved | mean t paper "
-                 "| mean t improved |",
-             "|---|---|---|---|---|---|---|---|"]
+    extra = [
+        "",
+        "| map | planner | n | both solved | mean cost paper | mean cost improved | mean t paper | mean t improved |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for key in sorted(both):
         pairs = [v for v in both[key].values() if "paper" in v and "improved" in v]
         if not pairs:
             continue
         m = lambda conf, f, pairs=pairs: sum(p[conf][f] for p in pairs) / len(pairs)  # noqa: E731
-        extra.append(f"| {key[0]} | {key[1]} | {key[2]} | {len(pairs)} | {m('paper', 'cost'):.1f} | "
-                     f"{m('improved', 'cost'):.1f} | {m('paper', 'search_s'):.2f} | {m('improved', 'search_s'):.2f} |")
+        extra.append(
+            f"| {key[0]} | {key[1]} | {key[2]} | {len(pairs)} | {m('paper', 'cost'):.1f} | "
+            f"{m('improved', 'cost'):.1f} | {m('paper', 'search_s'):.2f} | {m('improved', 'search_s'):.2f} |"
+        )
     max_rss = max((r.get("rss_mb", 0) for r in rows), default=0)
     return "\n".join(lines + extra + ["", f"max RSS {max_rss:.0f} MB over the run"])
 
@@ -156,11 +184,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 3, 4, 5])
     ap.add_argument("--maps", nargs="+", default=["free", "obstacles"], choices=["free", "obstacles"])
     ap.add_argument("--planners", nargs="+", default=["cbs-lattice", "pbs-lattice", "cbs-sipp-ip", "pbs-sipp-ip"])
-    ap.add_argument("--configs", nargs="+", default=["paper", "improved"], choices=CONFIGS,
-                    help="CBS configurations (cbs_variants: paper, improved, and ablations of improved)")
+    ap.add_argument(
+        "--configs",
+        nargs="+",
+        default=["paper", "improved"],
+        choices=CONFIGS,
+        help="CBS configurations (cbs_variants: paper, improved, and ablations of improved)",
+    )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scenarios", nargs="+", default=None, metavar="FILE",
-                    help="run these scenario files instead of generated instances")
+    ap.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=None,
+        metavar="FILE",
+        help="run these scenario files instead of generated instances",
+    )
     ap.add_argument("--out", default=None, help="append one JSON line per run here")
     ap.add_argument("--table", default=None, metavar="JSONL", help="only print the table of a finished run")
     args = ap.parse_args(argv)

@@ -22,8 +22,12 @@ import sys
 import time
 
 #: Paper, Table I: (cost, time) per planner and map kind.
-PAPER = {("sipp-ip", "free"): (131.30, 0.12), ("sipp-ip", "obstacles"): (144.66, 2.05),
-         ("lattice", "free"): (130.80, 0.008), ("lattice", "obstacles"): (126.19, 3.54)}
+PAPER = {
+    ("sipp-ip", "free"): (131.30, 0.12),
+    ("sipp-ip", "obstacles"): (144.66, 2.05),
+    ("lattice", "free"): (130.80, 0.008),
+    ("lattice", "obstacles"): (126.19, 3.54),
+}
 
 
 def instances(kind: str, count: int, seed: int):
@@ -55,8 +59,16 @@ def run(kind: str, planners: list[str], count: int, seed: int, time_limit: float
             dt = time.monotonic() - t1
             if prof is not None and name == profile:
                 prof.disable()
-            rows[name].append({"instance": sc.name, "status": res.status, "cost": res.cost, "time": dt,
-                               "build": build, "expansions": res.expansions})
+            rows[name].append(
+                {
+                    "instance": sc.name,
+                    "status": res.status,
+                    "cost": res.cost,
+                    "time": dt,
+                    "build": build,
+                    "expansions": res.expansions,
+                }
+            )
     out = {}
     for name, rs in rows.items():
         ok = [r for r in rs if r["status"] == "solved"]
@@ -65,12 +77,21 @@ def run(kind: str, planners: list[str], count: int, seed: int, time_limit: float
         tt = sum(r["time"] for r in rs)
         pc, pt = PAPER[(name, kind)]
         mean_t = statistics.mean(times) if times else float("nan")
-        out[name] = {"map": kind, "n": len(rs), "solved": len(ok),
-                     "mean_cost": statistics.mean(r["cost"] for r in ok) if ok else None,
-                     "mean_time": mean_t, "median_time": statistics.median(times) if times else None,
-                     "mean_build": statistics.mean(r["build"] for r in rs),
-                     "mean_expansions": exp / max(1, len(rs)), "expansions_per_s": exp / tt if tt > 0 else None,
-                     "paper_cost": pc, "paper_time": pt, "time_ratio_to_paper": mean_t / pt, "runs": rs}
+        out[name] = {
+            "map": kind,
+            "n": len(rs),
+            "solved": len(ok),
+            "mean_cost": statistics.mean(r["cost"] for r in ok) if ok else None,
+            "mean_time": mean_t,
+            "median_time": statistics.median(times) if times else None,
+            "mean_build": statistics.mean(r["build"] for r in rs),
+            "mean_expansions": exp / max(1, len(rs)),
+            "expansions_per_s": exp / tt if tt > 0 else None,
+            "paper_cost": pc,
+            "paper_time": pt,
+            "time_ratio_to_paper": mean_t / pt,
+            "runs": rs,
+        }
     if prof is not None:
         s = io.StringIO()
         pstats.Stats(prof, stream=s).sort_stats("cumulative").print_stats(15)
@@ -102,17 +123,21 @@ def main(argv=None) -> int:
         make_planner(p, MapSpec(60.0, 40.0), pset).plan(PlanRequest("w", (10, 20, 0, z), (14, 20, 0, z)))
     kinds = ["free", "obstacles"] if args.maps == "both" else [args.maps]
     results = {}
-    print(f"{'planner':9s} {'map':9s} {'solved':>7s} {'cost':>8s} {'paper':>7s} {'mean s':>8s} {'median s':>8s} "
-          f"{'paper s':>7s} {'ratio':>7s} {'exp':>9s} {'exp/s':>9s}")
+    print(
+        f"{'planner':9s} {'map':9s} {'solved':>7s} {'cost':>8s} {'paper':>7s} {'mean s':>8s} {'median s':>8s} "
+        f"{'paper s':>7s} {'ratio':>7s} {'exp':>9s} {'exp/s':>9s}"
+    )
     for kind in kinds:
         res = run(kind, planners, args.count, args.seed, args.time_limit, pset, args.profile)
         for name, r in res.items():
             results[f"{name}/{kind}"] = r
             mc = f"{r['mean_cost']:.2f}" if r["mean_cost"] is not None else "-"
             md = f"{r['median_time']:.4f}" if r["median_time"] is not None else "-"
-            print(f"{name:9s} {kind:9s} {r['solved']:>3d}/{r['n']:<3d} {mc:>8s} {r['paper_cost']:7.2f} "
-                  f"{r['mean_time']:8.4f} {md:>8s} {r['paper_time']:7.3f} {r['time_ratio_to_paper']:7.2f} "
-                  f"{r['mean_expansions']:9.0f} {r['expansions_per_s'] or 0:9.0f}")
+            print(
+                f"{name:9s} {kind:9s} {r['solved']:>3d}/{r['n']:<3d} {mc:>8s} {r['paper_cost']:7.2f} "
+                f"{r['mean_time']:8.4f} {md:>8s} {r['paper_time']:7.3f} {r['time_ratio_to_paper']:7.2f} "
+                f"{r['mean_expansions']:9.0f} {r['expansions_per_s'] or 0:9.0f}"
+            )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(results, fh, indent=1, default=float)

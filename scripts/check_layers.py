@@ -30,8 +30,16 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "models": ("statespaces",),
     "primitives": ("primitives",),
     # the data model and plumbing every layer above may use
-    "neutral": ("ompl_mamp.errors", "ompl_mamp.files", "ompl_mamp.inputs", "ompl_mamp.budget",
-                "ompl_mamp.obstacles", "ompl_mamp.scenario", "ompl_mamp.solution", "ompl_mamp.metrics"),
+    "neutral": (
+        "ompl_mamp.errors",
+        "ompl_mamp.files",
+        "ompl_mamp.inputs",
+        "ompl_mamp.budget",
+        "ompl_mamp.obstacles",
+        "ompl_mamp.scenario",
+        "ompl_mamp.solution",
+        "ompl_mamp.metrics",
+    ),
     "validate": ("ompl_mamp.validate",),
     "improve": ("ompl_mamp.improve",),
     "collision": ("ompl_mamp.collision",),
@@ -45,8 +53,19 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "package": ("ompl_mamp.__init__",),  # ompl_mamp itself: the public names (plan, Scenario, ...)
 }
 
-_BELOW_API = {"base", "interface", "vehicles", "models", "primitives", "neutral", "validate", "improve", "collision",
-              "single", "multi"}
+_BELOW_API = {
+    "base",
+    "interface",
+    "vehicles",
+    "models",
+    "primitives",
+    "neutral",
+    "validate",
+    "improve",
+    "collision",
+    "single",
+    "multi",
+}
 #: what "the models" means to the layers above: the interface, the vehicles and the rest of statespaces
 _MODELS = {"interface", "vehicles", "models"}
 
@@ -71,14 +90,20 @@ ALLOWED: dict[str, set[str]] = {
 
 #: (importing module, imported module) -> why it is allowed for now.
 EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("ompl_mamp.collision.discs", "ompl_mamp.single.base"):
-        "annotations only (Move, LatticeState): they belong with the lattice in primitives/, a move "
-        "that edits ompl_mamp/single/base.py, which the step-1 rewrite is changing",
-    ("ompl_mamp.improve.driver", "ompl_mamp.validate"):
-        "step 2 accepts a candidate only when the exact validator passes it (inside its anytime loop)",
-    ("ompl_mamp.scenario", "ompl_mamp.validate"):
-        "geometry_findings checks starts and goals with the exact validator's World "
-        "(validate imports only the models: no cycle)",
+    (
+        "ompl_mamp.collision.discs",
+        "ompl_mamp.single.base",
+    ): "annotations only (Move, LatticeState): they belong with the lattice in primitives/, a move "
+    "that edits ompl_mamp/single/base.py, which the step-1 rewrite is changing",
+    (
+        "ompl_mamp.improve.driver",
+        "ompl_mamp.validate",
+    ): "step 2 accepts a candidate only when the exact validator passes it (inside its anytime loop)",
+    (
+        "ompl_mamp.scenario",
+        "ompl_mamp.validate",
+    ): "geometry_findings checks starts and goals with the exact validator's World "
+    "(validate imports only the models: no cycle)",
 }
 
 
@@ -168,11 +193,17 @@ def check(root: Path) -> tuple[list[Violation], int, int]:
                     used.add(key)
                     continue
                 may = ", ".join(sorted(ALLOWED[here])) or "nothing of ours"
-                violations.append(Violation(rel, line, importer, imported,
-                                            f"layer {here} may not import layer {there}; it may import {may}"))
+                violations.append(
+                    Violation(
+                        rel, line, importer, imported, f"layer {here} may not import layer {there}; it may import {may}"
+                    )
+                )
     for key in sorted(set(EXCEPTIONS) - used):
-        violations.append(Violation(Path(__file__).name, 1, key[0], key[1],
-                                    "an exception that no longer occurs: remove it from EXCEPTIONS"))
+        violations.append(
+            Violation(
+                Path(__file__).name, 1, key[0], key[1], "an exception that no longer occurs: remove it from EXCEPTIONS"
+            )
+        )
     return violations, n_modules, n_imports
 
 
@@ -185,8 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     if violations:
         print(f"layers: {len(violations)} broken rule(s) in {n_modules} modules", file=sys.stderr)
         return 1
-    print(f"layers: {n_modules} modules, {n_imports} imports of ours, every one within the rules "
-          f"({len(EXCEPTIONS)} listed exceptions)")
+    print(
+        f"layers: {n_modules} modules, {n_imports} imports of ours, every one within the rules "
+        f"({len(EXCEPTIONS)} listed exceptions)"
+    )
     return 0
 
 

@@ -48,8 +48,14 @@ def clcbs_run(binary: Path, inst: Path, agents: int, time_limit: float) -> dict:
         out = Path(tmp) / "out.yaml"
         t0 = time.monotonic()
         try:
-            subprocess.run([str(binary), "-i", str(inst), "-o", str(out), "-b", str(agents)], cwd=tmp,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=time_limit, check=False)
+            subprocess.run(
+                [str(binary), "-i", str(inst), "-o", str(out), "-b", str(agents)],
+                cwd=tmp,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                timeout=time_limit,
+                check=False,
+            )
         except subprocess.TimeoutExpired:
             return {"solved": False, "time_s": time.monotonic() - t0, "status": "timeout"}
         wall = time.monotonic() - t0
@@ -62,8 +68,15 @@ def clcbs_run(binary: Path, inst: Path, agents: int, time_limit: float) -> dict:
         arrivals.append(float(states[-1]["t"]) * CLCBS_STEP)  # at 1 m/s
         lengths.append(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()))
     st = doc.get("statistics", {})
-    return {"solved": True, "time_s": wall, "status": "solved", "runtime_s": st.get("runtime"),
-            "flowtime": st.get("flowtime"), "sum_arrival_s": sum(arrivals), "sum_length_m": sum(lengths)}
+    return {
+        "solved": True,
+        "time_s": wall,
+        "status": "solved",
+        "runtime_s": st.get("runtime"),
+        "flowtime": st.get("flowtime"),
+        "sum_arrival_s": sum(arrivals),
+        "sum_length_m": sum(lengths),
+    }
 
 
 def car_scenario(inst_path: Path):
@@ -90,15 +103,24 @@ def ours_run(scenario, multi: str, time_limit: float, improve: bool, improve_tim
     for name in ("initial", "improved"):
         step = getattr(sol, name)
         if step is None or step.status != "solved":
-            out[name] = {"solved": False, "status": None if step is None else step.status,
-                         "time_s": None if step is None else step.time_s,
-                         "message": None if step is None else step.message}
+            out[name] = {
+                "solved": False,
+                "status": None if step is None else step.status,
+                "time_s": None if step is None else step.time_s,
+                "message": None if step is None else step.message,
+            }
             continue
         rep = validate(scenario, step)
         arr = sum(tr.arrival_time for tr in step.agents.values())
         length = sum(float(np.abs(tr.x[:-1, -2] * np.diff(tr.t)).sum()) for tr in step.agents.values())
-        out[name] = {"solved": rep.ok, "status": step.status if rep.ok else "invalid", "time_s": step.time_s,
-                     "cost": step.cost, "sum_arrival_s": arr, "sum_length_m": length}
+        out[name] = {
+            "solved": rep.ok,
+            "status": step.status if rep.ok else "invalid",
+            "time_s": step.time_s,
+            "cost": step.cost,
+            "sum_arrival_s": arr,
+            "sum_length_m": length,
+        }
     return out
 
 
@@ -108,10 +130,21 @@ def warm_up() -> None:
     demo does the same)."""
     from ompl_mamp import Scenario, plan
 
-    plan(Scenario.from_dict({"map": {"size": [30, 20]}, "agents": [
-        {"name": "a", "vehicle": "car", "start": [4, 4, 0], "goal": [20, 10, 0]},
-        {"name": "b", "vehicle": "car", "start": [4, 12, 0], "goal": [20, 4, 0]}]}),
-        multi="lns", improve=True, time_limit=120, improve_time_limit=120)
+    plan(
+        Scenario.from_dict(
+            {
+                "map": {"size": [30, 20]},
+                "agents": [
+                    {"name": "a", "vehicle": "car", "start": [4, 4, 0], "goal": [20, 10, 0]},
+                    {"name": "b", "vehicle": "car", "start": [4, 12, 0], "goal": [20, 4, 0]},
+                ],
+            }
+        ),
+        multi="lns",
+        improve=True,
+        time_limit=120,
+        improve_time_limit=120,
+    )
 
 
 def _mean(values) -> float:
@@ -124,9 +157,12 @@ def table(rows: list[dict]) -> str:
     sum of arrival times and of path lengths (step 2's column: the best validated step, the step-1
     plan where step 2 did not improve it). Instances invalid for the exact car are excluded (and
     counted); those our collision margin rejects count as our failures."""
-    out = ["| map | cars | n (excluded) | CL-CBS solved | ours step 1 solved | ours proven infeasible | "
-           "ours step 2 solved | CL-CBS time (s) | ours step 1 time (s) | both solved | "
-           "sum arrival CL-CBS / step 1 / step 2 (s) | sum length CL-CBS / step 1 / step 2 (m) |", "|" + "---|" * 12]
+    out = [
+        "| map | cars | n (excluded) | CL-CBS solved | ours step 1 solved | ours proven infeasible | "
+        "ours step 2 solved | CL-CBS time (s) | ours step 1 time (s) | both solved | "
+        "sum arrival CL-CBS / step 1 / step 2 (s) | sum length CL-CBS / step 1 / step 2 (m) |",
+        "|" + "---|" * 12,
+    ]
     cells = sorted({(r["kind"], r["agents"]) for r in rows}, key=lambda c: (c[0], c[1]))
     for kind, n in cells:
         excluded = sum(1 for r in rows if (r["kind"], r["agents"]) == (kind, n) and r.get("excluded"))
@@ -151,15 +187,20 @@ def table(rows: list[dict]) -> str:
             f"{_mean(best(r, 'sum_arrival_s') for r in both):.1f} | "
             f"{_mean(r['clcbs']['sum_length_m'] for r in both):.1f} / "
             f"{_mean(r['ours']['initial']['sum_length_m'] for r in both):.1f} / "
-            f"{_mean(best(r, 'sum_length_m') for r in both):.1f} |")
+            f"{_mean(best(r, 'sum_length_m') for r in both):.1f} |"
+        )
     return "\n".join(out) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--clcbs-build", required=True, type=Path, help="folder with the CL-CBS binary")
-    ap.add_argument("--benchmark", type=Path, default=SOURCE / "benchmark" / "map50by50",
-                    help="CL-CBS's map folder (default: map50by50 of the peer's source)")
+    ap.add_argument(
+        "--benchmark",
+        type=Path,
+        default=SOURCE / "benchmark" / "map50by50",
+        help="CL-CBS's map folder (default: map50by50 of the peer's source)",
+    )
     ap.add_argument("--agents", default="5,10,15,20", help="car counts (default 5,10,15,20)")
     ap.add_argument("--kinds", default="empty,obstacle", help="empty, obstacle or both (default)")
     ap.add_argument("--count", type=int, default=20, help="instances per cell (default 20)")
@@ -176,8 +217,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     binary = args.clcbs_build / "CL-CBS"
     if not binary.is_file():
-        print(f"{binary}: no CL-CBS binary; build it with /work/shared/peers/build-clcbs.sh {args.clcbs_build}",
-              file=sys.stderr)
+        print(
+            f"{binary}: no CL-CBS binary; build it with /work/shared/peers/build-clcbs.sh {args.clcbs_build}",
+            file=sys.stderr,
+        )
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     warm_up()
@@ -207,20 +250,24 @@ def main(argv: list[str] | None = None) -> int:
                     if rejected:
                         row["ours"] = {"initial": {"solved": False, "status": "rejected", "time_s": None}}
                     else:
-                        row["ours"] = ours_run(scenario, args.multi, args.time_limit, not args.no_improve,
-                                               args.improve_time_limit)
+                        row["ours"] = ours_run(
+                            scenario, args.multi, args.time_limit, not args.no_improve, args.improve_time_limit
+                        )
                 rows.append(row)
                 res_path.write_text(json.dumps(rows, indent=1) + "\n")
                 o = row.get("ours", {})
-                print(f"{f.name}: CL-CBS {row['clcbs']['status']} {row['clcbs']['time_s']:.2f} s; ours step 1 "
-                      f"{o.get('initial', {}).get('status')} step 2 {o.get('improved', {}).get('status')}"
-                      + (f"; rejected: {rejected[0][1]}" if rejected else ""), flush=True)
+                print(
+                    f"{f.name}: CL-CBS {row['clcbs']['status']} {row['clcbs']['time_s']:.2f} s; ours step 1 "
+                    f"{o.get('initial', {}).get('status')} step 2 {o.get('improved', {}).get('status')}"
+                    + (f"; rejected: {rejected[0][1]}" if rejected else ""),
+                    flush=True,
+                )
     text = table(rows)
     cmd = "python scripts/compare_clcbs.py " + " ".join(argv if argv is not None else sys.argv[1:])
     (args.out / "README.md").write_text(
         "# CL-CBS against ompl-mamp's car on CL-CBS's benchmark (map50by50, unscaled)\n\n"
-        f"Made by\n\n```\n{cmd}\n```\n\n(scripts/compare_clcbs.py: what is measured and how.)\n\n" + text
-        + "\n" + NOTES)
+        f"Made by\n\n```\n{cmd}\n```\n\n(scripts/compare_clcbs.py: what is measured and how.)\n\n" + text + "\n" + NOTES
+    )
     print(text)
     return 0
 

@@ -36,14 +36,25 @@ def problems(quick: bool) -> list[Scenario]:
     """Forward drive in an empty map; a lane change around a block (full run only)."""
     out = [Scenario("forward", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])]
     if not quick:
-        out.append(Scenario("around_block", MapSpec(80.0, 40.0, (Rectangle((40.0, 12.0), (8.0, 8.0), 0.0),)),
-                            [AgentSpec("a", (5.0, 12.0, 0.0), (55.0, 26.0, 0.0))]))
+        out.append(
+            Scenario(
+                "around_block",
+                MapSpec(80.0, 40.0, (Rectangle((40.0, 12.0), (8.0, 8.0), 0.0),)),
+                [AgentSpec("a", (5.0, 12.0, 0.0), (55.0, 26.0, 0.0))],
+            )
+        )
     return out
 
 
 def run_problem(scen: Scenario, args, out: Path) -> Path:
-    setup = osp.make_simple_setup(scen, checker=args.checker, propagation_step=0.5, max_steps=4,
-                                  pos_tol=args.pos_tol, heading_tol=args.heading_tol)
+    setup = osp.make_simple_setup(
+        scen,
+        checker=args.checker,
+        propagation_step=0.5,
+        max_steps=4,
+        pos_tol=args.pos_tol,
+        heading_tol=args.heading_tol,
+    )
     bench = ot.Benchmark(setup.ss, scen.name)
     costs: dict[str, list[float]] = {}
 
@@ -80,9 +91,11 @@ def summarize(db: Path) -> list[tuple]:
     con = sqlite3.connect(db)
     cols = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
     cost_col = next((c for c in cols if c.startswith("model_cost")), None)
-    q = (f"SELECT e.name, p.name, COUNT(*), AVG(r.solved), AVG(r.approximate_solution), AVG(r.time), "
-         f"AVG(r.{cost_col}) FROM runs r JOIN experiments e ON r.experimentid = e.id "
-         f"JOIN plannerConfigs p ON r.plannerid = p.id GROUP BY e.name, p.name ORDER BY e.name, p.name")
+    q = (
+        f"SELECT e.name, p.name, COUNT(*), AVG(r.solved), AVG(r.approximate_solution), AVG(r.time), "
+        f"AVG(r.{cost_col}) FROM runs r JOIN experiments e ON r.experimentid = e.id "
+        f"JOIN plannerConfigs p ON r.plannerid = p.id GROUP BY e.name, p.name ORDER BY e.name, p.name"
+    )
     return list(con.execute(q))
 
 
@@ -114,8 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     # cost: mean model cost of exact and approximate paths
     print(f"{'problem':14s} {'planner':22s} {'runs':>4s} {'solved':>6s} {'approx':>6s} {'time s':>7s} {'cost':>9s}")
     for e, p, n, solved, approx, t, cost in summarize(db):
-        print(f"{e:14s} {p:22s} {n:4d} {solved:6.2f} {approx or 0:6.2f} {t:7.3f} "
-              f"{cost if cost is not None else float('nan'):9.2f}")
+        print(
+            f"{e:14s} {p:22s} {n:4d} {solved:6.2f} {approx or 0:6.2f} {t:7.3f} "
+            f"{cost if cost is not None else float('nan'):9.2f}"
+        )
     print(f"log(s): {', '.join(map(str, logs))}; database: {db}")
     return 0
 

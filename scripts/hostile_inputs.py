@@ -60,8 +60,10 @@ def cases(tmp: Path, limit: float) -> list[tuple[str, list[str]]]:
         ("unreadable file", s(unreadable)),
         ("newer scenario format", s(H / "future_format.yaml")),
         ("--out /dev/full", ["solve", str(EX / "single.yaml"), "--no-improve", "--out", "/dev/full"]),
-        ("--out under a regular file", ["solve", str(EX / "single.yaml"), "--no-improve", "--out",
-                                        str(tmp / "a_file" / "s.json")]),
+        (
+            "--out under a regular file",
+            ["solve", str(EX / "single.yaml"), "--no-improve", "--out", str(tmp / "a_file" / "s.json")],
+        ),
         ("solution: missing keys", ["validate", str(EX / "single.yaml"), str(H / "solution_missing_keys.json")]),
         ("solution: newer format", ["validate", str(EX / "single.yaml"), str(H / "solution_future.json")]),
         ("solution: NaN and inf", ["validate", str(EX / "single.yaml"), str(H / "solution_nan.json")]),
@@ -84,8 +86,9 @@ def main() -> int:
         tmp = Path(t)
         for what, argv in cases(tmp, args.time_limit):
             t0 = time.perf_counter()
-            p = subprocess.run([*exe.split(), *argv], capture_output=True, text=True, cwd=tmp,
-                               env={**os.environ, "MPLBACKEND": "Agg"})
+            p = subprocess.run(
+                [*exe.split(), *argv], capture_output=True, text=True, cwd=tmp, env={**os.environ, "MPLBACKEND": "Agg"}
+            )
             dt = time.perf_counter() - t0
             lines = [ln for ln in (p.stderr.strip().splitlines() or p.stdout.strip().splitlines())]
             shown = (lines[0] if lines else "(nothing)").replace(str(tmp), "$TMP").replace(str(ROOT) + "/", "")

@@ -24,12 +24,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("root", help="CL-CBS's benchmark/ folder")
     ap.add_argument("--out", required=True, help="output folder (one sub-folder per set)")
-    ap.add_argument("--set", nargs=2, action="append", metavar=("MAP", "SCALE"), required=True,
-                    help="a map folder (e.g. map50by50) and the scale to import it at; repeatable")
+    ap.add_argument(
+        "--set",
+        nargs=2,
+        action="append",
+        metavar=("MAP", "SCALE"),
+        required=True,
+        help="a map folder (e.g. map50by50) and the scale to import it at; repeatable",
+    )
     args = ap.parse_args(argv)
     root, out = Path(args.root), Path(args.out)
-    rows = ["| set | scale | read | converted | rejected | map border | obstacle | overlap | model overlap |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| set | scale | read | converted | rejected | map border | obstacle | overlap | model overlap |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for map_name, scale in args.set:
         side = map_name.removeprefix("map").split("by")[0]
         agent_dirs = sorted((root / map_name).glob("agents*"), key=lambda p: int(p.name.removeprefix("agents")))
@@ -41,9 +49,11 @@ def main(argv: list[str] | None = None) -> int:
                 name = f"{side}-a{agents.name.removeprefix('agents')}-{kind}"
                 m = import_set([src], float(scale), out / name, name)
                 r = m["rejected"]
-                rows.append(f"| {map_name}/{agents.name}/{kind} | {float(scale):g} | {m['read']} | {m['count']} | "
-                            f"{r['instances']} | {r['map_border']} | {r['obstacle']} | {r['overlap']} | "
-                            f"{r['model_overlap']} |")
+                rows.append(
+                    f"| {map_name}/{agents.name}/{kind} | {float(scale):g} | {m['read']} | {m['count']} | "
+                    f"{r['instances']} | {r['map_border']} | {r['obstacle']} | {r['overlap']} | "
+                    f"{r['model_overlap']} |"
+                )
                 print(rows[-1], flush=True)
     table = "\n".join(rows) + "\n"
     (out / "rejections.md").write_text(table)

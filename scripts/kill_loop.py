@@ -45,15 +45,58 @@ def commands(work: Path) -> dict[str, tuple[list[str], list[Path], float]]:
     inst.mkdir(exist_ok=True)
     shutil.copy(EXAMPLE, inst / EXAMPLE.name)
     return {
-        "solve": (exe + ["solve", str(EXAMPLE), "--no-improve", "--out", str(work / "sol.json"),
-                         "--plot", str(work / "plan.png"), "--animate", str(work / "plan.gif")],
-                  [work / "sol.json", work / "plan.png", work / "plan.gif"], 8.0),
+        "solve": (
+            exe
+            + [
+                "solve",
+                str(EXAMPLE),
+                "--no-improve",
+                "--out",
+                str(work / "sol.json"),
+                "--plot",
+                str(work / "plan.png"),
+                "--animate",
+                str(work / "plan.gif"),
+            ],
+            [work / "sol.json", work / "plan.png", work / "plan.gif"],
+            8.0,
+        ),
         "hlut": (exe + ["hlut", "build", "--rho", "8", "--out", str(work / "h.npz")], [work / "h.npz"], 20.0),
-        "primitives": (exe + ["primitives", "build", "--only", _wait_maneuvers(), "--workers", "1", "--no-progress",
-                              "--out", str(work / "p.npz")], [work / "p.npz"], 4.0),
-        "bench": (exe + ["bench", "--instances", str(inst), "--planners", "cbs-lattice,pbs-lattice",
-                         "--time-limit", "3", "--workers", "1", "--quiet", "--db", str(work / "r.db")],
-                  [work / "r.db"], 15.0),
+        "primitives": (
+            exe
+            + [
+                "primitives",
+                "build",
+                "--only",
+                _wait_maneuvers(),
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(work / "p.npz"),
+            ],
+            [work / "p.npz"],
+            4.0,
+        ),
+        "bench": (
+            exe
+            + [
+                "bench",
+                "--instances",
+                str(inst),
+                "--planners",
+                "cbs-lattice,pbs-lattice",
+                "--time-limit",
+                "3",
+                "--workers",
+                "1",
+                "--quiet",
+                "--db",
+                str(work / "r.db"),
+            ],
+            [work / "r.db"],
+            15.0,
+        ),
     }
 
 
@@ -116,8 +159,14 @@ def run(iterations: int, seed: int, only: list[str] | None = None, verbose: bool
                 if only and name not in only:
                     continue
                 delay = rng.uniform(0.3, within)
-                proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
-                                        start_new_session=True, cwd=work)
+                proc = subprocess.Popen(
+                    argv,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    env=env,
+                    start_new_session=True,
+                    cwd=work,
+                )
                 try:
                     rc = proc.wait(timeout=delay)
                     what = f"finished (exit {rc}) before the kill at {delay:.2f} s"
@@ -126,14 +175,25 @@ def run(iterations: int, seed: int, only: list[str] | None = None, verbose: bool
                     proc.wait()
                     what = f"killed at {delay:.2f} s"
                     time.sleep(0.1)  # let the bench's orphaned run die with its parent
-                bad = [f"{name} #{it} ({what}): {p.name}: {err}" for p in outputs if p.exists()
-                       for err in [check(p)] if err]
+                bad = [
+                    f"{name} #{it} ({what}): {p.name}: {err}"
+                    for p in outputs
+                    if p.exists()
+                    for err in [check(p)]
+                    if err
+                ]
                 every = [o for _, outs, _ in cmds.values() for o in outs]
                 bad += [f"{name} #{it} ({what}): unexpected file {f}" for f in leftovers(work, every)]
                 failures += bad
                 if verbose:
-                    print(f"{name} #{it}: {what}; " + ("; ".join(bad) if bad else
-                          f"files ok: {', '.join(p.name for p in outputs if p.exists()) or 'none yet'}"))
+                    print(
+                        f"{name} #{it}: {what}; "
+                        + (
+                            "; ".join(bad)
+                            if bad
+                            else f"files ok: {', '.join(p.name for p in outputs if p.exists()) or 'none yet'}"
+                        )
+                    )
     return failures
 
 

@@ -52,8 +52,11 @@ def capture(scenario: str, out: str, limit: float) -> None:
     res, log = logged_run(scenario, limit)
     print(res.status, "first plan after", res.stats.get("first_solution_s"), "s")
     for dt, e, s, req, c in sorted(log, key=lambda x: -x[0])[:8]:
-        print(f"{dt:.3f} s, {e} expansions ({e / dt:.0f}/s), {s}, {len(req.obstacles)} other trucks, "
-              f"w {req.suboptimality}", {n: int(c[getattr(K, n)]) for n in COUNTERS})
+        print(
+            f"{dt:.3f} s, {e} expansions ({e / dt:.0f}/s), {s}, {len(req.obstacles)} other trucks, "
+            f"w {req.suboptimality}",
+            {n: int(c[getattr(K, n)]) for n in COUNTERS},
+        )
     with open(out, "wb") as f:
         pickle.dump([(dt, e, s, req) for dt, e, s, req, _ in log], f)  # in call order
 
@@ -78,13 +81,17 @@ def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = T
         then.append(dt)
         now.append(d)
         if slowest is not None:
-            print(f"then {dt:.3f} s / {e} {s}; now {d:.3f} s / {res.expansions} {res.status}, cost "
-                  f"{res.cost if res.moves else None}, dynamic checks {c[K.C_DYN]}, successors {c[K.C_SUCC]}")
+            print(
+                f"then {dt:.3f} s / {e} {s}; now {d:.3f} s / {res.expansions} {res.status}, cost "
+                f"{res.cost if res.moves else None}, dynamic checks {c[K.C_DYN]}, successors {c[K.C_SUCC]}"
+            )
         elif res.expansions != e:
             print(f"a different search: {e} expansions then, {res.expansions} now")
-    print(f"{len(log)} calls, total: then {sum(then):.2f} s, now {sum(now):.2f} s; now p50 "
-          f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms, p99 "
-          f"{1000 * np.percentile(now, 99):.1f} ms")
+    print(
+        f"{len(log)} calls, total: then {sum(then):.2f} s, now {sum(now):.2f} s; now p50 "
+        f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms, p99 "
+        f"{1000 * np.percentile(now, 99):.1f} ms"
+    )
 
 
 def spread(scenarios: list[str], limit: float, track_cache: bool, single: str) -> None:

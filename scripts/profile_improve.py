@@ -27,8 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_improve import _override  # noqa: E402  (the same --set syntax)
 
 #: Report line -> the profiled functions (file suffix, name) whose cumulative CPU time it shows.
-PARTS = {"build": [("improve/ocp.py", "build")], "rows": [("improve/rows.py", "select_rows")],
-         "mesh": [("improve/mesh.py", "local_errors")], "validate": [("improve/driver.py", "_validate")]}
+PARTS = {
+    "build": [("improve/ocp.py", "build")],
+    "rows": [("improve/rows.py", "select_rows")],
+    "mesh": [("improve/mesh.py", "local_errors")],
+    "validate": [("improve/driver.py", "_validate")],
+}
 
 
 def _cumulative(stats: pstats.Stats, where: str, name: str) -> float:
@@ -96,12 +100,15 @@ def main(argv=None) -> int:
             ps = pstats.Stats(prof)
             parts = {k: sum(_cumulative(ps, w, n) for w, n in v) for k, v in PARTS.items()}
             ipopt, fun = counters.get("ipopt", 0.0), counters.get("functions", 0.0)
-            print(f"{Path(f).name} run {rep + 1}: {out.step.status} J1={st.get('J1', float('nan')):.2f} "
-                  f"J2={st.get('J2') or float('nan'):.2f} iterations={st.get('iterations')} "
-                  f"rounds={st.get('rounds')} wall={wall:.2f} s cpu={cpu:.2f} s: ipopt {ipopt:.2f} "
-                  f"(functions {fun:.2f}, linear algebra and the rest {ipopt - fun:.2f}), "
-                  + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
-                  + f", other {cpu - ipopt - sum(parts.values()):.2f}", flush=True)
+            print(
+                f"{Path(f).name} run {rep + 1}: {out.step.status} J1={st.get('J1', float('nan')):.2f} "
+                f"J2={st.get('J2') or float('nan'):.2f} iterations={st.get('iterations')} "
+                f"rounds={st.get('rounds')} wall={wall:.2f} s cpu={cpu:.2f} s: ipopt {ipopt:.2f} "
+                f"(functions {fun:.2f}, linear algebra and the rest {ipopt - fun:.2f}), "
+                + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
+                + f", other {cpu - ipopt - sum(parts.values()):.2f}",
+                flush=True,
+            )
             if args.top:
                 ps.sort_stats("tottime").print_stats(args.top)
     return 0

@@ -49,13 +49,37 @@ def main(argv: list[str] | None = None) -> int:
             dirs.append(str(d))
             if _same_set(d, n, kind == "obstacles", args):
                 continue  # already generated (instance i only depends on the seed)
-            rc = cli(["generate", "--agents", str(n), "--count", str(args.count), "--seed", str(args.seed),
-                      "--out", str(d), "--size", str(args.size), "--check-time-limit", str(args.check_time_limit)]
-                     + (["--obstacles"] if kind == "obstacles" else []))
+            rc = cli(
+                [
+                    "generate",
+                    "--agents",
+                    str(n),
+                    "--count",
+                    str(args.count),
+                    "--seed",
+                    str(args.seed),
+                    "--out",
+                    str(d),
+                    "--size",
+                    str(args.size),
+                    "--check-time-limit",
+                    str(args.check_time_limit),
+                ]
+                + (["--obstacles"] if kind == "obstacles" else [])
+            )
             if rc:
                 return rc
-    bench = ["bench", "--instances", *dirs, "--planners", args.planners, "--time-limit", str(args.time_limit),
-             "--db", str(out / "results.db")]
+    bench = [
+        "bench",
+        "--instances",
+        *dirs,
+        "--planners",
+        args.planners,
+        "--time-limit",
+        str(args.time_limit),
+        "--db",
+        str(out / "results.db"),
+    ]
     if args.improve_time_limit is not None:
         bench += ["--improve-time-limit", str(args.improve_time_limit)]
     if args.workers:
@@ -78,8 +102,14 @@ def _same_set(d: Path, agents: int, obstacles: bool, args) -> bool:
     if m is None:
         return False
     c = m.get("config", {})
-    return (m.get("count") == args.count and c.get("agents") == agents and c.get("obstacles") == obstacles
-            and c.get("seed") == args.seed and c.get("width") == args.size and c.get("height") == args.size)
+    return (
+        m.get("count") == args.count
+        and c.get("agents") == agents
+        and c.get("obstacles") == obstacles
+        and c.get("seed") == args.seed
+        and c.get("width") == args.size
+        and c.get("height") == args.size
+    )
 
 
 if __name__ == "__main__":

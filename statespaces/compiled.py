@@ -90,8 +90,11 @@ def _load(F):
                 gen.add(G)
                 gen.generate(tmp + os.sep)
                 so_tmp = Path(tmp) / f"{name}.so"
-                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(so_tmp),
-                                "-lm"], check=True, capture_output=True)
+                subprocess.run(
+                    [cc, "-O2", "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(so_tmp), "-lm"],
+                    check=True,
+                    capture_output=True,
+                )
                 # a move into place is atomic: no half-written library is ever loaded
                 tmp_final = out.with_suffix(f".{os.getpid()}.tmp")
                 shutil.move(str(so_tmp), tmp_final)
@@ -118,8 +121,9 @@ def compiled_step(p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10) -> Step
 
 
 @lru_cache(maxsize=8)
-def compiled_rollout(p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10
-                     ) -> Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]:
+def compiled_rollout(
+    p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10
+) -> Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]:
     """rollout(x, u, dt) -> (states after each of the ``substeps`` RK4 steps (substeps, 9), cost).
 
     The last row equals ``rk4_step(x, u, dt, p, substeps)[0]``; the others let a caller check

@@ -36,8 +36,14 @@ def rectangle_corners(x: np.ndarray, p: VehicleModel = DEFAULT_PARAMS) -> np.nda
     """Corners of the B bodies, shape (..., B, 4, 2), counter-clockwise."""
     out = []
     for (bx, by, th), rect in zip(body_poses(x, p), body_rectangles(p)):
-        local = np.array([[rect.rear, -rect.width / 2], [rect.front, -rect.width / 2],
-                          [rect.front, rect.width / 2], [rect.rear, rect.width / 2]])
+        local = np.array(
+            [
+                [rect.rear, -rect.width / 2],
+                [rect.front, -rect.width / 2],
+                [rect.front, rect.width / 2],
+                [rect.rear, rect.width / 2],
+            ]
+        )
         c, s = np.cos(th)[..., None], np.sin(th)[..., None]
         wx = np.asarray(bx)[..., None] + c * local[:, 0] - s * local[:, 1]
         wy = np.asarray(by)[..., None] + s * local[:, 0] + c * local[:, 1]
@@ -93,8 +99,20 @@ def bodies_overlap(fa, ha, fb, hb) -> bool:
     """Do two vehicles overlap, given their body frames (Ba, 4), (Bb, 4) and half extents (Ba, 2), (Bb, 2)?"""
     for i in range(fa.shape[0]):
         for j in range(fb.shape[0]):
-            if boxes_overlap(fa[i, 0], fa[i, 1], fa[i, 2], fa[i, 3], ha[i, 0], ha[i, 1],
-                             fb[j, 0], fb[j, 1], fb[j, 2], fb[j, 3], hb[j, 0], hb[j, 1]):
+            if boxes_overlap(
+                fa[i, 0],
+                fa[i, 1],
+                fa[i, 2],
+                fa[i, 3],
+                ha[i, 0],
+                ha[i, 1],
+                fb[j, 0],
+                fb[j, 1],
+                fb[j, 2],
+                fb[j, 3],
+                hb[j, 0],
+                hb[j, 1],
+            ):
                 return True
     return False
 
@@ -132,8 +150,10 @@ class DiscCover:
             by = np.stack([np.asarray(q[1], float) for q in poses], axis=-1)[..., on]
             th = np.stack([np.asarray(q[2], float) for q in poses], axis=-1)[..., on]
             return np.stack([bx + self.offset * np.cos(th), by + self.offset * np.sin(th)], axis=-1)
-        return [(poses[b][0] + o * m.cos(poses[b][2]), poses[b][1] + o * m.sin(poses[b][2]))
-                for b, o in zip(on.tolist(), self.offset.tolist())]
+        return [
+            (poses[b][0] + o * m.cos(poses[b][2]), poses[b][1] + o * m.sin(poses[b][2]))
+            for b, o in zip(on.tolist(), self.offset.tolist())
+        ]
 
 
 @lru_cache(maxsize=16)
@@ -164,7 +184,7 @@ def fleet_covers(models) -> dict[str, DiscCover]:
     n_slots = max(len(m.body_names) for m in models)
 
     def pieces(rect: BodyRectangle) -> int:
-        return max(1, math.ceil(rect.length / (2 * math.sqrt(R * R - rect.width ** 2 / 4)) - 1e-9))
+        return max(1, math.ceil(rect.length / (2 * math.sqrt(R * R - rect.width**2 / 4)) - 1e-9))
 
     def body_of(m, b: int) -> int:
         return min(b, len(m.body_names) - 1)
@@ -203,8 +223,9 @@ def grown_rect_excess(p: VehicleModel = DEFAULT_PARAMS, margin: float = 0.0) -> 
     return worst
 
 
-def disc_clashes(centres, radii: np.ndarray, frames=None, half: np.ndarray | None = None
-                 ) -> list[tuple[int, int, float]]:
+def disc_clashes(
+    centres, radii: np.ndarray, frames=None, half: np.ndarray | None = None
+) -> list[tuple[int, int, float]]:
     """Pairs (i, j, disc overlap in m) of vehicles at rest that clash in the planners' collision
     model: their covering discs ``centres[i]`` (D, 2) with radii ``radii`` (D,) overlap and, when
     body ``frames[i]`` (3, 4) and inflated ``half`` extents (3, 2) are given, so do the grown
@@ -229,8 +250,8 @@ def _circle_pairs(centres, radii: np.ndarray, rows: int = 512) -> list[tuple[int
     reach = (np.linalg.norm(c - mid[:, None], axis=-1) + radii[None, :]).max(axis=1)
     out = []
     for lo in range(0, len(c), rows):
-        d = np.linalg.norm(mid[lo:lo + rows, None] - mid[None], axis=-1)
-        for a, j in zip(*np.nonzero(d < reach[lo:lo + rows, None] + reach[None])):
+        d = np.linalg.norm(mid[lo : lo + rows, None] - mid[None], axis=-1)
+        for a, j in zip(*np.nonzero(d < reach[lo : lo + rows, None] + reach[None])):
             i = lo + int(a)
             if i < j:
                 out.append((i, int(j)))

@@ -127,7 +127,7 @@ class VehicleModel:
     turn_radius_guess: ClassVar[float] = 40.0
 
     def __post_init__(self) -> None:
-        if self.state_names and self.state_names[-len(TAIL):] != TAIL:
+        if self.state_names and self.state_names[-len(TAIL) :] != TAIL:
             raise TypeError(f"{type(self).__name__}: the state must end with {TAIL}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -177,8 +177,9 @@ class VehicleModel:
         ix = self.ix
         al, om, a1 = xs[ix["alpha"]], xs[ix["omega"]], xs[ix["a1"]]
         u_om, u_a = split(u, self.nu)
-        return self.time_weight + 0.5 * (self.w_alpha * al**2 + self.w_omega * om**2 + self.w_a * a1**2
-                                         + self.w_u * (u_om**2 + u_a**2))
+        return self.time_weight + 0.5 * (
+            self.w_alpha * al**2 + self.w_omega * om**2 + self.w_a * a1**2 + self.w_u * (u_om**2 + u_a**2)
+        )
 
     def rk4_step(self, x: Any, u: Any, dt: Any, substeps: int = 1):
         """One zero-order-hold interval of length dt: (x_next, cost over the interval), by
@@ -199,8 +200,9 @@ class VehicleModel:
             cost = cost + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
         return x, cost
 
-    def simulate(self, x0: np.ndarray, controls: np.ndarray, dt: float | np.ndarray, substeps: int = 10
-                 ) -> tuple[np.ndarray, float]:
+    def simulate(
+        self, x0: np.ndarray, controls: np.ndarray, dt: float | np.ndarray, substeps: int = 10
+    ) -> tuple[np.ndarray, float]:
         """ZOH simulation: states at every interval boundary (len(controls)+1, nx) and total cost."""
         controls = np.atleast_2d(np.asarray(controls, dtype=float))
         dts = np.broadcast_to(np.asarray(dt, dtype=float), (len(controls),))
@@ -290,13 +292,22 @@ class VehicleModel:
     def describe(self) -> dict[str, Any]:
         """What `ompl-mamp vehicles --json` prints about this model."""
         params = {k: v for k, v in self.to_dict().items() if not isinstance(v, dict)}
-        bodies = {n: {"rear": r.rear, "front": r.front, "width": r.width, "length": r.length}
-                  for n, r in zip(self.body_names, self.body_rectangles())}
-        return {"name": self.name, "description": self.description, "source": self.source,
-                "states": list(self.state_names), "controls": list(self.control_names),
-                "parameters": params, "bodies": bodies, "overall_length": round(self.overall_length, 6),
-                "width": max(r.width for r in self.body_rectangles()),
-                "min_turning_radius": round(self.min_turning_radius, 6)}
+        bodies = {
+            n: {"rear": r.rear, "front": r.front, "width": r.width, "length": r.length}
+            for n, r in zip(self.body_names, self.body_rectangles())
+        }
+        return {
+            "name": self.name,
+            "description": self.description,
+            "source": self.source,
+            "states": list(self.state_names),
+            "controls": list(self.control_names),
+            "parameters": params,
+            "bodies": bodies,
+            "overall_length": round(self.overall_length, 6),
+            "width": max(r.width for r in self.body_rectangles()),
+            "min_turning_radius": round(self.min_turning_radius, 6),
+        }
 
 
 @dataclass(frozen=True)

@@ -54,8 +54,13 @@ def seed(n: int) -> None:
 
 
 def set_log_level(level: str = "warn") -> None:
-    levels = {"debug": ou.LOG_DEBUG, "info": ou.LOG_INFO, "warn": ou.LOG_WARN, "error": ou.LOG_ERROR,
-              "none": ou.LOG_NONE}
+    levels = {
+        "debug": ou.LOG_DEBUG,
+        "info": ou.LOG_INFO,
+        "warn": ou.LOG_WARN,
+        "error": ou.LOG_ERROR,
+        "none": ou.LOG_NONE,
+    }
     ou.setLogLevel(levels[level])
 
 
@@ -84,8 +89,9 @@ def make_state_space(width: float, height: float, params: VehicleParams = DEFAUL
     return space
 
 
-def make_control_space(space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS,
-                       bounds: tuple[np.ndarray, np.ndarray] | None = None) -> oc.RealVectorControlSpace:
+def make_control_space(
+    space: ob.StateSpace, params: VehicleParams = DEFAULT_PARAMS, bounds: tuple[np.ndarray, np.ndarray] | None = None
+) -> oc.RealVectorControlSpace:
     """The 2-D control space, bounded by the vehicle's control bounds or by ``bounds`` (lo, hi)."""
     cspace = oc.RealVectorControlSpace(space, 2)
     lo, hi = params.control_bounds() if bounds is None else bounds
@@ -206,8 +212,14 @@ class PoseGoal(ob.GoalRegion):
     error scaled by pos_tol / heading_tol (pos_tol / speed_tol); the threshold is pos_tol.
     """
 
-    def __init__(self, si: Any, pose: Sequence[float], pos_tol: float = 1.0, heading_tol: float = 0.2,
-                 speed_tol: float | None = None):
+    def __init__(
+        self,
+        si: Any,
+        pose: Sequence[float],
+        pos_tol: float = 1.0,
+        heading_tol: float = 0.2,
+        speed_tol: float | None = None,
+    ):
         super().__init__(si)
         self.pose = tuple(float(v) for v in pose)
         self.pos_tol, self.heading_tol, self.speed_tol = float(pos_tol), float(heading_tol), speed_tol
@@ -215,8 +227,11 @@ class PoseGoal(ob.GoalRegion):
 
     def errors(self, x: np.ndarray) -> tuple[float, float, float]:
         """(position error m, heading error rad, |v1|)."""
-        return (math.hypot(x[0] - self.pose[0], x[1] - self.pose[1]),
-                abs(math.remainder(x[2] - self.pose[2], 2 * math.pi)), abs(x[7]))
+        return (
+            math.hypot(x[0] - self.pose[0], x[1] - self.pose[1]),
+            abs(math.remainder(x[2] - self.pose[2], 2 * math.pi)),
+            abs(x[7]),
+        )
 
     def distance_of(self, x: np.ndarray) -> float:
         pos, head, speed = self.errors(x)
@@ -257,8 +272,9 @@ class TractorTrailerSetup:
         self.ss.clearStartStates()
         self.ss.addStartState(alloc_state(self.space, x))
 
-    def set_goal_pose(self, pose: Sequence[float], pos_tol: float = 1.0, heading_tol: float = 0.2,
-                      speed_tol: float | None = None) -> PoseGoal:
+    def set_goal_pose(
+        self, pose: Sequence[float], pos_tol: float = 1.0, heading_tol: float = 0.2, speed_tol: float | None = None
+    ) -> PoseGoal:
         goal = PoseGoal(self.si, pose, pos_tol, heading_tol, speed_tol)
         keep_alive(goal)
         self.goal = goal
@@ -285,11 +301,20 @@ def _map_of(map_or_scenario: Any) -> Any:
     return getattr(map_or_scenario, "map", map_or_scenario)
 
 
-def make_simple_setup(map_or_scenario: Any, params: VehicleParams = DEFAULT_PARAMS, checker: str = "fcl",
-                      propagation_step: float = 0.5, min_steps: int = 1, max_steps: int = 10,
-                      substeps: int = 10, agent: str | int | None = 0, pos_tol: float = 1.0,
-                      heading_tol: float = 0.2, speed_tol: float | None = None,
-                      projection_cell: float | None = None) -> TractorTrailerSetup:
+def make_simple_setup(
+    map_or_scenario: Any,
+    params: VehicleParams = DEFAULT_PARAMS,
+    checker: str = "fcl",
+    propagation_step: float = 0.5,
+    min_steps: int = 1,
+    max_steps: int = 10,
+    substeps: int = 10,
+    agent: str | int | None = 0,
+    pos_tol: float = 1.0,
+    heading_tol: float = 0.2,
+    speed_tol: float | None = None,
+    projection_cell: float | None = None,
+) -> TractorTrailerSetup:
     """oc.SimpleSetup for a map (anything with width, height, obstacles) or a scenario.
 
     With a scenario, ``agent`` (name or index; None for none) sets the start (at rest) and a
@@ -314,8 +339,9 @@ def make_simple_setup(map_or_scenario: Any, params: VehicleParams = DEFAULT_PARA
     si = ss.getSpaceInformation()
     si.setPropagationStepSize(float(propagation_step))
     si.setMinMaxControlDuration(int(min_steps), int(max_steps))
-    setup = TractorTrailerSetup(ss, space, cspace, params, static, propagator, validity, projection,
-                                float(propagation_step), int(substeps))
+    setup = TractorTrailerSetup(
+        ss, space, cspace, params, static, propagator, validity, projection, float(propagation_step), int(substeps)
+    )
     if agent is not None and hasattr(map_or_scenario, "agents"):
         agents = map_or_scenario.agents
         spec = agents[agent] if isinstance(agent, int) else next(a for a in agents if a.name == agent)
@@ -352,8 +378,9 @@ class SampledPath:
     cost: float
 
 
-def path_to_trajectory(path: oc.PathControl, params: VehicleParams = DEFAULT_PARAMS, step: float = 0.5,
-                       substeps: int = 10) -> SampledPath:
+def path_to_trajectory(
+    path: oc.PathControl, params: VehicleParams = DEFAULT_PARAMS, step: float = 0.5, substeps: int = 10
+) -> SampledPath:
     """An oc.PathControl sampled every ``step`` s, ZOH controls, states re-simulated from the
     path's start (so x and u are consistent), cost = integral of the model's running cost
     (PathControl.cost() is 0 in the wheel)."""
@@ -363,8 +390,9 @@ def path_to_trajectory(path: oc.PathControl, params: VehicleParams = DEFAULT_PAR
     return SampledPath(t, xs, controls, float(cost))
 
 
-def path_residual(path: oc.PathControl, step: float = 0.5, params: VehicleParams = DEFAULT_PARAMS,
-                  substeps: int = 10) -> float:
+def path_residual(
+    path: oc.PathControl, step: float = 0.5, params: VehicleParams = DEFAULT_PARAMS, substeps: int = 10
+) -> float:
     """Largest gap between the path's own states and the re-simulation at the path's states
     (angles compared modulo 2 pi): a check that the propagator is the model."""
     x0, controls = path_controls(path, step)
@@ -376,7 +404,26 @@ def path_residual(path: oc.PathControl, step: float = 0.5, params: VehicleParams
     return float(np.abs(diff).max())
 
 
-__all__ = ["NX", "PoseGoal", "Propagator", "SampledPath", "TractorTrailerSetup", "ValidityChecker", "XYProjection",
-           "alloc_state", "array_to_state", "control_to_array", "keep_alive", "make_control_space", "make_simple_setup",
-           "make_state_space", "path_controls", "path_residual", "path_to_trajectory", "planner_start_states",
-           "seed", "set_log_level", "state_to_array"]
+__all__ = [
+    "NX",
+    "PoseGoal",
+    "Propagator",
+    "SampledPath",
+    "TractorTrailerSetup",
+    "ValidityChecker",
+    "XYProjection",
+    "alloc_state",
+    "array_to_state",
+    "control_to_array",
+    "keep_alive",
+    "make_control_space",
+    "make_simple_setup",
+    "make_state_space",
+    "path_controls",
+    "path_residual",
+    "path_to_trajectory",
+    "planner_start_states",
+    "seed",
+    "set_log_level",
+    "state_to_array",
+]

@@ -72,8 +72,9 @@ class BodyFrame:
 
 
 def _boxes_inside(boxes, width: float, height: float) -> bool:
-    return all(cx - ex >= 0.0 and cy - ey >= 0.0 and cx + ex <= width and cy + ey <= height
-               for cx, cy, _, ex, ey in boxes)
+    return all(
+        cx - ex >= 0.0 and cy - ey >= 0.0 and cx + ex <= width and cy + ey <= height for cx, cy, _, ex, ey in boxes
+    )
 
 
 def inside_map(x: np.ndarray, width: float, height: float, p: VehicleParams = DEFAULT_PARAMS) -> bool:
@@ -167,8 +168,14 @@ def _disc_kernel():
 class StaticChecker:
     """Is one 9-D state valid? Bounds, map border and static obstacles, FCL or discs."""
 
-    def __init__(self, width: float, height: float, obstacles: Sequence[Any] = (),
-                 params: VehicleParams = DEFAULT_PARAMS, checker: str = "fcl"):
+    def __init__(
+        self,
+        width: float,
+        height: float,
+        obstacles: Sequence[Any] = (),
+        params: VehicleParams = DEFAULT_PARAMS,
+        checker: str = "fcl",
+    ):
         if checker not in CHECKERS:
             raise ValueError(f"checker must be one of {CHECKERS}, got {checker!r}")
         self.width, self.height, self.params, self.kind = float(width), float(height), params, checker

@@ -31,9 +31,25 @@ NX = len(STATE_NAMES)
 NU = len(CONTROL_NAMES)
 IX = {name: i for i, name in enumerate(STATE_NAMES)}
 
-__all__ = ["BodyRectangle", "VehicleModel", "VehicleParams", "DEFAULT_PARAMS", "STATE_NAMES", "CONTROL_NAMES",
-           "NX", "NU", "IX", "dynamics", "running_cost", "rk4_step", "simulate", "rest_state", "wrap_angle",
-           "casadi_functions", "hitch_speed_ratio"]
+__all__ = [
+    "BodyRectangle",
+    "VehicleModel",
+    "VehicleParams",
+    "DEFAULT_PARAMS",
+    "STATE_NAMES",
+    "CONTROL_NAMES",
+    "NX",
+    "NU",
+    "IX",
+    "dynamics",
+    "running_cost",
+    "rk4_step",
+    "simulate",
+    "rest_state",
+    "wrap_angle",
+    "casadi_functions",
+    "hitch_speed_ratio",
+]
 
 
 @dataclass(frozen=True)
@@ -132,8 +148,9 @@ def rk4_step(x: Any, u: Any, dt: Any, p: VehicleModel = DEFAULT_PARAMS, substeps
     return p.rk4_step(x, u, dt, substeps)
 
 
-def simulate(x0: np.ndarray, controls: np.ndarray, dt: float | np.ndarray,
-             p: VehicleModel = DEFAULT_PARAMS, substeps: int = 10) -> tuple[np.ndarray, float]:
+def simulate(
+    x0: np.ndarray, controls: np.ndarray, dt: float | np.ndarray, p: VehicleModel = DEFAULT_PARAMS, substeps: int = 10
+) -> tuple[np.ndarray, float]:
     """ZOH simulation: states at every interval boundary (len(controls)+1, nx) and total cost."""
     return p.simulate(x0, controls, dt, substeps)
 

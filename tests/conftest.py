@@ -41,8 +41,13 @@ def straight_controls(cruise_intervals: int, reverse: bool = False, wait_interva
     return u
 
 
-def straight_drive(start: Sequence[float], cruise_s: float, reverse: bool = False, wait_s: float = 0.0,
-                   p: VehicleParams = DEFAULT_PARAMS) -> tuple[AgentTrajectory, tuple[float, float, float]]:
+def straight_drive(
+    start: Sequence[float],
+    cruise_s: float,
+    reverse: bool = False,
+    wait_s: float = 0.0,
+    p: VehicleParams = DEFAULT_PARAMS,
+) -> tuple[AgentTrajectory, tuple[float, float, float]]:
     """A feasible straight drive from rest to rest; returns the trajectory and its end pose."""
     u = straight_controls(int(round(cruise_s / DT)), reverse, int(round(wait_s / DT)))
     xs, cost = simulate(rest_state(*start), u, DT, p, substeps=2)  # exact: polynomial speed, straight
@@ -60,8 +65,12 @@ class Drive:
     wait_s: float = 0.0
 
 
-def make_plan(drives: Sequence[Drive], size: tuple[float, float], obstacles: Sequence[Obstacle] = (),
-              p: VehicleParams = DEFAULT_PARAMS) -> tuple[Scenario, StepResult]:
+def make_plan(
+    drives: Sequence[Drive],
+    size: tuple[float, float],
+    obstacles: Sequence[Obstacle] = (),
+    p: VehicleParams = DEFAULT_PARAMS,
+) -> tuple[Scenario, StepResult]:
     """Scenario (built directly, without load-time checks, so tests can make bad ones) + solved step."""
     agents, trajs = [], {}
     for d in drives:
@@ -94,8 +103,7 @@ def two_lane_plan() -> tuple[Scenario, StepResult]:
 def lanes(n: int, cruise_s: float) -> tuple[Scenario, StepResult]:
     """N agents on separate parallel lanes (10 m apart) driving east for cruise_s seconds."""
     length = 0.8 * (cruise_s + 4 * DT) + 40
-    return make_plan([Drive(f"t{i}", (5.0, 10.0 + 10 * i, 0.0), cruise_s) for i in range(n)],
-                     (length, 10.0 * n + 10))
+    return make_plan([Drive(f"t{i}", (5.0, 10.0 + 10 * i, 0.0), cruise_s) for i in range(n)], (length, 10.0 * n + 10))
 
 
 @pytest.fixture

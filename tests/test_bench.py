@@ -26,17 +26,52 @@ PLANNERS = "single-lattice,cbs-lattice,pbs-lattice+improve,pbs-sipp-ip"
 def work(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("bench")
     for extra, name in ((["--count", "2"], "free"), (["--count", "1", "--obstacles"], "obst")):
-        assert cli(["generate", "--agents", "2", "--seed", "11", "--size", SIZE, "--quiet",
-                    "--out", str(root / name), *extra]) == 0
+        assert (
+            cli(
+                [
+                    "generate",
+                    "--agents",
+                    "2",
+                    "--seed",
+                    "11",
+                    "--size",
+                    SIZE,
+                    "--quiet",
+                    "--out",
+                    str(root / name),
+                    *extra,
+                ]
+            )
+            == 0
+        )
     return root
 
 
 @pytest.fixture(scope="module")
 def local_db(work) -> Path:
     db = work / "local.db"
-    assert cli(["bench", "--instances", str(work / "free"), str(work / "obst"), "--planners", PLANNERS,
-                "--time-limit", TIME_LIMIT, "--improve-time-limit", IMPROVE_TIME_LIMIT, "--workers", "2",
-                "--db", str(db), "--quiet"]) == 0
+    assert (
+        cli(
+            [
+                "bench",
+                "--instances",
+                str(work / "free"),
+                str(work / "obst"),
+                "--planners",
+                PLANNERS,
+                "--time-limit",
+                TIME_LIMIT,
+                "--improve-time-limit",
+                IMPROVE_TIME_LIMIT,
+                "--workers",
+                "2",
+                "--db",
+                str(db),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return db
 
 
@@ -111,9 +146,23 @@ def test_killed_sweep_resumes_without_losing_runs(work):
     import psutil
 
     db = work / "resume.db"
-    cmd = [sys.executable, "-m", "ompl_mamp.cli", "bench", "--instances", str(work / "free"),
-           "--planners", "pbs-lattice,single-lattice", "--time-limit", TIME_LIMIT, "--workers", "1",
-           "--db", str(db), "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ompl_mamp.cli",
+        "bench",
+        "--instances",
+        str(work / "free"),
+        "--planners",
+        "pbs-lattice,single-lattice",
+        "--time-limit",
+        TIME_LIMIT,
+        "--workers",
+        "1",
+        "--db",
+        str(db),
+        "--quiet",
+    ]
     tasks = lambda rows: {(r["planner"], r["instance"]) for r in rows}  # noqa: E731
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
@@ -146,17 +195,47 @@ def test_runs_that_die_are_recorded_as_crashes(work, tmp_path):
 
     db = tmp_path / "crash.db"
     # killed: no time to even start (time limit + grace far below the process's start-up)
-    assert cli(["bench", "--instances", str(work / "free"), "--planners", "cbs-lattice", "--time-limit", "0.01",
-                "--grace", "0", "--workers", "2", "--db", str(db), "--quiet"]) == 0
+    assert (
+        cli(
+            [
+                "bench",
+                "--instances",
+                str(work / "free"),
+                "--planners",
+                "cbs-lattice",
+                "--time-limit",
+                "0.01",
+                "--grace",
+                "0",
+                "--workers",
+                "2",
+                "--db",
+                str(db),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rows = read_runs(db)
     assert len(rows) == 2
     for r in rows:
         assert r["status"] == CRASH and not r["solved"] and r["exitcode"] == -signal.SIGKILL
         assert "killed after" in r["message"]
     # an exception inside the run (its scenario file vanished) is a crash row, not a lost run
-    task = {"instance": "gone", "path": str(tmp_path / "gone.yaml"), "planner": "cbs-lattice", "multi": "cbs",
-            "single": "lattice", "improve": False, "agents": 2, "obstacles": False, "time_limit": 5.0,
-            "improve_time_limit": 5.0, "grace": 30.0, "runner": None}
+    task = {
+        "instance": "gone",
+        "path": str(tmp_path / "gone.yaml"),
+        "planner": "cbs-lattice",
+        "multi": "cbs",
+        "single": "lattice",
+        "improve": False,
+        "agents": 2,
+        "obstacles": False,
+        "time_limit": 5.0,
+        "improve_time_limit": 5.0,
+        "grace": 30.0,
+        "runner": None,
+    }
     (row,) = run_isolated(task)
     assert row["status"] == CRASH and row["exitcode"] == 0 and "file not found" in row["message"]
 
@@ -172,16 +251,27 @@ def test_dask_cluster_gives_the_local_rows(local_db, work):
     # step-1 planners only: step 2 stops at its deadline, so its outcome depends on the machine's load
     planners = "cbs-lattice,single-lattice"
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
-        run_sweep(db, [work / "free", work / "obst"], parse_planners(planners), float(TIME_LIMIT),
-                  float(IMPROVE_TIME_LIMIT), dask=cluster.scheduler_address, progress=False)
+        run_sweep(
+            db,
+            [work / "free", work / "obst"],
+            parse_planners(planners),
+            float(TIME_LIMIT),
+            float(IMPROVE_TIME_LIMIT),
+            dask=cluster.scheduler_address,
+            progress=False,
+        )
 
     def rows(path):
         """(planner, instance, agent) -> the run's row without its timings, or TIMEOUT: whether a
         search ends before its deadline, and how far it got, depends on the machine's load."""
         skip = set(TIMING_COLUMNS) | {"id", "experimentid", "plannerid", "message"}
-        return {(r["planner"], r["instance"], r["agent"]):
-                TIMEOUT if r["status"] == TIMEOUT else tuple(sorted((k, v) for k, v in r.items() if k not in skip))
-                for r in read_runs(path) if r["planner"] in planners.split(",")}
+        return {
+            (r["planner"], r["instance"], r["agent"]): TIMEOUT
+            if r["status"] == TIMEOUT
+            else tuple(sorted((k, v) for k, v in r.items() if k not in skip))
+            for r in read_runs(path)
+            if r["planner"] in planners.split(",")
+        }
 
     got, want = rows(db), rows(local_db)
     assert len(got) == 3 + 3 * 2 and got.keys() == want.keys()

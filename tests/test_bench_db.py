@@ -33,8 +33,22 @@ def test_schema_is_ompls(tmp_path):
         ref_cols = _columns(a, table)
         assert _columns(b, table)[: len(ref_cols)] == ref_cols
     run_cols = [c[0] for c in _columns(b, "runs")]
-    for name in ("time", "memory", "status", "solved", "step1_success", "step2_success", "t1", "t2", "J1", "J2",
-                 "expansions", "valid", "message", "agents"):
+    for name in (
+        "time",
+        "memory",
+        "status",
+        "solved",
+        "step1_success",
+        "step2_success",
+        "t1",
+        "t2",
+        "J1",
+        "J2",
+        "expansions",
+        "valid",
+        "message",
+        "agents",
+    ):
         assert name in run_cols
     # OMPL's status enum, as its benchmark logs declare it
     assert [r[2] for r in b.execute("SELECT * FROM enums WHERE name='status' ORDER BY value")] == list(STATUS_NAMES)
@@ -46,14 +60,26 @@ def test_ompl_tools_read_our_database(tmp_path):
     with ResultsDB(path) as db:
         e = db.experiment_id(Experiment("set", {"k": 1}, 10.0, 2))
         p = db.planner_id("cbs-lattice", PlannerConfig("cbs", "lattice").settings)
-        db.add_runs(e, p, [{"instance": "i0", "time": 1.5, "solved": True, "status": 6},
-                           {"instance": "i1", "time": 3.0, "solved": False, "status": 4}])
+        db.add_runs(
+            e,
+            p,
+            [
+                {"instance": "i0", "time": 1.5, "solved": True, "status": 6},
+                {"instance": "i1", "time": 3.0, "solved": False, "status": 4},
+            ],
+        )
         db.compute_views()
     # OMPL's own command line tool (views + MySQL dump) accepts it
-    subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(path), "-v", "-m"],
-                   check=True, cwd=tmp_path, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(path), "-v", "-m"],
+        check=True,
+        cwd=tmp_path,
+        capture_output=True,
+    )
     conn = sqlite3.connect(path)
-    (pid, avg_solved, avg_time), = conn.execute("SELECT plannerid, avg_solved, avg_total_time FROM bestPlannerConfigs")
+    ((pid, avg_solved, avg_time),) = conn.execute(
+        "SELECT plannerid, avg_solved, avg_total_time FROM bestPlannerConfigs"
+    )
     assert (pid, avg_solved, avg_time) == (p, 0.5, 2.25)
     dump = (tmp_path / "r.mysql").read_text()
     assert "INSERT INTO runs" in dump and "step1_success" in dump
@@ -81,29 +107,43 @@ def test_runs_are_durable_and_ids_stable(tmp_path):
 
 
 def test_planner_names():
-    assert [c.name for c in parse_planners("cbs-lattice,pbs-sipp-ip,+improve")] == \
-        ["cbs-lattice+improve", "pbs-sipp-ip+improve"]
-    assert [c.name for c in parse_planners("single-lattice, cbs-lattice, +improve")] == \
-        ["single-lattice", "cbs-lattice+improve"]
+    assert [c.name for c in parse_planners("cbs-lattice,pbs-sipp-ip,+improve")] == [
+        "cbs-lattice+improve",
+        "pbs-sipp-ip+improve",
+    ]
+    assert [c.name for c in parse_planners("single-lattice, cbs-lattice, +improve")] == [
+        "single-lattice",
+        "cbs-lattice+improve",
+    ]
     for name in PAPER_PLANNERS:
         assert PlannerConfig.parse(name).name == name
     assert parse_planners("cbs-lattice,CBS-lattice") == [PlannerConfig("cbs", "lattice")]
     paper = PlannerConfig.parse("cbs@paper-sipp-ip+improve")
     assert (paper.multi, paper.single, paper.improve, paper.options) == ("cbs", "sipp-ip", True, "paper")
     assert PlannerConfig.parse(paper.name) == paper and "options = paper" in paper.settings
-    for bad in ("rrt-lattice", "cbs-rrt", "single-lattice+improve", "+improve", "", "cbs@fast-lattice",
-                "single@paper-lattice"):
+    for bad in (
+        "rrt-lattice",
+        "cbs-rrt",
+        "single-lattice+improve",
+        "+improve",
+        "",
+        "cbs@fast-lattice",
+        "single@paper-lattice",
+    ):
         with pytest.raises(UserError):
             parse_planners(bad)
 
 
-@pytest.mark.parametrize("argv", [
-    ["bench", "--instances", "missing-dir", "--db", "x.db"],
-    ["bench", "--instances", ".", "--planners", "rrt-lattice", "--db", "x.db"],
-    ["bench", "--instances", ".", "--time-limit", "0", "--db", "x.db"],
-    ["report", "missing.db", "--out", "r"],
-    ["report", "junk.db", "--out", "r"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench", "--instances", "missing-dir", "--db", "x.db"],
+        ["bench", "--instances", ".", "--planners", "rrt-lattice", "--db", "x.db"],
+        ["bench", "--instances", ".", "--time-limit", "0", "--db", "x.db"],
+        ["report", "missing.db", "--out", "r"],
+        ["report", "junk.db", "--out", "r"],
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv):
     from ompl_mamp.cli import main
 

@@ -65,8 +65,7 @@ def test_import_places_trucks_at_hand_computed_poses(tmp_path):
     #   axle (63.0028, 115.5 + 7.905) -> (63, 123)
     # agent1 start [9, 10, 1.57]: heading pi/2; centre (63.0028, 73.5); axle (63.0028, 65.595) -> (63, 66)
     # agent1 goal [3, 30, 3.14]: heading pi; centre 7 (2.5, 30.0008) = (17.5, 210.0056); axle 25.405 -> (25, 210)
-    want = {"agent0": ((192, 126, 0.0), (63, 123, -math.pi / 2)),
-            "agent1": ((63, 66, math.pi / 2), (25, 210, math.pi))}
+    want = {"agent0": ((192, 126, 0.0), (63, 123, -math.pi / 2)), "agent1": ((63, 66, math.pi / 2), (25, 210, math.pi))}
     for a in sc.agents:
         np.testing.assert_allclose(a.start, want[a.name][0], atol=1e-12)
         np.testing.assert_allclose(a.goal, want[a.name][1], atol=1e-12)
@@ -104,8 +103,9 @@ def test_import_command_writes_a_bench_set(tmp_path, capsys):
 
 
 def test_import_bad_input_exit_2_and_writes_nothing(tmp_path, capsys):
-    bad = write(tmp_path, INSTANCE.replace("[28, 18, 0]", "[28, 18]").replace("dimensions: [50, 50]",
-                                                                               "dimensions: [50, -5]"))
+    bad = write(
+        tmp_path, INSTANCE.replace("[28, 18, 0]", "[28, 18]").replace("dimensions: [50, 50]", "dimensions: [50, -5]")
+    )
     out = tmp_path / "set"
     assert main(["import", "clcbs", str(bad), str(tmp_path / "missing"), "--out", str(out)]) == 2
     err = capsys.readouterr().err.splitlines()
@@ -144,8 +144,11 @@ def parse_clcbs_schedule(text: str) -> dict:
 
 @pytest.fixture
 def solution_file(tmp_path):
-    scen, step = make_plan([Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0)], (80.0, 30.0),
-                           obstacles=(Circle((70.0, 5.0), 5.6),))
+    scen, step = make_plan(
+        [Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0)],
+        (80.0, 30.0),
+        obstacles=(Circle((70.0, 5.0), 5.6),),
+    )
     path = tmp_path / "sol.json"
     Solution(scen.to_dict(), P.to_dict(), {}, "initial", initial=step).save(path)
     return scen, step, path

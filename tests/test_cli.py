@@ -71,24 +71,42 @@ def test_validate_against_another_scenario_is_bad_input(tmp_path, capsys):
     assert code == 2 and "another scenario" in err
 
 
-@pytest.mark.parametrize("content,expect", [
-    ("map: {size: [10, -1]}\nagents: [{name: a, start: [1, 1, 0], goal: [2, 2, 0]}]\n",
-     "map.size[1]: must be positive"),
-    ("map: [\n - x", "invalid YAML"),
-    (b"\x00\x01\x02\xff\xfe", "binary"),
-    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
-     " - {name: a, start: [10, 50, 0], goal: [50, 80, 0]}\n", "agents[1].name: duplicate agent name 'a'"),
-    ("map: {size: [100, 100], obstacles: [{circle: {center: [15, 10], radius: 2}}]}\n"
-     "agents: [{name: a, start: [10, 10, 0], goal: [50, 50, 0]}]\n",
-     "agents[0].start: agent 'a': the vehicle at start hits"),
-    ("map: {size: [100, 100]}\nagents: [{name: a, start: [90, 10, 0], goal: [50, 50, 0]}]\n", "out of the map"),
-    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
-     " - {name: b, start: [10, 11, 0], goal: [50, 80, 0]}\n", "agents[1].start: agent 'b': start overlaps"),
-    ("map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
-     " - {name: b, start: [10, 50, 0], goal: [51, 51, 0]}\n", "agents[1].goal: agent 'b': goal overlaps"),
-    ("map: {size: [100, 100]}\nagents: [{name: a, start: [10, 10, .nan], goal: [50, 50, 0], v: 1}]\n",
-     "agents[0].start[2]: must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "content,expect",
+    [
+        (
+            "map: {size: [10, -1]}\nagents: [{name: a, start: [1, 1, 0], goal: [2, 2, 0]}]\n",
+            "map.size[1]: must be positive",
+        ),
+        ("map: [\n - x", "invalid YAML"),
+        (b"\x00\x01\x02\xff\xfe", "binary"),
+        (
+            "map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+            " - {name: a, start: [10, 50, 0], goal: [50, 80, 0]}\n",
+            "agents[1].name: duplicate agent name 'a'",
+        ),
+        (
+            "map: {size: [100, 100], obstacles: [{circle: {center: [15, 10], radius: 2}}]}\n"
+            "agents: [{name: a, start: [10, 10, 0], goal: [50, 50, 0]}]\n",
+            "agents[0].start: agent 'a': the vehicle at start hits",
+        ),
+        ("map: {size: [100, 100]}\nagents: [{name: a, start: [90, 10, 0], goal: [50, 50, 0]}]\n", "out of the map"),
+        (
+            "map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+            " - {name: b, start: [10, 11, 0], goal: [50, 80, 0]}\n",
+            "agents[1].start: agent 'b': start overlaps",
+        ),
+        (
+            "map: {size: [100, 100]}\nagents:\n - {name: a, start: [10, 10, 0], goal: [50, 50, 0]}\n"
+            " - {name: b, start: [10, 50, 0], goal: [51, 51, 0]}\n",
+            "agents[1].goal: agent 'b': goal overlaps",
+        ),
+        (
+            "map: {size: [100, 100]}\nagents: [{name: a, start: [10, 10, .nan], goal: [50, 50, 0], v: 1}]\n",
+            "agents[0].start[2]: must be a finite number",
+        ),
+    ],
+)
 def test_bad_scenarios_exit_2_with_one_line_each(tmp_path, capsys, content, expect):
     _, pf = write_plan(tmp_path)
     bad = tmp_path / "bad.yaml"

@@ -13,8 +13,11 @@ from ompl_mamp.collision.clearance import ClearanceGrid, distance_field, signed_
 from ompl_mamp.obstacles import Circle, Polygon, Rectangle
 from ompl_mamp.scenario import MapSpec
 
-OBS = (Circle((12.0, 10.0), 3.0), Rectangle((25.0, 8.0), (6.0, 2.0), 0.4),
-       Polygon(((30.0, 15.0), (38.0, 15.0), (34.0, 19.0), (34.0, 16.5))))
+OBS = (
+    Circle((12.0, 10.0), 3.0),
+    Rectangle((25.0, 8.0), (6.0, 2.0), 0.4),
+    Polygon(((30.0, 15.0), (38.0, 15.0), (34.0, 19.0), (34.0, 16.5))),
+)
 
 
 def _brute_distance(px, py, W=40.0, H=20.0):
@@ -71,8 +74,12 @@ def test_clearance_is_lower_bound_of_exact_distance():
 
 def test_capped_distance_field_is_the_exact_one_cut_at_the_cap():
     """Evaluating each obstacle only near its bounding box gives min(exact, cap) everywhere."""
-    obs = (Circle((30.0, 20.0), 3.0), Rectangle((80.0, 50.0), (10.0, 4.0), 0.6),
-           Polygon(((10.0, 60.0), (25.0, 62.0), (18.0, 75.0))), Circle((95.0, 5.0), 1.0))
+    obs = (
+        Circle((30.0, 20.0), 3.0),
+        Rectangle((80.0, 50.0), (10.0, 4.0), 0.6),
+        Polygon(((10.0, 60.0), (25.0, 62.0), (18.0, 75.0))),
+        Circle((95.0, 5.0), 1.0),
+    )
     xs, ys = np.linspace(0.3, 99.7, 120), np.linspace(0.1, 79.9, 90)
     exact = distance_field(100.0, 80.0, obs, xs, ys, "test")
     for cap in (2.0, 7.5, 40.0):

@@ -8,8 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from ompl_mamp.multi.conflicts import (PARKED, fcl_exact_check, first_overlap, last_overlap_at_rest,
-                                       overlap_window, pair_conflict, piece_overlaps)
+from ompl_mamp.multi.conflicts import (
+    PARKED,
+    fcl_exact_check,
+    first_overlap,
+    last_overlap_at_rest,
+    overlap_window,
+    pair_conflict,
+    piece_overlaps,
+)
 from ompl_mamp.multi.occupancy import Occupancy, build_occupancy
 from ompl_mamp.single.base import Move
 from statespaces.geometry import disc_cover, rectangle_corners
@@ -51,15 +58,16 @@ def motion(rng, x, y, th, steps):
     n = steps * K
     u = np.zeros((n, 2))
     u[: n // 3, 1] = 1.0
-    u[n // 3: 2 * n // 3, 1] = -0.5
+    u[n // 3 : 2 * n // 3, 1] = -0.5
     u[:, 0] = rng.uniform(-0.5, 0.5) * np.sign(np.sin(np.arange(n) / 7.0))
     x, _ = simulate(rest_state(x, y, th), u, T_S / K, P, 1)
     return x
 
 
 def occupancy(geo, i):
-    return build_occupancy(geo, (i, 0, 0, 0), [Move(0, (i, 0, 0, 0), i)], (i, 1, 0, 0), geo.move_steps(i),
-                           with_states=True)
+    return build_occupancy(
+        geo, (i, 0, 0, 0), [Move(0, (i, 0, 0, 0), i)], (i, 1, 0, 0), geo.move_steps(i), with_states=True
+    )
 
 
 def brute_first(ca, cb, start=0):
@@ -91,8 +99,9 @@ def brute_exact_first(xa, xb, start=0):
     for f in range(start, n):
         ra, rb = ca[min(f, len(xa) - 1)], cb[min(f, len(xb) - 1)]
         # cheap reject: bounding boxes apart
-        if (ra.reshape(-1, 2).max(0) < rb.reshape(-1, 2).min(0)).any() or \
-                (rb.reshape(-1, 2).max(0) < ra.reshape(-1, 2).min(0)).any():
+        if (ra.reshape(-1, 2).max(0) < rb.reshape(-1, 2).min(0)).any() or (
+            rb.reshape(-1, 2).max(0) < ra.reshape(-1, 2).min(0)
+        ).any():
             continue
         if any(_sat(ra[i], rb[j]) for i in range(3) for j in range(3)):
             return f
@@ -130,8 +139,8 @@ def test_conflict_reports_moves_states_and_parking():
     stop = np.zeros((n * K, 2))
     short, _ = simulate(rest_state(0, 0, 0), stop, T_S / K, P, 1)  # stays at rest at the origin, 8 steps
     u = np.zeros((40 * K, 2))
-    u[:2 * K, 1] = 1.0
-    u[2 * K: 4 * K, 1] = -1.0
+    u[: 2 * K, 1] = 1.0
+    u[2 * K : 4 * K, 1] = -1.0
     long_, _ = simulate(rest_state(-30.0, 0.0, 0.0), u, T_S / K, P, 1)
     geo = SimGeometry([short, long_])
     a, b = occupancy(geo, 0), occupancy(geo, 1)
@@ -149,9 +158,15 @@ def test_conflict_reports_moves_states_and_parking():
     bare = Occupancy(b.moves, b.final_state, b.end_step, b.k, b.centres, b.move_start)  # no bounding circles
     for pose in ((-30.0, 0.0, 0.0), (-30.0, 4.0, 0.5), (-20.0, -6.0, 1.0), (0.0, 0.0, 0.0), (0.0, 30.0, 0.0)):
         rest = COVER.centers(rest_state(*pose), P)
-        hits = [f for f in range(len(cl)) if any(
-            math.dist(rest[i], cl[f, j]) < COVER.radius[i] + COVER.radius[j]
-            for i in range(COVER.count) for j in range(COVER.count))]
+        hits = [
+            f
+            for f in range(len(cl))
+            if any(
+                math.dist(rest[i], cl[f, j]) < COVER.radius[i] + COVER.radius[j]
+                for i in range(COVER.count)
+                for j in range(COVER.count)
+            )
+        ]
         expect = float("inf") if hits and hits[-1] == len(cl) - 1 else (float(hits[-1]) if hits else -1.0)
         assert last_overlap_at_rest(rest, b, COVER.radius) == expect  # through the bounding circles
         assert last_overlap_at_rest(rest, bare, COVER.radius) == expect  # disc by disc
@@ -167,7 +182,10 @@ def test_piece_and_window_helpers_agree_with_brute_force():
         piece = ca[: 3 * K + 1]
         expect = any(
             math.dist(piece[s, i], cb[min(fine0 + s, len(cb) - 1), j]) < COVER.radius[i] + COVER.radius[j]
-            for s in range(len(piece)) for i in range(COVER.count) for j in range(COVER.count))
+            for s in range(len(piece))
+            for i in range(COVER.count)
+            for j in range(COVER.count)
+        )
         assert piece_overlaps(piece, fine0, b, COVER.radius) == expect
     # window: every shift 1..w overlaps, shift w+1 does not (or w is the cap)
     rest = np.repeat(COVER.centers(geo.motions[1][K * 4], P)[None], 1, axis=0)
@@ -184,8 +202,13 @@ def test_conflict_check_speed():
 
     geo = random_pair(1)
     a, b = occupancy(geo, 0), occupancy(geo, 1)
-    far = build_occupancy(SimGeometry([geo.motions[1] + np.r_[500.0, 0, 0, 0, 0, 0, 0, 0, 0]]), (0, 0, 0, 0),
-                          [Move(0, (0, 0, 0, 0), 0)], (0, 1, 0, 0), geo.move_steps(1))
+    far = build_occupancy(
+        SimGeometry([geo.motions[1] + np.r_[500.0, 0, 0, 0, 0, 0, 0, 0, 0]]),
+        (0, 0, 0, 0),
+        [Move(0, (0, 0, 0, 0), 0)],
+        (0, 1, 0, 0),
+        geo.move_steps(1),
+    )
     t = time.perf_counter()
     for _ in range(200):
         first_overlap(a, far, COVER.radius, COVER.radius)

@@ -22,10 +22,14 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS as P, rest_state
 
 #: Two trucks in lanes: one at rest off the lattice (a few decimetres and degrees off), one
 #: moving at 0.6 m/s with a little steering; both goals off the lattice.
-LANES = {"name": "lanes-off-lattice", "map": {"size": [110, 40]},
-         "agents": [{"name": "a", "start": [4.3, 10.6, 0.04], "goal": [79.6, 10.2, -0.02]},
-                    {"name": "b", "start": [4.8, 27.3, -0.03, 0.0, 0.0, 0.02, 0.0, 0.6, 0.0],
-                     "goal": [81.2, 26.7, 0.03]}]}
+LANES = {
+    "name": "lanes-off-lattice",
+    "map": {"size": [110, 40]},
+    "agents": [
+        {"name": "a", "start": [4.3, 10.6, 0.04], "goal": [79.6, 10.2, -0.02]},
+        {"name": "b", "start": [4.8, 27.3, -0.03, 0.0, 0.0, 0.02, 0.0, 0.6, 0.0], "goal": [81.2, 26.7, 0.03]},
+    ],
+}
 
 
 def test_maneuver_from_a_moving_state_to_rest_is_exact():
@@ -33,8 +37,11 @@ def test_maneuver_from_a_moving_state_to_rest_is_exact():
     x1 = rest_state(56.0, 33.0, 0.0)
     tr = maneuver(x0, x1, ObstacleModel.from_obstacles([Circle((70.0, 45.0), 3.0)]), 100.0, 80.0, P, math.inf)
     assert tr is not None
-    sc = Scenario("m", MapSpec(100.0, 80.0, (Circle((70.0, 45.0), 3.0),)),
-                  [AgentSpec("m", (40.3, 30.7, 0.13), (56.0, 33.0, 0.0), tuple(x0[3:]))])
+    sc = Scenario(
+        "m",
+        MapSpec(100.0, 80.0, (Circle((70.0, 45.0), 3.0),)),
+        [AgentSpec("m", (40.3, 30.7, 0.13), (56.0, 33.0, 0.0), tuple(x0[3:]))],
+    )
     rep = validate(sc, StepResult("solved", 0.0, agents={"m": tr}))
     assert rep.ok, [str(v) for v in rep.violations]
     assert np.array_equal(tr.x[0], x0) and np.allclose(tr.x[-1], x1, atol=1e-9)
@@ -71,10 +78,17 @@ def test_off_lattice_and_moving_starts_plan_and_end_exactly_on_the_given_states(
 
 def test_unreachable_and_strict_lattice_poses_exit_2_with_one_line_each(tmp_path, capsys):
     # boxed in: a wall 2 m ahead of the truck's front, a block 3 m behind its trailer
-    wall = {"name": "boxed", "map": {"size": [70, 30], "obstacles": [
+    wall = {
+        "name": "boxed",
+        "map": {
+            "size": [70, 30],
+            "obstacles": [
                 {"rectangle": {"center": [7.0, 15.0], "size": [4.0, 30.0]}},
-                {"rectangle": {"center": [38.5, 15.0], "size": [4.0, 30.0]}}]},
-            "agents": [{"name": "a", "start": [30.2, 15.3, 3.1], "goal": [45.0, 15.0, 0.0]}]}
+                {"rectangle": {"center": [38.5, 15.0], "size": [4.0, 30.0]}},
+            ],
+        },
+        "agents": [{"name": "a", "start": [30.2, 15.3, 3.1], "goal": [45.0, 15.0, 0.0]}],
+    }
     f = tmp_path / "wall.yaml"
     f.write_text(yaml.safe_dump(wall))
     code = main(["solve", str(f), "--out", str(tmp_path / "s.json"), "--time-limit", "20"])

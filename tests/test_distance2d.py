@@ -48,7 +48,7 @@ def small(pset):
 
     big = load_best_hlut(pset)
     c = big.half
-    return replace(big, rho=20, table=np.ascontiguousarray(big.table[:, :, c - 10:c + 11, c - 10:c + 11]))
+    return replace(big, rho=20, table=np.ascontiguousarray(big.table[:, :, c - 10 : c + 11, c - 10 : c + 11]))
 
 
 def test_switched_on_only_beyond_the_table_with_obstacles(pset, small):

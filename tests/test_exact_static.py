@@ -21,8 +21,15 @@ from ompl_mamp.validate import validate
 from primitives.store import load_default
 from statespaces.geometry import rectangle_corners
 
-MAP = MapSpec(24.0, 16.0, (Circle((8.0, 8.0), 0.8), Rectangle((16.0, 5.0), (2.0, 1.0), 0.4),
-                           Polygon(((14.0, 11.0), (19.0, 11.5), (16.0, 13.0), (16.5, 11.8)))))
+MAP = MapSpec(
+    24.0,
+    16.0,
+    (
+        Circle((8.0, 8.0), 0.8),
+        Rectangle((16.0, 5.0), (2.0, 1.0), 0.4),
+        Polygon(((14.0, 11.0), (19.0, 11.5), (16.0, 13.0), (16.5, 11.8))),
+    ),
+)
 STATIC = {"map_border", "obstacle"}
 
 
@@ -70,10 +77,18 @@ def test_a_car_flush_with_the_border_leaves_and_arrives(car):
     from ompl_mamp import plan
 
     down, up = -math.pi / 2, math.pi / 2
-    sc = Scenario.from_dict({"map": {"size": [30, 20]}, "agents": [
-        {"name": "c", "vehicle": "car", "start": [10, 2, down], "goal": [20, 18, up]}]})
-    corners = np.concatenate([rectangle_corners(car.params.rest_state(*pose), car.params).reshape(-1, 2)
-                              for pose in ((10, 2, down), (20, 18, up))])
+    sc = Scenario.from_dict(
+        {
+            "map": {"size": [30, 20]},
+            "agents": [{"name": "c", "vehicle": "car", "start": [10, 2, down], "goal": [20, 18, up]}],
+        }
+    )
+    corners = np.concatenate(
+        [
+            rectangle_corners(car.params.rest_state(*pose), car.params).reshape(-1, 2)
+            for pose in ((10, 2, down), (20, 18, up))
+        ]
+    )
     assert corners[:, 1].min() == pytest.approx(0.0, abs=1e-9) and corners[:, 1].max() == pytest.approx(20.0)
     sol = plan(sc, improve=False, time_limit=60)
     assert sol.initial.status == "solved", sol.initial.message

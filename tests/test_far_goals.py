@@ -34,8 +34,9 @@ def planner(pset):
     """A planner with the shipped table cut down to half = 40 (its entries stay exact)."""
     big = load_best_hlut(pset)
     c = big.half
-    small = replace(big, rho=2 * HALF, table=np.ascontiguousarray(big.table[:, :, c - HALF:c + HALF + 1,
-                                                                             c - HALF:c + HALF + 1]))
+    small = replace(
+        big, rho=2 * HALF, table=np.ascontiguousarray(big.table[:, :, c - HALF : c + HALF + 1, c - HALF : c + HALF + 1])
+    )
     return make_planner("lattice", LONG, pset, small)
 
 

@@ -43,7 +43,8 @@ def test_round_trip_and_damaged_file(fresh_cache):
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF  # damage one byte in the middle of the arrays
     path.write_bytes(bytes(data))
-    rebuilt = fc.load_or_build(tables.PrimitiveFootprints, pset.key(), h, m,
-                               lambda: tables._build_footprints(pset, h, m))
+    rebuilt = fc.load_or_build(
+        tables.PrimitiveFootprints, pset.key(), h, m, lambda: tables._build_footprints(pset, h, m)
+    )
     _equal(built, rebuilt)
     _equal(built, fc.load_or_build(tables.PrimitiveFootprints, pset.key(), h, m, lambda: None))  # rewritten

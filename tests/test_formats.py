@@ -19,8 +19,9 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS as P
 @pytest.fixture
 def plan(tmp_path):
     """Agent a drives longer than b (b parks early); the intervals are 0.5 s long."""
-    scen, step = make_plan([Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0, wait_s=1.0)],
-                           (80.0, 30.0))
+    scen, step = make_plan(
+        [Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0, wait_s=1.0)], (80.0, 30.0)
+    )
     path = tmp_path / "sol.json"
     Solution(scen.to_dict(), P.to_dict(), {}, "initial", initial=step).save(path)
     return step, path

@@ -25,8 +25,25 @@ SIZE = 80
 def sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("gen")
     for name, extra in (("a", ["--count", "2"]), ("b", ["--count", "1"]), ("c", ["--count", "1", "--seed", "8"])):
-        assert cli(["generate", "--agents", "3", "--obstacles", "--seed", "7", "--size", str(SIZE),
-                    "--out", str(root / name), "--quiet", *extra]) == 0
+        assert (
+            cli(
+                [
+                    "generate",
+                    "--agents",
+                    "3",
+                    "--obstacles",
+                    "--seed",
+                    "7",
+                    "--size",
+                    str(SIZE),
+                    "--out",
+                    str(root / name),
+                    "--quiet",
+                    *extra,
+                ]
+            )
+            == 0
+        )
     return root
 
 

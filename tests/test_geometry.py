@@ -99,8 +99,10 @@ def test_disc_cover_count_and_conservatism():
         in_rects |= _inside(q, poly)
     assert not (in_rects & ~in_discs).any()  # covering, again
     ratio = in_discs.sum() / in_rects.sum()
-    print(f"\ndisc cover: {cover.count} discs, max radius {cover.max_radius:.3f} m, "
-          f"area(union of discs)/area(union of rectangles) at rest = {ratio:.3f}")
+    print(
+        f"\ndisc cover: {cover.count} discs, max radius {cover.max_radius:.3f} m, "
+        f"area(union of discs)/area(union of rectangles) at rest = {ratio:.3f}"
+    )
     assert cover.count == sum(int(np.ceil(r.length / r.width)) for r in (P.trailer, P.dolly, P.truck))
     assert 1.0 < ratio < 2.0
 
@@ -130,12 +132,18 @@ def test_fcl_vehicle_pairs_agree_with_separating_axes():
 
 def test_fcl_obstacles_agree_with_independent_geometry():
     rng = np.random.default_rng(13)
-    obstacles = [Circle((15.0, 15.0), 4.0), Rectangle((10.0, 25.0), (6.0, 3.0), 0.7),
-                 Polygon(((20.0, 5.0), (28.0, 8.0), (24.0, 14.0))),
-                 Polygon(((0.0, 0.0), (6.0, 0.0), (6.0, 6.0), (3.0, 2.0), (0.0, 6.0)))]  # non-convex
+    obstacles = [
+        Circle((15.0, 15.0), 4.0),
+        Rectangle((10.0, 25.0), (6.0, 3.0), 0.7),
+        Polygon(((20.0, 5.0), (28.0, 8.0), (24.0, 14.0))),
+        Polygon(((0.0, 0.0), (6.0, 0.0), (6.0, 6.0), (3.0, 2.0), (0.0, 6.0))),
+    ]  # non-convex
     world = World(MapSpec(40, 40, tuple(obstacles)), P)
-    tri_pieces = [np.array([[0, 0], [6, 0], [3, 2.0]]), np.array([[6, 0], [6, 6], [3, 2.0]]),
-                  np.array([[0, 0], [3, 2], [0, 6.0]])]
+    tri_pieces = [
+        np.array([[0, 0], [6, 0], [3, 2.0]]),
+        np.array([[6, 0], [6, 6], [3, 2.0]]),
+        np.array([[0, 0], [3, 2], [0, 6.0]]),
+    ]
     x = random_states(rng, 200, box=30.0)
     counts = np.zeros(len(obstacles), int)
     for xi in x:
@@ -160,8 +168,12 @@ def test_outside_map_is_exact():
     rng = np.random.default_rng(14)
     x = random_states(rng, 300, box=50.0)
     corners = rectangle_corners(x, P).reshape(len(x), -1, 2)
-    want = np.max(np.maximum(np.maximum(-corners[..., 0], corners[..., 0] - 50),
-                             np.maximum(-corners[..., 1], corners[..., 1] - 30)), axis=1)
+    want = np.max(
+        np.maximum(
+            np.maximum(-corners[..., 0], corners[..., 0] - 50), np.maximum(-corners[..., 1], corners[..., 1] - 30)
+        ),
+        axis=1,
+    )
     np.testing.assert_allclose(world.outside(x), want)
     # a straight vehicle whose truck front touches x = W exactly is inside
     front = P.L3 + P.L2 + P.M1 + P.truck.front

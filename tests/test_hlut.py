@@ -43,7 +43,7 @@ def test_table_equals_reference_search(hlut, refs, pset):
     half = RHO // 2
     iz = pset.lattice.zero_velocity_index
     n_finite = 0
-    for (sh, sv) in refs:
+    for sh, sv in refs:
         for _ in range(250):
             gx, gy = rng.integers(-half, half + 1, 2)
             gh = int(rng.integers(0, 16))
@@ -71,8 +71,12 @@ def test_consistency_along_primitives(hlut, pset):
     checked = 0
     for _ in range(300):
         s = (int(rng.integers(-4, 5)), int(rng.integers(-4, 5)), int(rng.integers(0, 16)), int(rng.integers(0, 3)))
-        g = (int(rng.integers(-half + 4, half - 4)), int(rng.integers(-half + 4, half - 4)),
-             int(rng.integers(0, 16)), iz)
+        g = (
+            int(rng.integers(-half + 4, half - 4)),
+            int(rng.integers(-half + 4, half - 4)),
+            int(rng.integers(0, 16)),
+            iz,
+        )
         hs = hlut.h(s, g)
         if not math.isfinite(hs):
             continue
@@ -126,8 +130,13 @@ def test_format_1_files_are_read_and_quantized(hlut, tmp_path, pset):
 
     costs = hlut.table.astype(np.float64) * QUANTUM + QUANTUM * 0.75  # between two quanta
     costs[hlut.table == 65535] = np.inf
-    meta = {"format": "ompl-mamp-hlut/1", "rho": RHO, "key": hlut.key, "lattice": hlut.lattice.to_dict(),
-            "fallback_scale": hlut.fallback_scale}
+    meta = {
+        "format": "ompl-mamp-hlut/1",
+        "rho": RHO,
+        "key": hlut.key,
+        "lattice": hlut.lattice.to_dict(),
+        "fallback_scale": hlut.fallback_scale,
+    }
     path = tmp_path / "old.npz"
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), table=costs.astype(np.float32))
     old = HLUT.load(path, pset.key())

@@ -43,20 +43,23 @@ def assert_clean_lines(err: str, prog: str, source: str | Path, n_min: int = 1) 
     return lines
 
 
-@pytest.mark.parametrize("name,expect", [
-    ("billion_laughs.yaml", "YAML aliases expand to more than"),
-    ("deep_nesting.yaml", "nested more than"),
-    ("deep_nesting.json", "nested more than"),
-    ("huge_numbers.yaml", "more than 4300 digits"),
-    ("huge_int.yaml", "map.size[1]: number too large"),
-    ("nan_inf.yaml", "map.size[0]: must be a finite number, got nan"),
-    ("nan_inf.json", "agents[0].start[0]: must be a finite number, got inf"),
-    ("non_utf8.yaml", "byte 33: not UTF-8 text"),
-    ("empty.yaml", "empty file"),
-    ("binary.yaml", "binary data"),
-    ("a_directory.yaml", "is a directory, not a file"),
-    ("future_format.yaml", "format 'ompl-mamp-scenario/9' is newer than this ompl-mamp reads"),
-])
+@pytest.mark.parametrize(
+    "name,expect",
+    [
+        ("billion_laughs.yaml", "YAML aliases expand to more than"),
+        ("deep_nesting.yaml", "nested more than"),
+        ("deep_nesting.json", "nested more than"),
+        ("huge_numbers.yaml", "more than 4300 digits"),
+        ("huge_int.yaml", "map.size[1]: number too large"),
+        ("nan_inf.yaml", "map.size[0]: must be a finite number, got nan"),
+        ("nan_inf.json", "agents[0].start[0]: must be a finite number, got inf"),
+        ("non_utf8.yaml", "byte 33: not UTF-8 text"),
+        ("empty.yaml", "empty file"),
+        ("binary.yaml", "binary data"),
+        ("a_directory.yaml", "is a directory, not a file"),
+        ("future_format.yaml", "format 'ompl-mamp-scenario/9' is newer than this ompl-mamp reads"),
+    ],
+)
 def test_hostile_scenarios_are_one_line_each(name, expect, capsys, tmp_path):
     path = HOSTILE / name
     code, out, err = run(["solve", path, "--no-improve", "--time-limit", "5", "--out", tmp_path / "s.json"], capsys)
@@ -69,8 +72,9 @@ def test_hostile_scenarios_are_one_line_each(name, expect, capsys, tmp_path):
 def test_nan_inf_reports_every_problem_at_once(capsys, tmp_path):
     code, _, err = run(["solve", HOSTILE / "nan_inf.yaml", "--no-improve", "--out", tmp_path / "s.json"], capsys)
     lines = assert_clean_lines(err, "ompl-mamp solve", HOSTILE / "nan_inf.yaml", n_min=4)
-    assert {"map.size[0]", "agents[0].start[0]", "agents[0].goal[1]", "agents[0].goal[2]"} <= \
-        {line.split(": ")[3] for line in lines}
+    assert {"map.size[0]", "agents[0].start[0]", "agents[0].goal[1]", "agents[0].goal[2]"} <= {
+        line.split(": ")[3] for line in lines
+    }
 
 
 def test_unreadable_scenario(tmp_path, capsys):
@@ -90,8 +94,9 @@ def test_unwritable_out_fails_loudly(out, tmp_path, capsys):
     (tmp_path / "a_file").write_text("not a folder")
     target = out.format(tmp=tmp_path)
     before = os.stat(target).st_mode if os.path.exists(target) else None
-    code, stdout, err = run(["solve", EXAMPLES / "single.yaml", "--no-improve", "--time-limit", "20",
-                             "--out", target], capsys)
+    code, stdout, err = run(
+        ["solve", EXAMPLES / "single.yaml", "--no-improve", "--time-limit", "20", "--out", target], capsys
+    )
     assert code == 2 and "wrote" not in stdout, stdout + err
     line = assert_clean_lines(err, "ompl-mamp solve", target)[0]
     assert "cannot write the solution" in line or "is a directory" in line
@@ -107,8 +112,9 @@ def test_out_dash_writes_the_solution_to_stdout(tmp_path, capsys):
 
 
 def test_json_summary(tmp_path, capsys):
-    code, out, err = run(["solve", EXAMPLES / "single.yaml", "--no-improve", "--out", tmp_path / "s.json", "--json"],
-                         capsys)
+    code, out, err = run(
+        ["solve", EXAMPLES / "single.yaml", "--no-improve", "--out", tmp_path / "s.json", "--json"], capsys
+    )
     doc = json.loads(out)
     assert code == 0 and doc["status"] == "initial" and doc["step1"]["status"] == "solved"
     assert doc["files"] == [str(tmp_path / "s.json")] and load_solution(tmp_path / "s.json").status == "initial"
@@ -127,8 +133,12 @@ def test_solution_missing_keys_all_at_once(tmp_path, capsys):
     assert code == 2
     lines = assert_clean_lines(err, "ompl-mamp validate", path, n_min=4)
     text = "\n".join(lines)
-    for where in ("status: missing key 'status'", "initial.status: missing key 'status'",
-                  "initial.agents.a.u: missing key 'u'", "initial.agents.a.cost: missing key 'cost'"):
+    for where in (
+        "status: missing key 'status'",
+        "initial.status: missing key 'status'",
+        "initial.agents.a.u: missing key 'u'",
+        "initial.agents.a.cost: missing key 'cost'",
+    ):
         assert where in text, text
     assert "'scenario'" not in text and "'vehicle'" not in text  # not needed: SCENARIO is given
     with pytest.raises(UserError) as e:  # ...but they are without it
@@ -136,13 +146,16 @@ def test_solution_missing_keys_all_at_once(tmp_path, capsys):
     assert {"scenario", "vehicle"} <= {p.where for p in e.value.problems}
 
 
-@pytest.mark.parametrize("name,expect", [
-    ("solution_future.json", "format 'ompl-mamp-solution/7' is newer than this ompl-mamp reads"),
-    ("solution_nan.json", "initial.time_s: expected a finite number"),
-    ("solution_deep.json", "nested more than"),
-    ("empty.yaml", "empty file"),
-    ("a_directory.yaml", "is a directory"),
-])
+@pytest.mark.parametrize(
+    "name,expect",
+    [
+        ("solution_future.json", "format 'ompl-mamp-solution/7' is newer than this ompl-mamp reads"),
+        ("solution_nan.json", "initial.time_s: expected a finite number"),
+        ("solution_deep.json", "nested more than"),
+        ("empty.yaml", "empty file"),
+        ("a_directory.yaml", "is a directory"),
+    ],
+)
 def test_hostile_solutions(name, expect, capsys):
     path = HOSTILE / name
     code, _, err = run(["validate", EXAMPLES / "single.yaml", path], capsys)
@@ -163,11 +176,20 @@ def test_solution_without_embedded_scenario_validates(tmp_path, capsys):
 def test_bad_primitive_hlut_and_db_files(tmp_path, capsys):
     bad = HOSTILE / "not_npz.npz"
     for argv, prog, src, what in (
-            (["primitives", "show", "--file", bad], "ompl-mamp primitives", bad, "not a .npz archive"),
-            (["hlut", "build", "--primitives", bad, "--rho", "8", "--out", tmp_path / "h.npz"], "ompl-mamp hlut", bad,
-             "not a .npz archive"),
-            (["report", HOSTILE / "not_a_db.db", "--out", tmp_path], "ompl-mamp report", HOSTILE / "not_a_db.db",
-             "not an SQLite database")):
+        (["primitives", "show", "--file", bad], "ompl-mamp primitives", bad, "not a .npz archive"),
+        (
+            ["hlut", "build", "--primitives", bad, "--rho", "8", "--out", tmp_path / "h.npz"],
+            "ompl-mamp hlut",
+            bad,
+            "not a .npz archive",
+        ),
+        (
+            ["report", HOSTILE / "not_a_db.db", "--out", tmp_path],
+            "ompl-mamp report",
+            HOSTILE / "not_a_db.db",
+            "not an SQLite database",
+        ),
+    ):
         code, _, err = run(argv, capsys)
         assert code == 2, err
         assert what in assert_clean_lines(err, prog, src)[0]
@@ -200,8 +222,9 @@ def test_corrupt_hlut_cache_is_detected_reported_and_rebuilt(tmp_path, monkeypat
 
 # -- bounded runs ------------------------------------------------------------------------
 def test_10km_map_stops_at_the_memory_limit_with_a_clean_status(tmp_path, capsys):
-    code, out, err = run(["solve", HOSTILE / "map_10km.yaml", "--memory-limit", "1G", "--out", tmp_path / "s.json"],
-                         capsys)
+    code, out, err = run(
+        ["solve", HOSTILE / "map_10km.yaml", "--memory-limit", "1G", "--out", tmp_path / "s.json"], capsys
+    )
     assert code == 1 and "Traceback" not in err
     sol = load_solution(tmp_path / "s.json")
     assert sol.status == "failed" and sol.initial.status == "out_of_memory"
@@ -263,8 +286,10 @@ def test_100k_obstacles_end_at_the_deadline(tmp_path, capsys):
 
 
 def test_1000_agents_are_a_bounded_run(tmp_path, capsys):
-    code, out, err = run(["solve", HOSTILE / "agents_1000.yaml", "--no-improve", "--time-limit", "3",
-                          "--out", tmp_path / "s.json"], capsys)
+    code, out, err = run(
+        ["solve", HOSTILE / "agents_1000.yaml", "--no-improve", "--time-limit", "3", "--out", tmp_path / "s.json"],
+        capsys,
+    )
     assert code == 1 and "Traceback" not in err, err
     step = load_solution(tmp_path / "s.json").initial if (tmp_path / "s.json").exists() else None
     assert (step is not None and step.status == "timeout") or "timeout" in err, out + err
@@ -340,8 +365,17 @@ def _solve_crossing2(tmp_path, *flags, tty: bool):
     import subprocess
     import sys
 
-    argv = [sys.executable, "-m", "ompl_mamp.cli", *flags, "solve", str(EXAMPLES / "crossing2.yaml"), "--no-improve",
-            "--out", str(tmp_path / "s.json")]
+    argv = [
+        sys.executable,
+        "-m",
+        "ompl_mamp.cli",
+        *flags,
+        "solve",
+        str(EXAMPLES / "crossing2.yaml"),
+        "--no-improve",
+        "--out",
+        str(tmp_path / "s.json"),
+    ]
     if not tty:
         proc = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
         return proc.returncode, proc.stderr
@@ -370,7 +404,7 @@ def test_status_line_on_a_terminal_quiet_when_piped_and_structured_logs(tmp_path
     lines = [m.group(0) for m in re.finditer(r"\d\d:\d\d:\d\d (INFO|DEBUG) .*?(?=\r|\n|$)", err)]
     assert lines and all(record.match(line) for line in lines), lines
     assert any(re.search(r"INFO ompl_mamp.solve: step1 status=solved cost=\d+\.\d+ seconds=", line) for line in lines)
-    assert any("DEBUG ompl_mamp.progress: progress step=\"step 1\"" in line for line in lines)
+    assert any('DEBUG ompl_mamp.progress: progress step="step 1"' in line for line in lines)
     code, err = _solve_crossing2(tmp_path, tty=False)
     assert code == 0 and err == "", err  # piped, no -v: nothing on stderr
 
@@ -409,26 +443,57 @@ def test_penetration_depth_is_a_real_depth_not_a_sentinel():
 
     x = rest_state(50.0, 50.0, 0.0)
     big = Rectangle((50.0, 50.0), (200.0, 200.0), 0.0)  # the whole vehicle inside, deep
-    world = World(MapSpec(300.0, 300.0, (big, Circle((52.0, 50.0), 1.0))), )
+    world = World(
+        MapSpec(300.0, 300.0, (big, Circle((52.0, 50.0), 1.0))),
+    )
     hits = dict(world.obstacle_hits(x))
     # by hand: each body must move out of [-50, 150]^2 along its cheapest axis
-    want = max(min(b[:, 0].max() + 50, 150 - b[:, 0].min(), b[:, 1].max() + 50, 150 - b[:, 1].min())
-               for b in rectangle_corners(x))
+    want = max(
+        min(b[:, 0].max() + 50, 150 - b[:, 0].min(), b[:, 1].max() + 50, 150 - b[:, 1].min())
+        for b in rectangle_corners(x)
+    )
     assert hits[0] == pytest.approx(want) and hits[0] < 500
     # a disc of radius 1 centred on the trailer's axis, 1.25 m from its long sides: depth 2.25
     assert hits[1] == pytest.approx(2.25)
 
 
 # -- fuzzing -----------------------------------------------------------------------------
-scalars = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan=True, allow_infinity=True),
-                    st.text(max_size=8))
-documents = st.recursive(scalars, lambda kids: st.one_of(st.lists(kids, max_size=4),
-                                                         st.dictionaries(st.text(max_size=6), kids, max_size=4)),
-                         max_leaves=30)
-keys = ["format", "name", "map", "agents", "size", "obstacles", "circle", "rectangle", "polygon", "center",
-        "radius", "start", "goal", "status", "initial", "improved", "t", "x", "u", "cost", "time_s"]
-schema_like = st.recursive(scalars, lambda kids: st.one_of(
-    st.lists(kids, max_size=4), st.dictionaries(st.sampled_from(keys), kids, max_size=5)), max_leaves=40)
+scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8)
+)
+documents = st.recursive(
+    scalars,
+    lambda kids: st.one_of(st.lists(kids, max_size=4), st.dictionaries(st.text(max_size=6), kids, max_size=4)),
+    max_leaves=30,
+)
+keys = [
+    "format",
+    "name",
+    "map",
+    "agents",
+    "size",
+    "obstacles",
+    "circle",
+    "rectangle",
+    "polygon",
+    "center",
+    "radius",
+    "start",
+    "goal",
+    "status",
+    "initial",
+    "improved",
+    "t",
+    "x",
+    "u",
+    "cost",
+    "time_s",
+]
+schema_like = st.recursive(
+    scalars,
+    lambda kids: st.one_of(st.lists(kids, max_size=4), st.dictionaries(st.sampled_from(keys), kids, max_size=5)),
+    max_leaves=40,
+)
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -442,9 +507,19 @@ def test_fuzz_scenario_documents_raise_only_user_errors(doc):
 
 
 @FUZZ
-@given(st.one_of(documents, schema_like, st.fixed_dictionaries(
-    {"format": st.just("ompl-mamp-solution/1"), "status": st.sampled_from(["initial", "improved", "failed"]),
-     "initial": st.one_of(st.none(), schema_like)})))
+@given(
+    st.one_of(
+        documents,
+        schema_like,
+        st.fixed_dictionaries(
+            {
+                "format": st.just("ompl-mamp-solution/1"),
+                "status": st.sampled_from(["initial", "improved", "failed"]),
+                "initial": st.one_of(st.none(), schema_like),
+            }
+        ),
+    )
+)
 def test_fuzz_solution_documents_give_problems_or_load(doc):
     from ompl_mamp.solution import Solution
 
@@ -474,7 +549,7 @@ def test_fuzz_bytes_read_as_documents(tmp_path_factory, data, suffix):
 def test_fuzz_numbers_in_a_valid_scenario():
     """Every non-finite or absurd value in a valid document is one line at its place."""
     base = {"map": {"size": [100, 100]}, "agents": [{"name": "a", "start": [10, 20, 0], "goal": [60, 20, 0]}]}
-    for v in (math.nan, math.inf, -math.inf, 10 ** 400, 1e300, "1", None, True, [], {}):
+    for v in (math.nan, math.inf, -math.inf, 10**400, 1e300, "1", None, True, [], {}):
         doc = json.loads(json.dumps(base))
         doc["agents"][0]["start"][1] = v
         with pytest.raises(UserError) as e:

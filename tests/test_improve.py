@@ -24,8 +24,10 @@ def test_block_derivatives_match_casadi():
     rng = np.random.default_rng(0)
 
     def blk(z, q, d):  # shared variable z[1] between instances, a parameter and data
-        return (ca.vertcat(ca.sin(z[0]) * z[1] ** 2 + q[0] * z[2], z[0] * z[2] - d[0]),
-                ca.exp(0.1 * z[0] * z[1]) + z[2] ** 2)
+        return (
+            ca.vertcat(ca.sin(z[0]) * z[1] ** 2 + q[0] * z[2], z[0] * z[2] - d[0]),
+            ca.exp(0.1 * z[0] * z[1]) + z[2] ** 2,
+        )
 
     bt = BlockType.create("t", 3, 1, 1, blk)
     nw, npar = 7, 2
@@ -77,7 +79,7 @@ def test_resample_reproduces_step1_between_samples():
     xs, us = resample(tr.t, tr.x, tr.u, times, DEFAULT_PARAMS)
     assert np.allclose(xs[[0, 1, 5, 6]], tr.x[[0, 1, -1, -1]], atol=1e-9)  # samples, parked after the end
     k = int(7.77 // 0.5)
-    ref, _ = simulate(tr.x[k], tr.u[k:k + 1], 7.77 - tr.t[k], DEFAULT_PARAMS, 100)
+    ref, _ = simulate(tr.x[k], tr.u[k : k + 1], 7.77 - tr.t[k], DEFAULT_PARAMS, 100)
     assert np.allclose(xs[3], ref[-1], atol=1e-8)
     assert np.allclose(us[0], tr.u[0]) and np.allclose(us[-1], 0.0)
 
@@ -109,8 +111,9 @@ def test_polygon_distance_against_brute_force():
     pts = rng.uniform(-5, 10, size=(500, 2))
     d, n = polygon_distance(pts, verts)
     # brute force: dense boundary samples, sign from a point-in-convex-polygon test
-    edges = [verts[i] + s[:, None] * (verts[(i + 1) % 4] - verts[i]) for i in range(4)
-             for s in [np.linspace(0, 1, 4001)]]
+    edges = [
+        verts[i] + s[:, None] * (verts[(i + 1) % 4] - verts[i]) for i in range(4) for s in [np.linspace(0, 1, 4001)]
+    ]
     bnd = np.concatenate(edges)
     dist = np.min(np.linalg.norm(pts[:, None] - bnd[None], axis=-1), axis=1)
     e = np.roll(verts, -1, axis=0) - verts
@@ -142,17 +145,30 @@ def _first_round(case):
     sc = Scenario.from_dict(case.scenario)
     cfg = OcpConfig()
     prob = Problem.create(sc, case.initial.agents, DEFAULT_PARAMS, case.initial.cost)
-    plan = make_phases({n: tr.t[-1] for n, tr in prob.trajs.items()}, cfg.dt_target, cfg.min_intervals,
-                       cfg.max_intervals)
+    plan = make_phases(
+        {n: tr.t[-1] for n, tr in prob.trajs.items()}, cfg.dt_target, cfg.min_intervals, cfg.max_intervals
+    )
     starts = [prob.starts[n] for n in plan.order]
     goals = [prob.goals[n] for n in plan.order]
     X, U = on_grid(plan, [prob.trajs[n] for n in plan.order], plan.durations, starts, goals, DEFAULT_PARAMS)
     T = plan.durations
-    rows = select_rows(X, plan, prob.model, prob.W, prob.H, DEFAULT_PARAMS, cfg.prefilter, cfg, cfg.pair_window_s,
-                       plan.node_times(), cfg.pair_prefilter)
+    rows = select_rows(
+        X,
+        plan,
+        prob.model,
+        prob.W,
+        prob.H,
+        DEFAULT_PARAMS,
+        cfg.prefilter,
+        cfg,
+        cfg.pair_window_s,
+        plan.node_times(),
+        cfg.pair_prefilter,
+    )
     built = ocpmod.build(shape_of(plan, DEFAULT_PARAMS, cfg, rows, prob.model), plan, cfg)
-    w0, lbx, ubx = joint.vectors(built, X, U, T, starts, goals, rows, prob.model, DEFAULT_PARAMS, cfg, None,
-                                 np.full(plan.n_phases, 1.0))
+    w0, lbx, ubx = joint.vectors(
+        built, X, U, T, starts, goals, rows, prob.model, DEFAULT_PARAMS, cfg, None, np.full(plan.n_phases, 1.0)
+    )
     lbg, ubg = joint.g_bounds(built, prob.W, prob.H, DEFAULT_PARAMS)
     g = np.asarray(built.solver.get_function("nlp_g")(w0, joint.params(built, prob.model))).ravel()
     return built, rows, w0, (lbx, ubx, lbg, ubg), g
@@ -185,7 +201,7 @@ def test_duals_follow_their_rows_into_a_larger_problem():
     duals = built.duals(lam)
     del duals[(kind, tuple(r[0]))]  # a row the next problem has but this one had not: starts at 0
     again = built.lam_g0(duals)
-    assert np.all(again[first:first + per] == 0) and np.array_equal(again[first + per:], lam[first + per:])
+    assert np.all(again[first : first + per] == 0) and np.array_equal(again[first + per :], lam[first + per :])
     assert isinstance(built.monitor, ocpmod.Monitor)
 
 
@@ -205,7 +221,7 @@ def test_local_errors_match_a_fine_integration_and_refine_fixes_them():
     err = mesh.local_errors(plan, X, [u], T, p, 1)
     gaps = []
     for k in range(4):  # independent reference: 2000 RK4 steps per interval
-        d = simulate(X[0][k], u[k:k + 1], 5.0, p, 2000)[0][-1] - X[0][k + 1]
+        d = simulate(X[0][k], u[k : k + 1], 5.0, p, 2000)[0][-1] - X[0][k + 1]
         gaps.append(max(np.hypot(d[0], d[1]), np.max(np.abs(d[2:]))))
     assert err[0] == pytest.approx(max(gaps), rel=0.05) and err[0] > 1e-2
     finer = mesh.refine(plan, T, err, 2e-4, 10.0)
@@ -253,8 +269,9 @@ def _check_improved(case, time_limit=60.0):
     specs = {a.name: a for a in sc.agents}
     for name, tr in out.step.agents.items():  # every stored interval is reproduced by its own control
         assert np.array_equal(tr.x[0], specs[name].start_state)
-        ends = [simulate(x, u[None], h, DEFAULT_PARAMS, OcpConfig().substeps)
-                for x, u, h in zip(tr.x, tr.u, np.diff(tr.t))]
+        ends = [
+            simulate(x, u[None], h, DEFAULT_PARAMS, OcpConfig().substeps) for x, u, h in zip(tr.x, tr.u, np.diff(tr.t))
+        ]
         assert np.allclose([e[0][-1] for e in ends], tr.x[1:], atol=1e-6)
         assert sum(e[1] for e in ends) == pytest.approx(tr.cost, rel=1e-9)
     assert out.step.stats["iterations"] > 0 and out.step.stats["J1"] == pytest.approx(case.initial.cost)
@@ -299,7 +316,6 @@ def test_anytime_result_validates_when_the_deadline_falls_mid_solve():
     assert anytime >= 1
 
 
-
 def test_mesh_finds_states_leaving_their_bounds_between_nodes():
     """The node bounds hold only at the nodes: a swing of the steering bends beta2 beyond its
     bound inside an interval whose ends are inside. interval_checks measures how far (against
@@ -326,6 +342,7 @@ def test_mesh_finds_states_leaving_their_bounds_between_nodes():
     assert finer is not None and finer.intervals[0] > 1
     assert mesh.interval_checks(plan, X, [u], T, DEFAULT_PARAMS, 1)[1][0] == 0.0  # the real bound is far
 
+
 def test_sweeps_equal_the_joint_optimum_within_one_percent():
     """Gauss-Seidel sweeps of per-agent OCPs (the decomposition for large fleets) against the
     joint multi-phase NLP on the same step-1 plan: three trucks in lanes among obstacles."""
@@ -340,7 +357,6 @@ def test_sweeps_equal_the_joint_optimum_within_one_percent():
     assert sweeps.step.cost < 0.8 * case.initial.cost
 
 
-
 def test_auto_decomposes_fleets_beyond_the_joint_limit():
     """'auto' keeps the joint NLP for the paper's fleet sizes (2 to 5 trucks) and decomposes
     larger ones (its size grows with agents x agents x nodes); an explicit method is kept."""
@@ -351,6 +367,7 @@ def test_auto_decomposes_fleets_beyond_the_joint_limit():
     assert [method_for(auto, n) for n in (1, 2, 5, 6, 10, 20)] == ["joint"] * 3 + ["hybrid"] * 3
     assert method_for(OcpConfig(method="joint"), 20) == "joint"
     assert method_for(OcpConfig(method="sweeps"), 2) == "sweeps"
+
 
 def test_improve_solution_sets_status():
     case = synthetic.parallel(2, length=5.0, lane_change=False)
@@ -383,8 +400,9 @@ def test_garbage_warm_start_falls_back():
     bad = case.initial.agents["t0"]
     x = bad.x.copy()
     x[3, 4] = math.nan
-    garbage = StepResult("solved", 0.0,
-                         agents={**case.initial.agents, "t0": AgentTrajectory(bad.t, x, bad.u, bad.cost)})
+    garbage = StepResult(
+        "solved", 0.0, agents={**case.initial.agents, "t0": AgentTrajectory(bad.t, x, bad.u, bad.cost)}
+    )
     res = _fallback(case, garbage)
     assert res.status == "error" and "malformed" in res.message and "t0" in res.message
     missing = StepResult("solved", 0.0, agents={"t1": case.initial.agents["t1"]})

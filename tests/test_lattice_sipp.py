@@ -23,8 +23,11 @@ Z = 1
 FREE = MapSpec(90.0, 70.0)
 BLOCK = MapSpec(90.0, 70.0, (Circle((40.0, 35.0), 4.0),))
 #: (name, start, goal): crossing paths, so later trucks must wait or swerve for earlier ones
-FLEET = (("a", (10, 10, 2, Z), (55, 45, 2, Z)), ("b", (75, 15, 6, Z), (30, 40, 6, Z)),
-         ("c", (5, 35, 0, Z), (65, 35, 0, Z)))
+FLEET = (
+    ("a", (10, 10, 2, Z), (55, 45, 2, Z)),
+    ("b", (75, 15, 6, Z), (30, 40, 6, Z)),
+    ("c", (5, 35, 0, Z), (65, 35, 0, Z)),
+)
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +40,9 @@ def planners(pset):
     from test_single_helpers import small_hlut
 
     hl = small_hlut(pset)
-    return {(k, m.obstacles != ()): make_planner(k, m, pset, hl) for k in ("lattice", "lattice-sipp")
-            for m in (FREE, BLOCK)}
+    return {
+        (k, m.obstacles != ()): make_planner(k, m, pset, hl) for k in ("lattice", "lattice-sipp") for m in (FREE, BLOCK)
+    }
 
 
 def _joint_valid(map_spec, pset, plans: dict):
@@ -80,16 +84,21 @@ def test_same_cost_under_cbs_constraints(planners, pset):
     base = planners[("lattice", False)].plan(PlanRequest("a", s, g))
     assert base.status == "solved"
     moves = base.moves
-    cons = [PrimitiveConstraint("a", moves[1].state, moves[1].primitive, moves[1].step, moves[1].step + 6),
-            StateConstraint("a", moves[len(moves) // 2].state, moves[len(moves) // 2].step - 3,
-                            moves[len(moves) // 2].step + 3)]
+    cons = [
+        PrimitiveConstraint("a", moves[1].state, moves[1].primitive, moves[1].step, moves[1].step + 6),
+        StateConstraint(
+            "a", moves[len(moves) // 2].state, moves[len(moves) // 2].step - 3, moves[len(moves) // 2].step + 3
+        ),
+    ]
     out = {k: planners[(k, False)].plan(PlanRequest("a", s, g, constraints=cons)) for k in ("lattice", "lattice-sipp")}
     assert out["lattice"].status == out["lattice-sipp"].status == "solved"
     assert out["lattice-sipp"].cost == pytest.approx(out["lattice"].cost, abs=1e-6)
     for r in out.values():
         assert r.cost >= base.cost - 1e-9
-        assert not any(m.state == cons[0].state and m.primitive == cons[0].primitive
-                       and cons[0].step <= m.step <= cons[0].step_end for m in r.moves)
+        assert not any(
+            m.state == cons[0].state and m.primitive == cons[0].primitive and cons[0].step <= m.step <= cons[0].step_end
+            for m in r.moves
+        )
         arrivals = {m.step: m.state for m in r.moves}
         assert all(arrivals.get(t) != cons[1].state for t in range(cons[1].step, cons[1].step_end + 1))
 

@@ -21,6 +21,7 @@ _spec.loader.exec_module(layers)
 @pytest.fixture
 def tree(tmp_path: Path) -> Path:
     """A copy of our packages' Python sources, to plant violations in."""
+
     def not_source(folder: str, names: list[str]) -> list[str]:
         return [n for n in names if not n.endswith(".py") and not (Path(folder) / n).is_dir() or n == "__pycache__"]
 
@@ -43,16 +44,19 @@ def test_the_copy_passes(tree):
     assert layers.check(tree)[0] == []
 
 
-@pytest.mark.parametrize("file, planted, imported", [
-    ("statespaces/geometry.py", "from ompl_mamp.errors import UserError", "ompl_mamp.errors"),
-    ("primitives/lattice.py", "import ompl_mamp.solution", "ompl_mamp.solution"),
-    ("mamp_base/files.py", "from statespaces import tractor_trailer", "statespaces.tractor_trailer"),
-    ("ompl_mamp/validate.py", "from ompl_mamp.single import make_planner", "ompl_mamp.single"),
-    ("ompl_mamp/single/base.py", "from ..multi import solve_multi", "ompl_mamp.multi"),
-    ("ompl_mamp/improve/ocp.py", "from primitives.store import load_default", "primitives.store"),
-    ("ompl_mamp/commands/plot.py", "def f():\n    from ompl_mamp.multi.cbs import cbs", "ompl_mamp.multi.cbs"),
-    ("ompl_mamp/api.py", "from ompl_mamp import commands", "ompl_mamp.commands"),
-])
+@pytest.mark.parametrize(
+    "file, planted, imported",
+    [
+        ("statespaces/geometry.py", "from ompl_mamp.errors import UserError", "ompl_mamp.errors"),
+        ("primitives/lattice.py", "import ompl_mamp.solution", "ompl_mamp.solution"),
+        ("mamp_base/files.py", "from statespaces import tractor_trailer", "statespaces.tractor_trailer"),
+        ("ompl_mamp/validate.py", "from ompl_mamp.single import make_planner", "ompl_mamp.single"),
+        ("ompl_mamp/single/base.py", "from ..multi import solve_multi", "ompl_mamp.multi"),
+        ("ompl_mamp/improve/ocp.py", "from primitives.store import load_default", "primitives.store"),
+        ("ompl_mamp/commands/plot.py", "def f():\n    from ompl_mamp.multi.cbs import cbs", "ompl_mamp.multi.cbs"),
+        ("ompl_mamp/api.py", "from ompl_mamp import commands", "ompl_mamp.commands"),
+    ],
+)
 def test_a_planted_violation_fails(tree, file, planted, imported):
     _append(tree / file, planted)
     violations = layers.check(tree)[0]
@@ -70,7 +74,8 @@ def test_a_module_in_no_layer_fails(tree):
     (tree / "ompl_mamp" / "newthing.py").write_text("x = 1\n")
     violations = layers.check(tree)[0]
     assert [(str(v.file), v.why) for v in violations] == [
-        ("ompl_mamp/newthing.py", "the module is in no layer: add it to LAYERS")]
+        ("ompl_mamp/newthing.py", "the module is in no layer: add it to LAYERS")
+    ]
 
 
 def test_an_exception_that_no_longer_occurs_fails(tree):

@@ -91,8 +91,14 @@ def test_delayed_solo_plan_costs_the_waits_and_validates(pset):
     from ompl_mamp.multi.occupancy import build_occupancy
 
     fast = ctx.occupancy(late)
-    built = build_occupancy(problem.geometry, ctx.tasks[name].start, late.result.moves, late.final,
-                            late.result.end_step, with_frames=ctx.bodies)
+    built = build_occupancy(
+        problem.geometry,
+        ctx.tasks[name].start,
+        late.result.moves,
+        late.final,
+        late.result.end_step,
+        with_frames=ctx.bodies,
+    )
     built.set_radii(np.asarray(problem.geometry.radii, float))
     for f in ("centres", "move_start", "bc", "br", "frames"):
         a, b = getattr(fast, f), getattr(built, f)

@@ -6,8 +6,18 @@ import numpy as np
 import pytest
 
 from statespaces.geometry import body_poses
-from statespaces.tractor_trailer import (DEFAULT_PARAMS, IX, NU, NX, casadi_functions, dynamics, rest_state,
-                                         rk4_step, running_cost, simulate)
+from statespaces.tractor_trailer import (
+    DEFAULT_PARAMS,
+    IX,
+    NU,
+    NX,
+    casadi_functions,
+    dynamics,
+    rest_state,
+    rk4_step,
+    running_cost,
+    simulate,
+)
 
 P = DEFAULT_PARAMS
 
@@ -66,7 +76,7 @@ def test_rigid_body_along_a_simulated_trajectory():
     u[:, 0] = np.tile(np.repeat([0.7, -0.7, -0.7, 0.7, -0.7, 0.7, 0.7, -0.7], 100), 2)  # steer left, back, right, back
     x0 = rest_state(0, 0, 0.3, 0.8)
     xs, _ = simulate(x0, u, dt, P, substeps=2)
-    ok = (np.abs(xs[:, IX["alpha"]]) < P.alpha_max)
+    ok = np.abs(xs[:, IX["alpha"]]) < P.alpha_max
     assert ok.all()  # the pulses stay within the steering bound, so the check is fair
 
     def truck_speed_error(states):

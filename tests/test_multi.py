@@ -34,8 +34,11 @@ def pose(pset, x, y, ih):
 
 
 def scenario(pset, name, size, agents, obstacles=()):
-    return Scenario(name, MapSpec(float(size[0]), float(size[1]), tuple(obstacles)),
-                    [AgentSpec(n, pose(pset, *s), pose(pset, *g)) for n, s, g in agents])
+    return Scenario(
+        name,
+        MapSpec(float(size[0]), float(size[1]), tuple(obstacles)),
+        [AgentSpec(n, pose(pset, *s), pose(pset, *g)) for n, s, g in agents],
+    )
 
 
 # heading indices of the default 16-heading lattice: 0 east, 4 north, 8 west, 12 south. Most
@@ -63,17 +66,36 @@ def narrow(pset):
 
 
 def three(pset):
-    return scenario(pset, "three", (80, 70), [("a", (58, 35, 0), (6, 35, 0)), ("b", (22, 48, 4), (22, 6, 4)),
-                                              ("c", (45, 48, 4), (45, 6, 4))])
+    return scenario(
+        pset,
+        "three",
+        (80, 70),
+        [("a", (58, 35, 0), (6, 35, 0)), ("b", (22, 48, 4), (22, 6, 4)), ("c", (45, 48, 4), (45, 6, 4))],
+    )
 
 
 def four(pset):
-    return scenario(pset, "four", (90, 70), [("a", (68, 35, 0), (6, 35, 0)), ("b", (22, 48, 4), (22, 6, 4)),
-                                             ("c", (45, 48, 4), (45, 6, 4)), ("d", (66, 48, 4), (66, 6, 4))])
+    return scenario(
+        pset,
+        "four",
+        (90, 70),
+        [
+            ("a", (68, 35, 0), (6, 35, 0)),
+            ("b", (22, 48, 4), (22, 6, 4)),
+            ("c", (45, 48, 4), (45, 6, 4)),
+            ("d", (66, 48, 4), (66, 6, 4)),
+        ],
+    )
 
 
-CASES = {"crossing": crossing, "head-on": head_on, "goal-block": goal_block, "narrow": narrow, "three": three,
-         "four": four}
+CASES = {
+    "crossing": crossing,
+    "head-on": head_on,
+    "goal-block": goal_block,
+    "narrow": narrow,
+    "three": three,
+    "four": four,
+}
 
 
 def _planner_cache():
@@ -84,6 +106,7 @@ def _planner_cache():
         if key not in cache:
             cache[key] = make_planner(single, sc, pset)
         return cache[key]
+
     return get
 
 
@@ -186,8 +209,9 @@ def test_equivalent_applications_are_the_same_motion(pset):
 
     geo = PrimitiveGeometry(pset)
     k = pset.fine_k
-    cruise = [p for p in pset.primitives
-              if p.kind == "straight" and p.start_v == p.end_v != pset.lattice.zero_velocity_index]
+    cruise = [
+        p for p in pset.primitives if p.kind == "straight" and p.start_v == p.end_v != pset.lattice.zero_velocity_index
+    ]
     long_ = max(cruise, key=lambda p: p.n_steps)
     m = Move(10, (30, 30, long_.start_heading, long_.start_v), long_.id)
     fine = m.step * k + (long_.n_steps * k) // 2 + 1

@@ -41,8 +41,7 @@ def _positions(moves, start, end_step, horizon):
 
 def assert_conflict_free(result, agents):
     horizon = max(p.end_step for p in result.plans.values())
-    tracks = [_positions(result.plans[a.name].moves, a.start, result.plans[a.name].end_step, horizon)
-              for a in agents]
+    tracks = [_positions(result.plans[a.name].moves, a.start, result.plans[a.name].end_step, horizon) for a in agents]
     for a, p in zip(agents, tracks):
         assert tuple(p[-1].astype(int)) == a.goal[:2]
     for i, j in itertools.combinations(range(len(tracks)), 2):
@@ -121,8 +120,11 @@ def test_head_on_swap_in_corridor_with_pocket_is_optimal():
     bf = brute_force(planner, agents)
     assert bf == 14.0  # by hand: one agent ducks into the pocket, waits two steps
     nodes = {}
-    for name, opt in (("paper", CBSOptions.paper()), ("window", CBSOptions(window=8)),
-                      ("improved", CBSOptions.sound())):
+    for name, opt in (
+        ("paper", CBSOptions.paper()),
+        ("window", CBSOptions(window=8)),
+        ("improved", CBSOptions.sound()),
+    ):
         r = cbs(problem(planner, agents, geo), 20.0, opt)
         assert r.status == "solved"
         assert r.cost == pytest.approx(bf)  # sound windows keep CBS optimal
@@ -158,8 +160,10 @@ def test_cbs_matches_joint_brute_force(seed):
         if r.stats["root_conflicts"] == 0:
             assert r.cost == pytest.approx(alone)
         assert_conflict_free(r, agents)
-    for res in (cbs(problem(planner, agents, geo), 30.0, CBSOptions.improved()),
-                pbs(problem(planner, agents, geo), 30.0)):
+    for res in (
+        cbs(problem(planner, agents, geo), 30.0, CBSOptions.improved()),
+        pbs(problem(planner, agents, geo), 30.0),
+    ):
         if res.status == "solved":
             assert res.cost >= bf - 1e-9
             assert_conflict_free(res, agents)
@@ -192,9 +196,12 @@ def test_goal_blocking_agent_is_forced_to_arrive_later():
     planner = GridPlanner(6, 3, blocked, geo)
     agents = [AgentTask("a", (0, 1, 0, 0), (5, 1, 0, 0)), AgentTask("b", (3, 0, 0, 0), (2, 1, 0, 0))]
     bf = brute_force(planner, agents)
-    for solver in (lambda p: cbs(p, 20.0, CBSOptions.paper()), lambda p: cbs(p, 20.0, CBSOptions.sound()),
-                   lambda p: cbs(p, 20.0, CBSOptions.improved()),
-                   lambda p: pbs(p, 20.0)):
+    for solver in (
+        lambda p: cbs(p, 20.0, CBSOptions.paper()),
+        lambda p: cbs(p, 20.0, CBSOptions.sound()),
+        lambda p: cbs(p, 20.0, CBSOptions.improved()),
+        lambda p: pbs(p, 20.0),
+    ):
         r = solver(problem(planner, agents, geo))
         assert r.status == "solved"
         assert r.cost >= bf - 1e-9

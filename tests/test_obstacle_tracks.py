@@ -33,8 +33,11 @@ def others(planner, pset):
     """Three solo plans of different lengths, as obstacles."""
     z = pset.lattice.zero_velocity_index
     out = []
-    for name, start, goal in [("a", (30, 70, 0, z), (120, 70, 0, z)), ("b", (30, 120, 0, z), (50, 120, 0, z)),
-                              ("c", (110, 10, 8, z), (60, 10, 8, z))]:
+    for name, start, goal in [
+        ("a", (30, 70, 0, z), (120, 70, 0, z)),
+        ("b", (30, 120, 0, z), (50, 120, 0, z)),
+        ("c", (110, 10, 8, z), (60, 10, 8, z)),
+    ]:
         res = planner.plan(PlanRequest(name, start, goal))
         assert res.status == "solved"
         out.append(DynamicObstacle(name, tuple(res.moves), goal, res.end_step))
@@ -49,11 +52,12 @@ def test_stacked_tracks_hold_each_plan_then_park(planner, pset, others):
     assert obs.end == max(o.end_step for o in others) and F == obs.end * tb.k + 1
     for a, o in enumerate(others):
         own = plan_disc_centers(list(o.moves), pset, o.end_step, final_state=o.final_state)
-        mine = obs.centers[:, a * D:(a + 1) * D]
+        mine = obs.centers[:, a * D : (a + 1) * D]
         n = len(own)
         np.testing.assert_allclose(mine[:n], own, atol=1e-9)
-        np.testing.assert_allclose(mine[n:], np.broadcast_to(parked_centers(o.final_state, pset.lattice),
-                                                             mine[n:].shape), atol=1e-9)
+        np.testing.assert_allclose(
+            mine[n:], np.broadcast_to(parked_centers(o.final_state, pset.lattice), mine[n:].shape), atol=1e-9
+        )
 
 
 def test_step_and_block_circles_contain_every_disc(planner, others):
@@ -63,10 +67,12 @@ def test_step_and_block_circles_contain_every_disc(planner, others):
     for a in range(len(others)):
         for s in range(obs.end + 1):
             idx = np.minimum(np.arange(s * k, (s + 1) * k + 1), F - 1)
-            pts = obs.centers[idx][:, a * D:(a + 1) * D].reshape(-1, 2)
+            pts = obs.centers[idx][:, a * D : (a + 1) * D].reshape(-1, 2)
             rad = np.tile(tb.disc_radius, len(idx))
-            for c, r in ((obs.step_bc[s, a], obs.step_br[s, a]),
-                         (obs.blk_c[s // OBSTACLE_BLOCK, a], obs.blk_r[s // OBSTACLE_BLOCK, a])):
+            for c, r in (
+                (obs.step_bc[s, a], obs.step_br[s, a]),
+                (obs.blk_c[s // OBSTACLE_BLOCK, a], obs.blk_r[s // OBSTACLE_BLOCK, a]),
+            ):
                 assert np.all(np.linalg.norm(pts - c, axis=1) + rad <= r + 1e-9), (a, s)
 
 
@@ -79,8 +85,12 @@ def test_cached_tracks_equal_fresh_ones_in_any_company(planner, others):
             np.testing.assert_array_equal(getattr(cached, f.name), getattr(fresh, f.name), err_msg=f.name)
     assert len(cache._tracks) == len(others)
     # obstacles that bring their own samples (as the coordinators' occupancies do): keyed by those arrays
-    own = [dataclasses.replace(o, centres=plan_disc_centers(list(o.moves), planner.pset, o.end_step,
-                                                             final_state=o.final_state)) for o in others]
+    own = [
+        dataclasses.replace(
+            o, centres=plan_disc_centers(list(o.moves), planner.pset, o.end_step, final_state=o.final_state)
+        )
+        for o in others
+    ]
     for group in (own, own[::-1]):
         fresh = build_obstacles(group, tb)
         cached = build_obstacles(group, tb, cache)

@@ -41,15 +41,25 @@ def _scenario(name: str, size: tuple[float, float], agents) -> Scenario:
 
 
 #: a drives into the spot b starts from: b has to leave first (their solo plans conflict)
-FOLLOW = _scenario("follow", (80.0, 40.0), [("a", (5.0, 20.0, 0.0), (27.0, 20.0, 0.0)),
-                                            ("b", (31.0, 20.0, 0.0), (53.0, 20.0, 0.0))])
+FOLLOW = _scenario(
+    "follow", (80.0, 40.0), [("a", (5.0, 20.0, 0.0), (27.0, 20.0, 0.0)), ("b", (31.0, 20.0, 0.0), (53.0, 20.0, 0.0))]
+)
 #: two trucks on opposite lanes
-LANES = _scenario("lanes", (60.0, 40.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
-                                          ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi))])
+LANES = _scenario(
+    "lanes",
+    (60.0, 40.0),
+    [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)), ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi))],
+)
 #: three trucks on three lanes
-THREE = _scenario("three", (60.0, 52.0), [("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
-                                          ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi)),
-                                          ("c", (5.0, 38.0, 0.0), (25.0, 38.0, 0.0))])
+THREE = _scenario(
+    "three",
+    (60.0, 52.0),
+    [
+        ("a", (5.0, 14.0, 0.0), (25.0, 14.0, 0.0)),
+        ("b", (45.0, 26.0, math.pi), (25.0, 26.0, math.pi)),
+        ("c", (5.0, 38.0, 0.0), (25.0, 38.0, 0.0)),
+    ],
+)
 #: one truck
 ONE = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
 
@@ -79,9 +89,15 @@ def planned(tmp_path_factory) -> dict[str, subprocess.Popen]:
     """Every case in its own fresh process, all started at once (they are independent), so the
     module waits for the slowest, not for their sum."""
     out = tmp_path_factory.mktemp("ompl-cases")
-    procs = {name: subprocess.Popen([sys.executable, __file__, str(out / f"{name}.json"), name],
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-             for name in CASES}
+    procs = {
+        name: subprocess.Popen(
+            [sys.executable, __file__, str(out / f"{name}.json"), name],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name in CASES
+    }
     yield {name: (proc, out / f"{name}.json") for name, proc in procs.items()}
     for proc in procs.values():
         if proc.poll() is None:
@@ -154,8 +170,15 @@ def test_truck_check_agrees_with_an_independent_overlap_test(bodies: bool):
 
     pset = load_default()
     margin = float(pset.collision_margin)
-    world = TimedWorld(ClearanceGrid.build(100.0, 100.0, (), 0.25), P, float(pset.t_s), int(pset.fine_k), margin,
-                       float(pset.max_fine_displacement), bodies)
+    world = TimedWorld(
+        ClearanceGrid.build(100.0, 100.0, (), 0.25),
+        P,
+        float(pset.t_s),
+        int(pset.fine_k),
+        margin,
+        float(pset.max_fine_displacement),
+        bodies,
+    )
     rng = np.random.default_rng(5)
     cover, half = disc_cover(P), body_half_extents(P, margin)
     r = cover.radius + margin
@@ -172,8 +195,14 @@ def test_truck_check_agrees_with_an_independent_overlap_test(bodies: bool):
         else:
             d = np.linalg.norm(cover.centers(xa, P)[:, None] - cover.centers(xb, P)[None], axis=-1)
             hit = bool((d < r[:, None] + r[None, :]).any())
-        inside = bool(np.all(world.grid[[int(c[0] / 0.25) for c in cover.centers(xa, P)],
-                                        [int(c[1] / 0.25) for c in cover.centers(xa, P)]] >= r))
+        inside = bool(
+            np.all(
+                world.grid[
+                    [int(c[0] / 0.25) for c in cover.centers(xa, P)], [int(c[1] / 0.25) for c in cover.centers(xa, P)]
+                ]
+                >= r
+            )
+        )
         if inside:
             assert free == (not hit)
             hits += hit
@@ -233,8 +262,10 @@ def test_fleet_coordinator_plans_three_trucks_in_the_discs_model(planned):
 
 
 def test_the_command_line_rejects_cbs_over_an_ompl_planner(tmp_path):
-    for argv in (["solve", "ompl_mamp/examples/crossing4.yaml", "--multi", "cbs", "--single", "ompl:RRT"],
-                 ["bench", "--instances", str(tmp_path), "--planners", "cbs-ompl:rrt", "--db", str(tmp_path / "x.db")]):
+    for argv in (
+        ["solve", "ompl_mamp/examples/crossing4.yaml", "--multi", "cbs", "--single", "ompl:RRT"],
+        ["bench", "--instances", str(tmp_path), "--planners", "cbs-ompl:rrt", "--db", str(tmp_path / "x.db")],
+    ):
         r = subprocess.run([sys.executable, "-m", "ompl_mamp.cli", *argv], capture_output=True, text=True)
         assert r.returncode == 2, r.stderr
         assert "cbs needs a single-agent planner that takes constraints" in r.stderr

@@ -34,6 +34,7 @@ T_S = 0.5
 
 def _straight_controls(distance: float) -> np.ndarray:
     """Jerk ramps up (2 pairs), cruise, ramps down: distance is linear in the jerk, so scale it."""
+
     def ctrl(j: float, cruise: int) -> np.ndarray:
         up = [j, -j] * 2
         u = np.zeros((len(up) * 2 + cruise, 2))
@@ -113,8 +114,10 @@ def test_statuses_non_lattice_infeasible_and_timeout():
     setup, planner = _setup(_scenario(25.3), StraightPlanner())
     assert setup.ss.solve(1.0).getStatus() == ob.PlannerStatus.INVALID_GOAL
     assert "not a lattice pose" in planner.last_error
-    setup, planner = _setup(Scenario("west", MapSpec(60.0, 30.0, ()),
-                                     [AgentSpec("a", (25.0, 15.0, 0.0), (5.0, 15.0, 0.0))]), StraightPlanner())
+    setup, planner = _setup(
+        Scenario("west", MapSpec(60.0, 30.0, ()), [AgentSpec("a", (25.0, 15.0, 0.0), (5.0, 15.0, 0.0))]),
+        StraightPlanner(),
+    )
     assert setup.ss.solve(1.0).getStatus() == ob.PlannerStatus.INFEASIBLE
     assert not setup.ss.haveSolutionPath()
     setup, planner = _setup(_scenario(), StraightPlanner(slow=True))

@@ -59,8 +59,12 @@ def test_compiled_model_matches_numpy_model():
 
 
 def test_border_bounds_and_obstacles_against_independent_checks():
-    obs = [Circle((30, 30), 4), Rectangle((60, 40), (10, 6), 0.4), Polygon(((10, 60), (25, 60), (18, 75), (14, 66))),
-           Polygon(((70, 70), (90, 70), (90, 90), (80, 75), (70, 90)))]  # non-convex
+    obs = [
+        Circle((30, 30), 4),
+        Rectangle((60, 40), (10, 6), 0.4),
+        Polygon(((10, 60), (25, 60), (18, 75), (14, 66))),
+        Polygon(((70, 70), (90, 70), (90, 90), (80, 75), (70, 90))),
+    ]  # non-convex
     fcl_chk = StaticChecker(100, 100, obs, checker="fcl")
     disc_chk = StaticChecker(100, 100, obs, checker="discs")
     cover = disc_cover(DEFAULT_PARAMS)
@@ -72,12 +76,14 @@ def test_border_bounds_and_obstacles_against_independent_checks():
     n_hit = n_disc_hit = 0
     for x in _random_states(600, 100):
         c = rectangle_corners(x)
-        inside = bool(c[..., 0].min() >= 0 and c[..., 1].min() >= 0 and c[..., 0].max() <= 100
-                      and c[..., 1].max() <= 100)
+        inside = bool(
+            c[..., 0].min() >= 0 and c[..., 1].min() >= 0 and c[..., 0].max() <= 100 and c[..., 1].max() <= 100
+        )
         assert inside_map(x, 100, 100) == inside
         # exact: brute-force FCL on every body/obstacle pair
-        hit = any(fcl.collide(b, o, fcl.CollisionRequest(), fcl.CollisionResult())
-                  for b in vehicle.set_state(x) for o in objs)
+        hit = any(
+            fcl.collide(b, o, fcl.CollisionRequest(), fcl.CollisionResult()) for b in vehicle.set_state(x) for o in objs
+        )
         assert fcl_chk.collision_free(x) == (not hit)
         # discs: numpy signed distances of the disc centres (independent of the numba kernel)
         centers = cover.centers(x)
@@ -99,8 +105,9 @@ def _forward_scenario() -> Scenario:
 
 def _solve(seed: int, checker: str = "discs", planner=oc.RRT, time_limit: float = 10.0):
     osp.seed(seed)
-    setup = osp.make_simple_setup(_forward_scenario(), checker=checker, propagation_step=0.5, max_steps=4,
-                                  pos_tol=1.5, heading_tol=0.3)
+    setup = osp.make_simple_setup(
+        _forward_scenario(), checker=checker, propagation_step=0.5, max_steps=4, pos_tol=1.5, heading_tol=0.3
+    )
     setup.set_planner(planner(setup.si))
     status = setup.ss.solve(time_limit)
     return setup, status

@@ -126,8 +126,11 @@ def test_cost_is_integral_of_running_cost(pset, padded):
 
 def test_fine_disc_displacement(pset):
     assert pset.max_fine_displacement <= MAX_FINE_DISPLACEMENT
-    worst = max(np.linalg.norm(np.diff(p.disc_centers, axis=0), axis=-1).max() for p in pset.primitives
-                if p.n_steps > 0 and p.kind != "wait")
+    worst = max(
+        np.linalg.norm(np.diff(p.disc_centers, axis=0), axis=-1).max()
+        for p in pset.primitives
+        if p.n_steps > 0 and p.kind != "wait"
+    )
     assert worst <= MAX_FINE_DISPLACEMENT + 1e-9
     assert abs(worst - pset.max_fine_displacement) < 1e-6
 
@@ -189,7 +192,7 @@ def test_packed_arrays(pset):
             assert ids == [p.id for p in pset.from_start(ih, iv)]
     p = pset.primitives[len(pset.primitives) // 3]
     assert np.array_equal(pk.disc_centers[p.id, : len(p.disc_centers)], p.disc_centers)
-    cells = pk.cells[pk.cell_offsets[p.id]: pk.cell_offsets[p.id + 1]]
+    cells = pk.cells[pk.cell_offsets[p.id] : pk.cell_offsets[p.id + 1]]
     assert np.array_equal(cells, p.swept_cells[:, :2].astype(np.int64))
 
 

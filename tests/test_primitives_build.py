@@ -34,8 +34,9 @@ def test_rebuilt_primitives_match_the_shipped_ones(tmp_path):
 
 def test_save_is_deterministic(tmp_path):
     ps = load_default()
-    meta = {k: v for k, v in ps.meta.items()
-            if k not in ("format", "vehicle", "lattice", "t_s", "fine_k", "primitives")}
+    meta = {
+        k: v for k, v in ps.meta.items() if k not in ("format", "vehicle", "lattice", "t_s", "fine_k", "primitives")
+    }
     a = save(tmp_path / "a.npz", ps.lattice, ps.params, ps.class_primitives, ps.fine_k, meta)
     b = save(tmp_path / "b.npz", ps.lattice, ps.params, ps.class_primitives, ps.fine_k, meta)
     assert a.read_bytes() == b.read_bytes()

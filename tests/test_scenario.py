@@ -20,11 +20,18 @@ FRONT = P.L3 + P.L2 + P.M1 + P.truck.front  # truck front ahead of the trailer a
 
 GOOD = {
     "name": "t",
-    "map": {"size": [100, 60], "obstacles": [{"circle": {"center": [50, 50], "radius": 3}},
-                                             {"rectangle": {"center": [80, 10], "size": [6, 4], "yaw": 0.2}},
-                                             {"polygon": [[45, 5], [55, 5], [50, 12]]}]},
-    "agents": [{"name": "a", "start": [10, 20, 0.0], "goal": [60, 20, 0.0]},
-               {"name": "b", "start": [10, 35, 0.0], "goal": [60, 35, 0.0]}],
+    "map": {
+        "size": [100, 60],
+        "obstacles": [
+            {"circle": {"center": [50, 50], "radius": 3}},
+            {"rectangle": {"center": [80, 10], "size": [6, 4], "yaw": 0.2}},
+            {"polygon": [[45, 5], [55, 5], [50, 12]]},
+        ],
+    },
+    "agents": [
+        {"name": "a", "start": [10, 20, 0.0], "goal": [60, 20, 0.0]},
+        {"name": "b", "start": [10, 35, 0.0], "goal": [60, 35, 0.0]},
+    ],
 }
 
 
@@ -88,40 +95,43 @@ def test_shipped_examples_are_valid_lattice_scenarios(name):
         assert len(s.agents) == 4 and s.map.width == s.map.height == 80 and 1 <= len(s.map.obstacles) <= 2
 
 
-@pytest.mark.parametrize("path,value,expect_where,expect_what", [
-    ("map.size.1", -5, "map.size[1]", "positive"),
-    ("map.size.0", 0, "map.size[0]", "positive"),
-    ("map.size", [100], "map.size", "2 numbers"),
-    ("map.size", "big", "map.size", "list of 2 numbers"),
-    ("map.size.0", float("nan"), "map.size[0]", "finite"),
-    ("map.size.0", float("inf"), "map.size[0]", "finite"),
-    ("map.size.0", True, "map.size[0]", "number"),
-    ("map.obstacles.0.circle.radius", -1, "map.obstacles[0].circle.radius", "positive"),
-    ("map.obstacles.0.circle.center", [1, 2, 3], "map.obstacles[0].circle.center", "2 numbers"),
-    ("map.obstacles.1.rectangle.size.1", 0, "map.obstacles[1].rectangle.size[1]", "positive"),
-    ("map.obstacles.1.rectangle.yaw", "x", "map.obstacles[1].rectangle.yaw", "number"),
-    ("map.obstacles.2.polygon", [[0, 0], [1, 1]], "map.obstacles[2].polygon", "at least 3"),
-    ("map.obstacles.2.polygon", [[0, 0], [1, 1], [2, 2]], "map.obstacles[2].polygon", "no area"),
-    ("map.obstacles.2.polygon", [[0, 0], [4, 4], [4, 0], [0, 3]], "map.obstacles[2].polygon", "cross"),
-    ("map.obstacles.0", {"circel": {"center": [1, 1], "radius": 1}}, "map.obstacles[0].circel", "unknown obstacle"),
-    ("map.obstacles.0", {"circle": {"center": [1, 1]}}, "map.obstacles[0].circle.radius", "missing key"),
-    ("map.obstacles.0", "tree", "map.obstacles[0]", "exactly one"),
-    ("map.obstacles", {"circle": 1}, "map.obstacles", "list"),
-    ("map.colour", "red", "map.colour", "unknown key"),
-    ("map.size", DELETE, "map.size", "missing key"),
-    ("agents.1.goal.1", "x", "agents[1].goal[1]", "number"),
-    ("agents.1.goal", [1, 2], "agents[1].goal", "3 numbers"),
-    ("agents.0.start.2", float("nan"), "agents[0].start[2]", "finite"),
-    ("agents.0.speed", 3, "agents[0].speed", "unknown key"),
-    ("agents.0.start", DELETE, "agents[0].start", "missing key"),
-    ("agents.1.name", "a", "agents[1].name", "duplicate"),
-    ("agents.1.name", "", "agents[1].name", "non-empty"),
-    ("agents", [], "agents", "non-empty list"),
-    ("agents", {"a": 1}, "agents", "list"),
-    ("agents.0", [1, 2], "agents[0]", "mapping"),
-    ("name", 5, "name", "string"),
-    ("mapp", {}, "mapp", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "path,value,expect_where,expect_what",
+    [
+        ("map.size.1", -5, "map.size[1]", "positive"),
+        ("map.size.0", 0, "map.size[0]", "positive"),
+        ("map.size", [100], "map.size", "2 numbers"),
+        ("map.size", "big", "map.size", "list of 2 numbers"),
+        ("map.size.0", float("nan"), "map.size[0]", "finite"),
+        ("map.size.0", float("inf"), "map.size[0]", "finite"),
+        ("map.size.0", True, "map.size[0]", "number"),
+        ("map.obstacles.0.circle.radius", -1, "map.obstacles[0].circle.radius", "positive"),
+        ("map.obstacles.0.circle.center", [1, 2, 3], "map.obstacles[0].circle.center", "2 numbers"),
+        ("map.obstacles.1.rectangle.size.1", 0, "map.obstacles[1].rectangle.size[1]", "positive"),
+        ("map.obstacles.1.rectangle.yaw", "x", "map.obstacles[1].rectangle.yaw", "number"),
+        ("map.obstacles.2.polygon", [[0, 0], [1, 1]], "map.obstacles[2].polygon", "at least 3"),
+        ("map.obstacles.2.polygon", [[0, 0], [1, 1], [2, 2]], "map.obstacles[2].polygon", "no area"),
+        ("map.obstacles.2.polygon", [[0, 0], [4, 4], [4, 0], [0, 3]], "map.obstacles[2].polygon", "cross"),
+        ("map.obstacles.0", {"circel": {"center": [1, 1], "radius": 1}}, "map.obstacles[0].circel", "unknown obstacle"),
+        ("map.obstacles.0", {"circle": {"center": [1, 1]}}, "map.obstacles[0].circle.radius", "missing key"),
+        ("map.obstacles.0", "tree", "map.obstacles[0]", "exactly one"),
+        ("map.obstacles", {"circle": 1}, "map.obstacles", "list"),
+        ("map.colour", "red", "map.colour", "unknown key"),
+        ("map.size", DELETE, "map.size", "missing key"),
+        ("agents.1.goal.1", "x", "agents[1].goal[1]", "number"),
+        ("agents.1.goal", [1, 2], "agents[1].goal", "3 numbers"),
+        ("agents.0.start.2", float("nan"), "agents[0].start[2]", "finite"),
+        ("agents.0.speed", 3, "agents[0].speed", "unknown key"),
+        ("agents.0.start", DELETE, "agents[0].start", "missing key"),
+        ("agents.1.name", "a", "agents[1].name", "duplicate"),
+        ("agents.1.name", "", "agents[1].name", "non-empty"),
+        ("agents", [], "agents", "non-empty list"),
+        ("agents", {"a": 1}, "agents", "list"),
+        ("agents.0", [1, 2], "agents[0]", "mapping"),
+        ("name", 5, "name", "string"),
+        ("mapp", {}, "mapp", "unknown key"),
+    ],
+)
 def test_each_bad_input_names_its_place(path, value, expect_where, expect_what):
     ps = problems(edit(path, value))
     assert expect_where in [p.where for p in ps], ps
@@ -199,13 +209,16 @@ def test_check_lattice_names_the_nearest_pose():
 
 
 # -- files --------------------------------------------------------------------------------
-@pytest.mark.parametrize("content,expect", [
-    (b"map: [\n  - a", "invalid YAML"),
-    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
-    (bytes(range(128, 256)), "UTF-8"),
-    (b"", "empty file"),
-    (b"- 1\n- 2\n", "mapping"),
-])
+@pytest.mark.parametrize(
+    "content,expect",
+    [
+        (b"map: [\n  - a", "invalid YAML"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
+        (bytes(range(128, 256)), "UTF-8"),
+        (b"", "empty file"),
+        (b"- 1\n- 2\n", "mapping"),
+    ],
+)
 def test_bad_files(tmp_path, content, expect):
     f = tmp_path / "s.yaml"
     f.write_bytes(content)

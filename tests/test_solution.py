@@ -26,9 +26,14 @@ def random_solution(seed: int = 0) -> Solution:
             agents[f"t{i}"] = AgentTrajectory(t, x, rng.standard_normal((n - 1, 2)), float(rng.uniform(0, 300)))
         return StepResult("solved", float(rng.uniform(0, 10)), agents=agents, stats={"expansions": 12})
 
-    return Solution({"name": "s", "map": {"size": [10, 10]}, "agents": []}, DEFAULT_PARAMS.to_dict(),
-                    {"multi": "cbs", "single": "lattice", "improve": True, "time_limit": 100.0}, "improved",
-                    step(3), step(2))
+    return Solution(
+        {"name": "s", "map": {"size": [10, 10]}, "agents": []},
+        DEFAULT_PARAMS.to_dict(),
+        {"multi": "cbs", "single": "lattice", "improve": True, "time_limit": 100.0},
+        "improved",
+        step(3),
+        step(2),
+    )
 
 
 def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
@@ -85,23 +90,30 @@ def mutate(fn):
     return d
 
 
-@pytest.mark.parametrize("fn,where,what", [
-    (lambda d: d.update(format="other/1"), "format", "not an ompl-mamp solution file"),
-    (lambda d: d.update(format="ompl-mamp-solution/2"), "format", "newer than this ompl-mamp reads"),
-    (lambda d: d.update(status="great"), "status", "must be one of"),
-    (lambda d: d.update(improved=None), "improved", "missing"),
-    (lambda d: d["initial"].update(status="ok"), "initial.status", "must be one of"),
-    (lambda d: d["initial"].update(time_s="x"), "initial.time_s", "number"),
-    (lambda d: d["initial"].update(agents=[1]), "initial.agents", "object"),
-    (lambda d: d["initial"]["agents"]["t0"].pop("u"), "initial.agents.t0.u", "missing key"),
-    (lambda d: d["initial"]["agents"]["t0"].update(t=[]), "initial.agents.t0.t", "non-empty"),
-    (lambda d: d["initial"]["agents"]["t0"]["x"].pop(), "initial.agents.t0.x", "rows"),
-    (lambda d: d["initial"]["agents"]["t0"]["x"][0].pop(), "initial.agents.t0.x[0]", "9 numbers"),
-    (lambda d: d["improved"]["agents"]["t1"]["x"][0].__setitem__(3, "a"), "improved.agents.t1.x[0][3]", "finite"),
-    (lambda d: d["improved"]["agents"]["t1"].update(cost=None), "improved.agents.t1.cost", "finite"),
-    (lambda d: d["improved"]["agents"]["t1"]["t"].__setitem__(0, float("nan")), "improved.agents.t1.t[0]", "finite"),
-    (lambda d: d.update(vehicle=[1]), "vehicle", "object"),
-])
+@pytest.mark.parametrize(
+    "fn,where,what",
+    [
+        (lambda d: d.update(format="other/1"), "format", "not an ompl-mamp solution file"),
+        (lambda d: d.update(format="ompl-mamp-solution/2"), "format", "newer than this ompl-mamp reads"),
+        (lambda d: d.update(status="great"), "status", "must be one of"),
+        (lambda d: d.update(improved=None), "improved", "missing"),
+        (lambda d: d["initial"].update(status="ok"), "initial.status", "must be one of"),
+        (lambda d: d["initial"].update(time_s="x"), "initial.time_s", "number"),
+        (lambda d: d["initial"].update(agents=[1]), "initial.agents", "object"),
+        (lambda d: d["initial"]["agents"]["t0"].pop("u"), "initial.agents.t0.u", "missing key"),
+        (lambda d: d["initial"]["agents"]["t0"].update(t=[]), "initial.agents.t0.t", "non-empty"),
+        (lambda d: d["initial"]["agents"]["t0"]["x"].pop(), "initial.agents.t0.x", "rows"),
+        (lambda d: d["initial"]["agents"]["t0"]["x"][0].pop(), "initial.agents.t0.x[0]", "9 numbers"),
+        (lambda d: d["improved"]["agents"]["t1"]["x"][0].__setitem__(3, "a"), "improved.agents.t1.x[0][3]", "finite"),
+        (lambda d: d["improved"]["agents"]["t1"].update(cost=None), "improved.agents.t1.cost", "finite"),
+        (
+            lambda d: d["improved"]["agents"]["t1"]["t"].__setitem__(0, float("nan")),
+            "improved.agents.t1.t[0]",
+            "finite",
+        ),
+        (lambda d: d.update(vehicle=[1]), "vehicle", "object"),
+    ],
+)
 def test_bad_solution_files(tmp_path, fn, where, what):
     ps = problems_of(tmp_path, mutate(fn))
     match = [p for p in ps if p.where == where]

@@ -33,8 +33,8 @@ def test_primitive_step_circles_contain_their_bodies(pset):
     for p in rng.choice(len(pr.dx), size=60, replace=False):
         for j in range(int(pr.n_steps[p])):
             for b in range(len(off) - 1):
-                discs = pr.disc_centers[p, j * k + 1:(j + 1) * k + 1, off[b]:off[b + 1]].reshape(-1, 2)
-                rad = np.tile(r[off[b]:off[b + 1]], k)
+                discs = pr.disc_centers[p, j * k + 1 : (j + 1) * k + 1, off[b] : off[b + 1]].reshape(-1, 2)
+                rad = np.tile(r[off[b] : off[b + 1]], k)
                 assert _contained(discs, rad, pr.step_body_c[p, j, b], pr.step_body_r[p, j, b]), (p, j, b)
 
 
@@ -50,6 +50,6 @@ def test_obstacle_step_circles_contain_their_bodies(pset):
     for s in range(obs.end + 1):
         idx = np.minimum(np.arange(s * k, (s + 1) * k + 1), F - 1)
         for b in range(len(off) - 1):
-            discs = obs.centers[idx][:, off[b]:off[b + 1]].reshape(-1, 2)
-            rad = np.tile(r[off[b]:off[b + 1]], len(idx))
+            discs = obs.centers[idx][:, off[b] : off[b + 1]].reshape(-1, 2)
+            rad = np.tile(r[off[b] : off[b + 1]], len(idx))
             assert _contained(discs, rad, obs.step_body_c[s, 0, b], obs.step_body_r[s, 0, b]), (s, b)

@@ -17,8 +17,9 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS as P, IX, rest_state, sim
 def replace_agent(step: StepResult, name: str, **changes) -> StepResult:
     out = copy.deepcopy(step)
     a = out.agents[name]
-    out.agents[name] = AgentTrajectory(changes.get("t", a.t), changes.get("x", a.x), changes.get("u", a.u),
-                                       changes.get("cost", a.cost))
+    out.agents[name] = AgentTrajectory(
+        changes.get("t", a.t), changes.get("x", a.x), changes.get("u", a.u), changes.get("cost", a.cost)
+    )
     out.cost = sum(tr.cost for tr in out.agents.values())
     return out
 
@@ -41,7 +42,7 @@ def test_state_between_samples_is_reintegrated_not_interpolated(two_lane_plan):
     times = tr.t[k] + np.array([0.0, 0.13, 0.25, 0.37])
     got = fine.states_at(times, P)
     for tau, g in zip(times - tr.t[k], got):
-        want, _ = simulate(tr.x[k], tr.u[k:k + 1], tau, P, substeps=200) if tau > 0 else (tr.x[k:k + 1], 0)
+        want, _ = simulate(tr.x[k], tr.u[k : k + 1], tau, P, substeps=200) if tau > 0 else (tr.x[k : k + 1], 0)
         np.testing.assert_allclose(g, want[-1], atol=1e-10)
     lin = tr.x[k] + (tr.x[k + 1] - tr.x[k]) * 0.5
     assert abs(got[2, IX["v1"]] - lin[IX["v1"]]) > 1e-3
@@ -62,8 +63,9 @@ def test_teleport(two_lane_plan):
 
 def test_overlap_with_an_agent_parked_at_its_goal():
     # 'lead' stops early at ~x=33; 'follow' starts behind it in the same lane and drives into it later
-    scen, step = make_plan([Drive("lead", (10.0, 10.0, 0.0), 5.0), Drive("follow", (-18.0, 10.0, 0.0), 40.0)],
-                           (100.0, 20.0))
+    scen, step = make_plan(
+        [Drive("lead", (10.0, 10.0, 0.0), 5.0), Drive("follow", (-18.0, 10.0, 0.0), 40.0)], (100.0, 20.0)
+    )
     scen = type(scen)(scen.name, type(scen.map)(100.0, 20.0), scen.agents)
     rep = V.validate(scen, step)
     coll = [v for v in rep.violations if v.kind == "collision"]
@@ -75,8 +77,9 @@ def test_overlap_with_an_agent_parked_at_its_goal():
     assert gap0 > 0
     assert coll[0].amount > 1.0
     # a short drive that stops before reaching the parked agent is fine
-    scen2, step2 = make_plan([Drive("lead", (40.0, 10.0, 0.0), 5.0), Drive("follow", (-10.0, 10.0, 0.0), 5.0)],
-                             (100.0, 20.0))
+    scen2, step2 = make_plan(
+        [Drive("lead", (40.0, 10.0, 0.0), 5.0), Drive("follow", (-10.0, 10.0, 0.0), 5.0)], (100.0, 20.0)
+    )
     assert "collision" not in V.validate(scen2, step2).kinds()
 
 
@@ -157,15 +160,20 @@ def test_wrong_reported_costs(two_lane_plan):
 def test_end_short_of_the_goal(two_lane_plan):
     scen, step = two_lane_plan
     a = scen.agents[0]
-    far = type(scen)(scen.name, scen.map, [type(a)(a.name, a.start, (a.goal[0] + 1.0, a.goal[1], a.goal[2])),
-                                           scen.agents[1]])
+    far = type(scen)(
+        scen.name, scen.map, [type(a)(a.name, a.start, (a.goal[0] + 1.0, a.goal[1], a.goal[2])), scen.agents[1]]
+    )
     rep = V.validate(far, step)
     (g,) = [v for v in rep.violations if v.kind == "goal"]
     assert g.agent == "a" and g.amount == pytest.approx(1.0)
     # ending while still moving (last samples cut off) is also a goal violation
     tr = step.agents["a"]
-    rep = V.validate(scen, replace_agent(step, "a", t=tr.t[:-3], x=tr.x[:-3], u=tr.u[:-3],
-                                         cost=simulate(tr.x[0], tr.u[:-3], DT, P, 20)[1]))
+    rep = V.validate(
+        scen,
+        replace_agent(
+            step, "a", t=tr.t[:-3], x=tr.x[:-3], u=tr.u[:-3], cost=simulate(tr.x[0], tr.u[:-3], DT, P, 20)[1]
+        ),
+    )
     assert "goal" in rep.kinds() and "v1" in next(v for v in rep.violations if v.kind == "goal").detail
 
 

@@ -154,10 +154,15 @@ def test_shipped_primitives_end_on_the_lattice(name):
 
 
 # -- mixed fleets end to end ----------------------------------------------------------------
-MIXED = {"name": "mixed3", "map": {"size": [90, 60]}, "agents": [
-    {"name": "truck", "start": [8, 8, 0], "goal": [55, 8, 0]},
-    {"name": "semi", "vehicle": "semitrailer", "start": [10, 30, 0], "goal": [55, 30, 0]},
-    {"name": "car", "vehicle": "car", "start": [30, 50, 0], "goal": [70, 20, -1.5707963267948966]}]}
+MIXED = {
+    "name": "mixed3",
+    "map": {"size": [90, 60]},
+    "agents": [
+        {"name": "truck", "start": [8, 8, 0], "goal": [55, 8, 0]},
+        {"name": "semi", "vehicle": "semitrailer", "start": [10, 30, 0], "goal": [55, 30, 0]},
+        {"name": "car", "vehicle": "car", "start": [30, 50, 0], "goal": [70, 20, -1.5707963267948966]},
+    ],
+}
 
 
 @pytest.fixture(scope="module")
@@ -241,8 +246,9 @@ def test_fleet_sets_keep_the_motions_in_the_fleet_layout():
         base = load_default(name)
         assert s.base is base and s.key() != base.key() and s.fine_k == max(x.fine_k for x in sets.values())
         assert s.packed.disc_centers.shape[2] == D and np.all(s.packed.disc_radius == s.packed.disc_radius[0])
-        assert [(p.dx, p.dy, p.end_heading, p.cost) for p in s.primitives] == \
-               [(p.dx, p.dy, p.end_heading, p.cost) for p in base.primitives]
+        assert [(p.dx, p.dy, p.end_heading, p.cost) for p in s.primitives] == [
+            (p.dx, p.dy, p.end_heading, p.cost) for p in base.primitives
+        ]
 
 
 @pytest.mark.parametrize("name", ["car"])
@@ -251,9 +257,15 @@ def test_step2_improves_a_fleet_of_another_model(name):
     from ompl_mamp import Scenario, plan
     from ompl_mamp.validate import validate
 
-    sc = Scenario.from_dict({"map": {"size": [60, 50]}, "agents": [
-        {"name": "c1", "vehicle": name, "start": [5, 10, 0], "goal": [45, 30, 0]},
-        {"name": "c2", "vehicle": name, "start": [5, 30, 0], "goal": [45, 10, 0]}]})
+    sc = Scenario.from_dict(
+        {
+            "map": {"size": [60, 50]},
+            "agents": [
+                {"name": "c1", "vehicle": name, "start": [5, 10, 0], "goal": [45, 30, 0]},
+                {"name": "c2", "vehicle": name, "start": [5, 30, 0], "goal": [45, 10, 0]},
+            ],
+        }
+    )
     sol = plan(sc, improve=True, time_limit=60, improve_time_limit=60)
     assert sol.status == "improved", sol.improved.message
     assert sol.improved.cost < sol.initial.cost

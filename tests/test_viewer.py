@@ -21,9 +21,17 @@ from ompl_mamp.viewer import write_page
 from statespaces.geometry import rectangle_corners
 from statespaces.tractor_trailer import DEFAULT_PARAMS as P, rest_state, simulate
 
-CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--window-size=1400,1000")
+CHROME_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1400,1000",
+)
 BLUE = (0x1F, 0x77, 0xB4)  # agent colour 0 (matplotlib tab10), as in the PNG pictures
 
 
@@ -39,8 +47,9 @@ def steering_drive(start, cruise_s: float) -> AgentTrajectory:
 def page(tmp_path_factory):
     """Step 1: a waits 2 s, b drives; step 2: a swerves (so step 2 fails validation: a ends bent)."""
     d = tmp_path_factory.mktemp("viewer")
-    scen, step1 = make_plan([Drive("a", (5.0, 10.0, 0.0), 20.0, wait_s=2.0), Drive("b", (5.0, 28.0, 0.0), 10.0)],
-                            (80.0, 40.0))
+    scen, step1 = make_plan(
+        [Drive("a", (5.0, 10.0, 0.0), 20.0, wait_s=2.0), Drive("b", (5.0, 28.0, 0.0), 10.0)], (80.0, 40.0)
+    )
     step2 = StepResult("solved", 1.5, agents={"a": steering_drive((5.0, 10.0, 0.0), 20.0), "b": step1.agents["b"]})
     sol_path = d / "solution.json"
     Solution(scen.to_dict(), P.to_dict(), {"multi": "hand", "single": "made"}, "improved", step1, step2).save(sol_path)
@@ -53,8 +62,10 @@ def browser():
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     driver = shutil.which("chromedriver")
     if not (chromium and driver):
-        pytest.fail("the viewer test needs Debian's chromium and chromium-driver: "
-                    "apt-get update && apt-get install -y chromium chromium-driver (.ci/run installs them)")
+        pytest.fail(
+            "the viewer test needs Debian's chromium and chromium-driver: "
+            "apt-get update && apt-get install -y chromium chromium-driver (.ci/run installs them)"
+        )
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -81,8 +92,10 @@ def displayed(browser, step: str, agent: str) -> tuple[np.ndarray, dict[str, flo
 
     polys = browser.find_elements(By.CSS_SELECTOR, f'g.vehicle[data-step="{step}"][data-agent="{agent}"] polygon.body')
     row = browser.find_element(By.CSS_SELECTOR, f'#readout tr[data-step="{step}"][data-agent="{agent}"]')
-    values = {td.get_attribute("data-name"): float(td.get_attribute("data-value"))
-              for td in row.find_elements(By.CSS_SELECTOR, "td[data-name]")}
+    values = {
+        td.get_attribute("data-name"): float(td.get_attribute("data-value"))
+        for td in row.find_elements(By.CSS_SELECTOR, "td[data-name]")
+    }
     return np.stack([points(p) for p in polys]), values
 
 
@@ -127,8 +140,9 @@ def test_slider_bodies_and_readouts_follow_the_solution(page, browser, tmp_path)
     t2 = check_frame(browser, sol)
     assert t2 > t1
     # step 2's a is steering there: hovering its truck tells speed, steering and joint angles
-    truck = browser.find_element(By.CSS_SELECTOR, 'g.vehicle[data-step="improved"][data-agent="a"] '
-                                                  'polygon[data-body="truck"]')
+    truck = browser.find_element(
+        By.CSS_SELECTOR, 'g.vehicle[data-step="improved"][data-agent="a"] polygon[data-body="truck"]'
+    )
     ActionChains(browser).move_to_element(truck).perform()
     tip = browser.find_element(By.ID, "tooltip")
     assert tip.is_displayed() and tip.get_attribute("data-agent") == "a"

@@ -17,8 +17,11 @@ from statespaces.tractor_trailer import DEFAULT_PARAMS as P, rest_state
 
 @pytest.fixture
 def plan():
-    scen, step = make_plan([Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0)], (80.0, 30.0),
-                           obstacles=(Circle((60.0, 25.0), 2.0), Rectangle((70.0, 5.0), (4.0, 2.0), 0.3)))
+    scen, step = make_plan(
+        [Drive("a", (5.0, 10.0, 0.0), 20.0), Drive("b", (5.0, 20.0, 0.0), 10.0)],
+        (80.0, 30.0),
+        obstacles=(Circle((60.0, 25.0), 2.0), Rectangle((70.0, 5.0), (4.0, 2.0), 0.3)),
+    )
     improved = copy.deepcopy(step)
     sol = Solution(scen.to_dict(), P.to_dict(), {}, "improved", initial=step, improved=improved)
     return scen, sol

@@ -49,52 +49,82 @@ OMPL_DDL = """CREATE TABLE IF NOT EXISTS experiments
         FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE)"""
 
 #: ompl::base::PlannerStatus, in its order (the "status" enum of OMPL benchmark logs).
-STATUS_NAMES = ("Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
-                "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible")
+STATUS_NAMES = (
+    "Unknown status",
+    "Invalid start",
+    "Invalid goal",
+    "Unrecognized goal type",
+    "Timeout",
+    "Approximate solution",
+    "Exact solution",
+    "Crash",
+    "Abort",
+    "Infeasible",
+)
 STATUS = {name: i for i, name in enumerate(STATUS_NAMES)}
 TIMEOUT, EXACT, CRASH, INFEASIBLE = STATUS["Timeout"], STATUS["Exact solution"], STATUS["Crash"], STATUS["Infeasible"]
 ABORT = STATUS["Abort"]
 
 #: Our experiment properties (extra experiments columns, as OMPL adds "experiment properties").
-EXPERIMENT_COLUMNS = (("agents", "INTEGER"), ("obstacles", "BOOLEAN"), ("map_width", "REAL"),
-                      ("map_height", "REAL"), ("improve_timelimit", "REAL"))
+EXPERIMENT_COLUMNS = (
+    ("agents", "INTEGER"),
+    ("obstacles", "BOOLEAN"),
+    ("map_width", "REAL"),
+    ("map_height", "REAL"),
+    ("improve_timelimit", "REAL"),
+)
 
 #: Run properties: OMPL's usual ones first (time, memory, status, solved, ...), then ours.
 RUN_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("time", "REAL"),                  # planner time, s: t1 (+ t2 with improvement)
-    ("memory", "REAL"),                # peak resident memory of the run's process, MB
-    ("status", "ENUM"),                # STATUS_NAMES index
-    ("solved", "BOOLEAN"),             # a feasible plan was found (step 1)
+    ("time", "REAL"),  # planner time, s: t1 (+ t2 with improvement)
+    ("memory", "REAL"),  # peak resident memory of the run's process, MB
+    ("status", "ENUM"),  # STATUS_NAMES index
+    ("solved", "BOOLEAN"),  # a feasible plan was found (step 1)
     ("approximate_solution", "BOOLEAN"),
-    ("best_cost", "REAL"),             # J2 if improved, else J1
-    ("instance", "TEXT"),              # scenario name (file stem)
-    ("agent", "TEXT"),                 # single-agent mode only: which agent; NULL otherwise
-    ("agents", "INTEGER"),             # number of agents of the instance (1 in single-agent mode)
-    ("obstacles", "BOOLEAN"),          # the map has static obstacles
+    ("best_cost", "REAL"),  # J2 if improved, else J1
+    ("instance", "TEXT"),  # scenario name (file stem)
+    ("agent", "TEXT"),  # single-agent mode only: which agent; NULL otherwise
+    ("agents", "INTEGER"),  # number of agents of the instance (1 in single-agent mode)
+    ("obstacles", "BOOLEAN"),  # the map has static obstacles
     ("step1_success", "BOOLEAN"),
-    ("step2_success", "BOOLEAN"),      # NULL when step 2 was not asked for
-    ("step1_status", "TEXT"),          # solved | timeout | infeasible | failed | out_of_memory | error | crash
+    ("step2_success", "BOOLEAN"),  # NULL when step 2 was not asked for
+    ("step1_status", "TEXT"),  # solved | timeout | infeasible | failed | out_of_memory | error | crash
     ("step2_status", "TEXT"),
-    ("t1", "REAL"), ("t2", "REAL"), ("J1", "REAL"), ("J2", "REAL"),
-    ("expansions", "INTEGER"),         # search expansions of step 1 (all low-level searches)
-    ("setup_time", "REAL"),            # part of t1 spent building the map's collision tables, s
-    ("valid", "BOOLEAN"),              # ompl_mamp.validate of the best plan (NULL: no plan)
-    ("valid1", "BOOLEAN"), ("valid2", "BOOLEAN"),
+    ("t1", "REAL"),
+    ("t2", "REAL"),
+    ("J1", "REAL"),
+    ("J2", "REAL"),
+    ("expansions", "INTEGER"),  # search expansions of step 1 (all low-level searches)
+    ("setup_time", "REAL"),  # part of t1 spent building the map's collision tables, s
+    ("valid", "BOOLEAN"),  # ompl_mamp.validate of the best plan (NULL: no plan)
+    ("valid1", "BOOLEAN"),
+    ("valid2", "BOOLEAN"),
     ("message", "TEXT"),
-    ("exitcode", "INTEGER"),           # of the run's process (negative: killed by that signal)
-    ("wall_time", "REAL"),             # the run's process from start to exit, s
-    ("first_solution", "REAL"),        # step 1: s to the first valid plan (anytime coordinators), else t1
-    ("J1_first", "REAL"),              # step 1: cost of that first plan
-    ("calls", "INTEGER"),              # constrained low-level calls (other agents or constraints)
-    ("call_p50", "REAL"), ("call_p99", "REAL"),  # their time percentiles, s
-    ("call_hist", "TEXT"),             # JSON: their counts per ompl_mamp.multi.problem.CALL_BINS bin
-    ("gear_changes", "INTEGER"),       # step 1: forward/reverse switches over all trucks
+    ("exitcode", "INTEGER"),  # of the run's process (negative: killed by that signal)
+    ("wall_time", "REAL"),  # the run's process from start to exit, s
+    ("first_solution", "REAL"),  # step 1: s to the first valid plan (anytime coordinators), else t1
+    ("J1_first", "REAL"),  # step 1: cost of that first plan
+    ("calls", "INTEGER"),  # constrained low-level calls (other agents or constraints)
+    ("call_p50", "REAL"),
+    ("call_p99", "REAL"),  # their time percentiles, s
+    ("call_hist", "TEXT"),  # JSON: their counts per ompl_mamp.multi.problem.CALL_BINS bin
+    ("gear_changes", "INTEGER"),  # step 1: forward/reverse switches over all trucks
     ("solo_gear_changes", "INTEGER"),  # ... of the same trucks' solo plans
 )
 RUN_COLUMN_NAMES = tuple(c for c, _ in RUN_COLUMNS)
 #: Columns that depend on the machine's speed (left out when comparing two sweeps).
-TIMING_COLUMNS = ("time", "memory", "t1", "t2", "wall_time", "setup_time", "first_solution", "call_p50", "call_p99",
-                  "call_hist")
+TIMING_COLUMNS = (
+    "time",
+    "memory",
+    "t1",
+    "t2",
+    "wall_time",
+    "setup_time",
+    "first_solution",
+    "call_p50",
+    "call_p99",
+    "call_hist",
+)
 
 
 @dataclass(frozen=True)
@@ -140,17 +170,34 @@ class ResultsDB:
     # -- experiments and planners ---------------------------------------------
     def experiment_id(self, exp: Experiment) -> int:
         """The id of this experiment (same name and setup), created on first use."""
-        row = self.conn.execute("SELECT id FROM experiments WHERE name = ? AND setup = ?",
-                                (exp.name, exp.setup_text)).fetchone()
+        row = self.conn.execute(
+            "SELECT id FROM experiments WHERE name = ? AND setup = ?", (exp.name, exp.setup_text)
+        ).fetchone()
         if row:
             return int(row[0])
         cur = self.conn.execute(
             "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname,"
             " cpuinfo, date, seed, setup, agents, obstacles, map_width, map_height, improve_timelimit)"
             " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-            (exp.name, 0.0, exp.timelimit, 0.0, exp.runcount, f"ompl-mamp {__version__}", socket.gethostname(),
-             _cpuinfo(), time.strftime("%Y-%m-%d %H:%M:%S"), None if exp.seed is None else str(exp.seed),
-             exp.setup_text, exp.agents, exp.obstacles, exp.map_width, exp.map_height, exp.improve_timelimit))
+            (
+                exp.name,
+                0.0,
+                exp.timelimit,
+                0.0,
+                exp.runcount,
+                f"ompl-mamp {__version__}",
+                socket.gethostname(),
+                _cpuinfo(),
+                time.strftime("%Y-%m-%d %H:%M:%S"),
+                None if exp.seed is None else str(exp.seed),
+                exp.setup_text,
+                exp.agents,
+                exp.obstacles,
+                exp.map_width,
+                exp.map_height,
+                exp.improve_timelimit,
+            ),
+        )
         self.conn.commit()
         return int(cur.lastrowid)
 
@@ -159,8 +206,9 @@ class ResultsDB:
         self.conn.commit()
 
     def planner_id(self, name: str, settings: str) -> int:
-        row = self.conn.execute("SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?",
-                                (name, settings)).fetchone()
+        row = self.conn.execute(
+            "SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?", (name, settings)
+        ).fetchone()
         if row:
             return int(row[0])
         cur = self.conn.execute("INSERT INTO plannerConfigs VALUES (?,?,?)", (None, name, settings))
@@ -170,8 +218,9 @@ class ResultsDB:
     # -- runs -------------------------------------------------------------------
     def done(self, experiment_id: int) -> set[tuple[str, int]]:
         """(instance, plannerid) pairs that already have a run: skipped when resuming."""
-        rows = self.conn.execute("SELECT DISTINCT instance, plannerid FROM runs WHERE experimentid = ?",
-                                 (experiment_id,))
+        rows = self.conn.execute(
+            "SELECT DISTINCT instance, plannerid FROM runs WHERE experimentid = ?", (experiment_id,)
+        )
         return {(r[0], int(r[1])) for r in rows}
 
     def add_runs(self, experiment_id: int, planner_id: int, rows: Iterable[Mapping[str, Any]]) -> None:
@@ -247,8 +296,11 @@ def _cpuinfo() -> str:
 
 
 #: What a results database must hold for ``report`` (and for ``bench`` to add to it).
-REQUIRED_TABLES = {"experiments": ("id", "name", "setup"), "plannerConfigs": ("id", "name", "settings"),
-                   "runs": ("id", "experimentid", "plannerid", "status", "instance", "agents", "step1_success")}
+REQUIRED_TABLES = {
+    "experiments": ("id", "name", "setup"),
+    "plannerConfigs": ("id", "name", "settings"),
+    "runs": ("id", "experimentid", "plannerid", "status", "instance", "agents", "step1_success"),
+}
 
 
 def check_db(path: str | Path, must_exist: bool = True) -> None:
@@ -263,8 +315,14 @@ def check_db(path: str | Path, must_exist: bool = True) -> None:
         if not _half_made(path):
             raise
         if must_exist:
-            raise UserError(Problem(str(path), "", "a half-made results database (its setup was interrupted; "
-                                    "no runs in it)", "run `ompl-mamp bench ... --db FILE` to complete it")) from None
+            raise UserError(
+                Problem(
+                    str(path),
+                    "",
+                    "a half-made results database (its setup was interrupted; no runs in it)",
+                    "run `ompl-mamp bench ... --db FILE` to complete it",
+                )
+            ) from None
         logging.getLogger(__name__).warning("%s: completing a half-made results database (no runs in it)", path)
 
 
@@ -292,7 +350,8 @@ def read_runs(path: str | Path) -> list[dict[str, Any]]:
             "SELECT runs.*, plannerConfigs.name AS planner, experiments.name AS experiment,"
             " experiments.timelimit AS timelimit FROM runs"
             " JOIN plannerConfigs ON plannerConfigs.id = runs.plannerid"
-            " JOIN experiments ON experiments.id = runs.experimentid ORDER BY runs.id").fetchall()
+            " JOIN experiments ON experiments.id = runs.experimentid ORDER BY runs.id"
+        ).fetchall()
         return [dict(r) for r in rows]
     finally:
         conn.close()

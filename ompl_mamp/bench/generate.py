@@ -49,8 +49,8 @@ class GeneratorConfig:
     width: float = 200.0
     height: float = 200.0
     check_time_limit: float = 10.0  # s per single-agent solvability check
-    max_agent_draws: int = 200      # candidate (start, goal) pairs per agent before the map is redrawn
-    max_maps: int = 20              # maps per instance before giving up
+    max_agent_draws: int = 200  # candidate (start, goal) pairs per agent before the map is redrawn
+    max_maps: int = 20  # maps per instance before giving up
 
     @property
     def set_name(self) -> str:
@@ -61,10 +61,10 @@ class GeneratorConfig:
 class Rejections:
     """Why candidate draws were thrown away (counted per instance and in total)."""
 
-    geometry: int = 0     # pose outside the map / on an obstacle / overlapping another start or goal
-    unsolvable: int = 0   # the lattice planner proved the single-agent problem infeasible
-    timeout: int = 0      # the lattice planner found no plan within check_time_limit
-    maps: int = 0         # maps abandoned because an agent could not be placed
+    geometry: int = 0  # pose outside the map / on an obstacle / overlapping another start or goal
+    unsolvable: int = 0  # the lattice planner proved the single-agent problem infeasible
+    timeout: int = 0  # the lattice planner found no plan within check_time_limit
+    maps: int = 0  # maps abandoned because an agent could not be placed
 
     def add(self, other: Rejections) -> None:
         for k, v in asdict(other).items():
@@ -127,14 +127,23 @@ class _Placer:
         if self.world.outside(x[None])[0] > self.tol or self.world.obstacle_hits(x):
             return False
         mine, frame = self.cover.centers(x, self.params), body_frames(x, self.params)
-        return not any(disc_clashes([mine, self.cover.centers(o, self.params)], self.radii,
-                                    [frame, body_frames(o, self.params)], self.half)
-                       or self.world.vehicle_overlap(x, o) is not None for o in others)
+        return not any(
+            disc_clashes(
+                [mine, self.cover.centers(o, self.params)], self.radii, [frame, body_frames(o, self.params)], self.half
+            )
+            or self.world.vehicle_overlap(x, o) is not None
+            for o in others
+        )
 
 
-def generate_instance(cfg: GeneratorConfig, index: int, check: SolvabilityCheck,
-                      lattice: Lattice | None = None, params: VehicleParams = DEFAULT_PARAMS,
-                      margin: float | None = None) -> Instance:
+def generate_instance(
+    cfg: GeneratorConfig,
+    index: int,
+    check: SolvabilityCheck,
+    lattice: Lattice | None = None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    margin: float | None = None,
+) -> Instance:
     """Instance ``index`` of the set ``cfg``; RuntimeError if no map works within max_maps.
     ``margin``: the planners' disc inflation (default: that of the shipped primitive set)."""
     lattice = lattice or Lattice()
@@ -197,8 +206,14 @@ def lattice_check(time_limit: float) -> SolvabilityCheck:
     return check
 
 
-def write_set(cfg: GeneratorConfig, count: int, out: str | Path, check: SolvabilityCheck | None = None,
-              progress: bool = False, lattice: Lattice | None = None) -> dict:
+def write_set(
+    cfg: GeneratorConfig,
+    count: int,
+    out: str | Path,
+    check: SolvabilityCheck | None = None,
+    progress: bool = False,
+    lattice: Lattice | None = None,
+) -> dict:
     """Generate instances 0..count-1 into ``out`` (<name>.yaml each) plus manifest.json; returns it."""
     import yaml
     from tqdm import tqdm
@@ -215,13 +230,29 @@ def write_set(cfg: GeneratorConfig, count: int, out: str | Path, check: Solvabil
         write_text(path, yaml.safe_dump(inst.scenario.to_dict(), sort_keys=False, default_flow_style=None), "instance")
         Scenario.load(path)  # the scenario loader's own exact geometry check, independent of ours
         total.add(inst.rejections)
-        entries.append({"index": i, "name": inst.scenario.name, "file": path.name,
-                        "obstacles": len(inst.scenario.map.obstacles), "rejected": asdict(inst.rejections),
-                        "check_time_s": round(inst.check_time_s, 3)})
-    manifest = {"format": MANIFEST_FORMAT, "name": cfg.set_name, "config": asdict(cfg), "count": count,
-                "agents": cfg.agents, "obstacles": cfg.obstacles, "size": [cfg.width, cfg.height],
-                "seed": cfg.seed, "rejected": asdict(total), "time_s": round(time.perf_counter() - t0, 3),
-                "instances": entries}
+        entries.append(
+            {
+                "index": i,
+                "name": inst.scenario.name,
+                "file": path.name,
+                "obstacles": len(inst.scenario.map.obstacles),
+                "rejected": asdict(inst.rejections),
+                "check_time_s": round(inst.check_time_s, 3),
+            }
+        )
+    manifest = {
+        "format": MANIFEST_FORMAT,
+        "name": cfg.set_name,
+        "config": asdict(cfg),
+        "count": count,
+        "agents": cfg.agents,
+        "obstacles": cfg.obstacles,
+        "size": [cfg.width, cfg.height],
+        "seed": cfg.seed,
+        "rejected": asdict(total),
+        "time_s": round(time.perf_counter() - t0, 3),
+        "instances": entries,
+    }
     write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n", "manifest")
     return manifest
 

@@ -20,8 +20,13 @@ from ompl_mamp.bench.runner import Row, crash_rows, kill_after
 
 #: One thread per process for numerical libraries: parallelism comes from the workers, and
 #: timings stay comparable whatever the number of workers.
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "NUMBA_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+    "MPLBACKEND": "Agg",
+}
 
 _live: set[subprocess.Popen] = set()
 _live_lock = threading.Lock()
@@ -36,9 +41,14 @@ def run_isolated(task: dict[str, Any]) -> list[Row]:
         env = {**os.environ, **THREAD_ENV, "OMPL_MAMP_PARENT_PID": str(os.getpid())}
         t0 = time.perf_counter()
         with open(err_file, "wb") as err:
-            proc = subprocess.Popen([sys.executable, "-m", "ompl_mamp.bench.worker", task_file, out_file],
-                                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err, env=env,
-                                    start_new_session=True)
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "ompl_mamp.bench.worker", task_file, out_file],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+                env=env,
+                start_new_session=True,
+            )
             with _live_lock:
                 _live.add(proc)
             killed = False

@@ -17,8 +17,14 @@ IMPROVE_SUFFIX = "+improve"
 OPTION_SETS = ("improved", "paper")
 
 #: The paper's protocol: Table I, step 1 of all four pairs, step 2 on the lattice planners.
-PAPER_PLANNERS = ("single-lattice", "single-sipp-ip", "cbs-lattice+improve", "pbs-lattice+improve",
-                  "cbs-sipp-ip", "pbs-sipp-ip")
+PAPER_PLANNERS = (
+    "single-lattice",
+    "single-sipp-ip",
+    "cbs-lattice+improve",
+    "pbs-lattice+improve",
+    "cbs-sipp-ip",
+    "pbs-sipp-ip",
+)
 
 
 @dataclass(frozen=True)
@@ -39,8 +45,10 @@ class PlannerConfig:
     @property
     def settings(self) -> str:
         """OMPL's plannerConfigs.settings: one 'key = value' per line, ';'-joined."""
-        return (f"multi = {self.multi or 'none'};single = {self.single};improve = {int(self.improve)};"
-                f"options = {self.options};")
+        return (
+            f"multi = {self.multi or 'none'};single = {self.single};improve = {int(self.improve)};"
+            f"options = {self.options};"
+        )
 
     @classmethod
     def parse(cls, text: str, where: str = "--planners") -> PlannerConfig:
@@ -55,19 +63,27 @@ class PlannerConfig:
             multi = None
         single = {k.lower(): k for k in SINGLE}.get(single, single)  # names are case-insensitive (ompl:RRT)
         if multi not in (None, *MULTI) or single not in SINGLE or options not in OPTION_SETS:
-            raise UserError(Problem("", where, f"unknown planner {text!r}",
-                                    f"use MULTI[@paper]-SINGLE[+improve] with MULTI in {', '.join(MULTI)} and "
-                                    f"SINGLE in {', '.join(SINGLE)} (e.g. lns-lattice+improve, "
-                                    "cbs@paper-lattice), or single-SINGLE"))
+            raise UserError(
+                Problem(
+                    "",
+                    where,
+                    f"unknown planner {text!r}",
+                    f"use MULTI[@paper]-SINGLE[+improve] with MULTI in {', '.join(MULTI)} and "
+                    f"SINGLE in {', '.join(SINGLE)} (e.g. lns-lattice+improve, "
+                    "cbs@paper-lattice), or single-SINGLE",
+                )
+            )
         why = pair_problem(multi, single) if multi else None
         if why:
             raise UserError(Problem("", where, f"{text!r}: {why}", f"e.g. pbs-{single}"))
         if multi is None and options != "improved":
-            raise UserError(Problem("", where, f"{text!r}: @{options} needs a multi-agent planner",
-                                    "e.g. cbs@paper-lattice"))
+            raise UserError(
+                Problem("", where, f"{text!r}: @{options} needs a multi-agent planner", "e.g. cbs@paper-lattice")
+            )
         if improve and multi is None:
-            raise UserError(Problem("", where, f"{text!r}: +improve needs a multi-agent planner",
-                                    "e.g. cbs-lattice+improve"))
+            raise UserError(
+                Problem("", where, f"{text!r}: +improve needs a multi-agent planner", "e.g. cbs-lattice+improve")
+            )
         return cls(multi, single, improve, options)
 
 

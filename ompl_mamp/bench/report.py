@@ -59,9 +59,24 @@ def load_runs(db_path: str | Path) -> list[Run]:
         ok1 = bool(r["step1_success"]) and r["valid1"] == 1
         ok2 = ok1 and bool(r["step2_success"]) and r["valid2"] == 1
         invalid = (bool(r["step1_success"]) and r["valid1"] == 0) or (bool(r["step2_success"]) and r["valid2"] == 0)
-        out.append(Run(cfg, r["experiment"], r["instance"], r["agent"], int(r["agents"] or 0), bool(r["obstacles"]),
-                       int(r["status"] if r["status"] is not None else 0), ok1, ok2, r["t1"], r["t2"], r["J1"],
-                       r["J2"], invalid))
+        out.append(
+            Run(
+                cfg,
+                r["experiment"],
+                r["instance"],
+                r["agent"],
+                int(r["agents"] or 0),
+                bool(r["obstacles"]),
+                int(r["status"] if r["status"] is not None else 0),
+                ok1,
+                ok2,
+                r["t1"],
+                r["t2"],
+                r["J1"],
+                r["J2"],
+                invalid,
+            )
+        )
     return out
 
 
@@ -136,14 +151,22 @@ def table1(res: Results) -> str | None:
             keys = _common(*[d for _, d in present], where=lambda k, o=obst: k[0] == o)
             total = sum(1 for k in runs if k[0] == obst)
             solved = sum(1 for k, r in runs.items() if k[0] == obst and r.ok1)
-            row += [_f(_avg(runs[k].J1 for k in keys)), _f(_avg(runs[k].t1 for k in keys), -1),
-                    f"{solved}/{total}"]
+            row += [_f(_avg(runs[k].J1 for k in keys)), _f(_avg(runs[k].t1 for k in keys), -1), f"{solved}/{total}"]
         rows.append(row)
-    head = ["Planner", "Free: cost", "Free: time [s]", "Free: solved", "Obst.: cost", "Obst.: time [s]",
-            "Obst.: solved"]
-    return ("**Table I.** Single-agent planners on every agent of every instance alone. Averages over the "
-            "single-agent problems both planners solved. Time: the search alone (the map's collision tables "
-            "are built once per instance, column setup_time).\n\n" + _table(head, rows))
+    head = [
+        "Planner",
+        "Free: cost",
+        "Free: time [s]",
+        "Free: solved",
+        "Obst.: cost",
+        "Obst.: time [s]",
+        "Obst.: solved",
+    ]
+    return (
+        "**Table I.** Single-agent planners on every agent of every instance alone. Averages over the "
+        "single-agent problems both planners solved. Time: the search alone (the map's collision tables "
+        "are built once per instance, column setup_time).\n\n" + _table(head, rows)
+    )
 
 
 def table2(res: Results, multi: str = "pbs") -> str | None:
@@ -159,11 +182,21 @@ def table2(res: Results, multi: str = "pbs") -> str | None:
                 keys = _common(sipp, lat, where=lambda k, o=obst, n=n: k[0] == o and k[1] == n)
                 row += [_f(_avg(runs[k].J1 for k in keys)), _f(_avg(runs[k].t1 for k in keys), -1), str(len(keys))]
             rows.append(row)
-    head = ["Planner", "Agents", "Free: cost", "Free: T [s]", "Free: both", "Obst.: cost", "Obst.: T [s]",
-            "Obst.: both"]
-    return (f"**Table II.** SIPP-IP vs the lattice planner as single-agent planners of {multi.upper()}, on the "
-            "problems both solved (step 1); *both* = how many. T is the whole step 1, including building the "
-            "map's collision tables (column setup_time).\n\n" + _table(head, rows))
+    head = [
+        "Planner",
+        "Agents",
+        "Free: cost",
+        "Free: T [s]",
+        "Free: both",
+        "Obst.: cost",
+        "Obst.: T [s]",
+        "Obst.: both",
+    ]
+    return (
+        f"**Table II.** SIPP-IP vs the lattice planner as single-agent planners of {multi.upper()}, on the "
+        "problems both solved (step 1); *both* = how many. T is the whole step 1, including building the "
+        "map's collision tables (column setup_time).\n\n" + _table(head, rows)
+    )
 
 
 def table_cbs_pbs(res: Results, obstacles: bool, single: str = "lattice") -> str | None:
@@ -176,33 +209,48 @@ def table_cbs_pbs(res: Results, obstacles: bool, single: str = "lattice") -> str
     for n in res.agent_counts():
         sel = lambda k, n=n: k[0] == obstacles and k[1] == n  # noqa: E731
         both1 = _common(s1["cbs"], s1["pbs"], where=sel)
-        both2 = [k for k in both1 if all(s2[m].get(k) is not None and s2[m][k].ok2 for m in s2)] \
-            if all(s2.values()) else []
+        both2 = (
+            [k for k in both1 if all(s2[m].get(k) is not None and s2[m][k].ok2 for m in s2)] if all(s2.values()) else []
+        )
         for m in ("cbs", "pbs"):
             r2 = sum(1 for k in both1 if s2[m].get(k) is not None and s2[m][k].ok2) if s2[m] else None
-            rows.append([str(n), LABEL[m], _f(_avg(s1[m][k].t1 for k in both1), -1),
-                         _f(_avg(s2[m][k].t2 for k in both2), -1), _f(_avg(s1[m][k].J1 for k in both1)),
-                         _f(_avg(s2[m][k].J2 for k in both2)), str(len(both1)), "-" if r2 is None else str(r2)])
+            rows.append(
+                [
+                    str(n),
+                    LABEL[m],
+                    _f(_avg(s1[m][k].t1 for k in both1), -1),
+                    _f(_avg(s2[m][k].t2 for k in both2), -1),
+                    _f(_avg(s1[m][k].J1 for k in both1)),
+                    _f(_avg(s2[m][k].J2 for k in both2)),
+                    str(len(both1)),
+                    "-" if r2 is None else str(r2),
+                ]
+            )
     num = "IV" if obstacles else "III"
     where = "with obstacles" if obstacles else "obstacle-free"
-    return (f"**Table {num}.** CBS vs PBS ({LABEL[single].lower()} low level), {where}, on the problems both "
-            "solved in step 1: t = computation time [s], J = cost, r1 = problems both solved, r2 = of those, "
-            "problems this planner improved (step 2). t2 and J2 average over the problems both improved.\n\n"
-            + _table(["N", "Planner", "t1", "t2", "J1", "J2", "r1", "r2"], rows))
+    return (
+        f"**Table {num}.** CBS vs PBS ({LABEL[single].lower()} low level), {where}, on the problems both "
+        "solved in step 1: t = computation time [s], J = cost, r1 = problems both solved, r2 = of those, "
+        "problems this planner improved (step 2). t2 and J2 average over the problems both improved.\n\n"
+        + _table(["N", "Planner", "t1", "t2", "J1", "J2", "r1", "r2"], rows)
+    )
 
 
 #: The paper's step-1 success counts out of 100 (Tables III/IV; CBS and PBS solve the same
 #: problems there) and CBS's mean times, per map (obstacles?) and number of agents.
-PAPER_SOLVED = {False: {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 3.49)},
-                True: {2: (75, 1.68), 3: (49, 1.57), 4: (32, 3.98), 5: (13, 11.77)}}
+PAPER_SOLVED = {
+    False: {2: (86, 0.08), 3: (82, 1.03), 4: (71, 1.07), 5: (49, 3.49)},
+    True: {2: (75, 1.68), 3: (49, 1.57), 4: (32, 3.98), 5: (13, 11.77)},
+}
 
 
 def table_success(res: Results) -> str | None:
     """Step-1 success of every multi-agent configuration per map and agent count, as a share of
     the instances (the paper's count out of 100 beside it), with the mean step-1 time of the
     solved runs."""
-    cfgs = sorted({r.planner for r in res.runs if r.planner.multi is not None and not r.planner.improve},
-                  key=lambda c: c.name)
+    cfgs = sorted(
+        {r.planner for r in res.runs if r.planner.multi is not None and not r.planner.improve}, key=lambda c: c.name
+    )
     if not cfgs:
         cfgs = sorted({r.planner for r in res.runs if r.planner.multi is not None}, key=lambda c: c.name)
     if not cfgs:
@@ -220,10 +268,12 @@ def table_success(res: Results) -> str | None:
                 ok = [r for r in runs if r.ok1]
                 row.append(f"{len(ok)}/{len(runs)}, {_f(_avg(r.t1 for r in ok), -1)} s" if runs else "-")
             rows.append(row)
-    return ("**Step-1 success.** Solved/instances and the mean step-1 time of the solved runs, per "
-            "configuration (`@paper`: the paper-faithful CBS options; otherwise the improved ones); the paper's "
-            "CBS count out of 100 and its mean time beside them.\n\n"
-            + _table(["Map", "N", "Paper (CBS)", *[c.name for c in cfgs]], rows))
+    return (
+        "**Step-1 success.** Solved/instances and the mean step-1 time of the solved runs, per "
+        "configuration (`@paper`: the paper-faithful CBS options; otherwise the improved ones); the paper's "
+        "CBS count out of 100 and its mean time beside them.\n\n"
+        + _table(["Map", "N", "Paper (CBS)", *[c.name for c in cfgs]], rows)
+    )
 
 
 def summary_table(res: Results) -> str:
@@ -234,19 +284,34 @@ def summary_table(res: Results) -> str:
     rows = []
     for (exp, planner), runs in sorted(groups.items()):
         improve = runs[0].planner.improve
-        rows.append([exp, planner, str(len(runs)), str(sum(r.ok1 for r in runs)),
-                     str(sum(r.ok2 for r in runs)) if improve else "-",
-                     str(sum(r.status == TIMEOUT for r in runs)), str(sum(r.status == CRASH for r in runs)),
-                     str(sum(r.invalid for r in runs))])
-    return ("**All runs.** Solved = planner success and the validator accepts the plan; invalid = the planner "
-            "claimed a plan the validator rejected.\n\n"
-            + _table(["Instances", "Planner", "Runs", "Solved step 1", "Solved step 2", "Timeouts", "Crashes",
-                      "Invalid"], rows))
+        rows.append(
+            [
+                exp,
+                planner,
+                str(len(runs)),
+                str(sum(r.ok1 for r in runs)),
+                str(sum(r.ok2 for r in runs)) if improve else "-",
+                str(sum(r.status == TIMEOUT for r in runs)),
+                str(sum(r.status == CRASH for r in runs)),
+                str(sum(r.invalid for r in runs)),
+            ]
+        )
+    return (
+        "**All runs.** Solved = planner success and the validator accepts the plan; invalid = the planner "
+        "claimed a plan the validator rejected.\n\n"
+        + _table(
+            ["Instances", "Planner", "Runs", "Solved step 1", "Solved step 2", "Timeouts", "Crashes", "Invalid"], rows
+        )
+    )
 
 
 # -- figures ---------------------------------------------------------------------------
-_COLORS = {("cbs", "lattice"): "tab:blue", ("pbs", "lattice"): "tab:orange", ("cbs", "sipp-ip"): "tab:green",
-           ("pbs", "sipp-ip"): "tab:red"}
+_COLORS = {
+    ("cbs", "lattice"): "tab:blue",
+    ("pbs", "lattice"): "tab:orange",
+    ("cbs", "sipp-ip"): "tab:green",
+    ("pbs", "sipp-ip"): "tab:red",
+}
 
 
 def _solved_counts(res: Results, runs: dict[tuple, Run], obstacles: bool, step: int) -> tuple[list[int], list[int]]:
@@ -255,8 +320,9 @@ def _solved_counts(res: Results, runs: dict[tuple, Run], obstacles: bool, step: 
         if not res.instances.get((obstacles, n)):
             continue
         ns.append(n)
-        counts.append(sum(1 for k, r in runs.items() if k[0] == obstacles and k[1] == n
-                          and (r.ok1 if step == 1 else r.ok2)))
+        counts.append(
+            sum(1 for k, r in runs.items() if k[0] == obstacles and k[1] == n and (r.ok1 if step == 1 else r.ok2))
+        )
     return ns, counts
 
 
@@ -280,8 +346,9 @@ def _legend(ax, series: Sequence[tuple[str, str]], markers: Sequence[tuple[str, 
 
     handles = [Line2D([], [], color=c, lw=2, label=text) for c, text in series]
     handles += [Line2D([], [], color="0.3", marker=m, ls="none", label=text) for m, text in markers]
-    handles += [Line2D([], [], color="0.3", ls=ls, label=text)
-                for ls, text in (("-", "obstacle-free"), ("--", "obstacles"))]
+    handles += [
+        Line2D([], [], color="0.3", ls=ls, label=text) for ls, text in (("-", "obstacle-free"), ("--", "obstacles"))
+    ]
     ax.legend(handles=handles, fontsize=8, loc="best")
 
 
@@ -298,8 +365,7 @@ def figure_step1(res: Results, path: Path) -> bool:
         for obst, _ in MAPS:
             ns, counts = _solved_counts(res, res.step1(m, s), obst, 1)
             if ns:
-                ax.plot([n + dx for n in ns], counts, color=_COLORS[(m, s)], ls="--" if obst else "-", marker="o",
-                        ms=5)
+                ax.plot([n + dx for n in ns], counts, color=_COLORS[(m, s)], ls="--" if obst else "-", marker="o", ms=5)
     _axes_style(ax, res, "Problems solved by step 1")
     _legend(ax, [(_COLORS[p], f"{LABEL[p[0]]} + {LABEL[p[1]]}") for p in pairs])
     fig.tight_layout()
@@ -328,11 +394,21 @@ def figure_cbs_pbs(res: Results, path: Path, single: str = "lattice") -> bool:
             for obst, _ in MAPS:
                 ns, counts = _solved_counts(res, runs, obst, step)
                 if ns:
-                    ax.plot([n + dx for n in ns], counts, color=color, ls="--" if obst else "-", marker=marker,
-                            ms=5, alpha=1.0 if step == 1 else 0.75)
+                    ax.plot(
+                        [n + dx for n in ns],
+                        counts,
+                        color=color,
+                        ls="--" if obst else "-",
+                        marker=marker,
+                        ms=5,
+                        alpha=1.0 if step == 1 else 0.75,
+                    )
     _axes_style(ax, res, f"CBS vs PBS ({LABEL[single].lower()} low level): problems solved")
-    _legend(ax, [(_COLORS[(m, single)], LABEL[m]) for m in multis],
-            [(mk, f"step {st}") for st, mk in ((1, "o"), (2, "s")) if st in steps_seen])
+    _legend(
+        ax,
+        [(_COLORS[(m, single)], LABEL[m]) for m in multis],
+        [(mk, f"step {st}") for st, mk in ((1, "o"), (2, "s")) if st in steps_seen],
+    )
     fig.tight_layout()
     with output(path, "figure") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
@@ -358,15 +434,25 @@ def figure_boxplots(res: Results, path: Path) -> bool:
                 runs = res.step1(m, s)
                 data, pos = [], []
                 for i, n in enumerate(ns):
-                    vals = [getattr(r, attr) for k, r in runs.items() if k[0] == obst and k[1] == n and r.ok1
-                            and getattr(r, attr) is not None]
+                    vals = [
+                        getattr(r, attr)
+                        for k, r in runs.items()
+                        if k[0] == obst and k[1] == n and r.ok1 and getattr(r, attr) is not None
+                    ]
                     if vals:
                         data.append(vals)
                         pos.append(i + (j - (len(pairs) - 1) / 2) * width)
                 if not data:
                     continue
-                bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True, manage_ticks=False,
-                                flierprops={"markersize": 3}, medianprops={"color": "black"})
+                bp = ax.boxplot(
+                    data,
+                    positions=pos,
+                    widths=width * 0.85,
+                    patch_artist=True,
+                    manage_ticks=False,
+                    flierprops={"markersize": 3},
+                    medianprops={"color": "black"},
+                )
                 for patch in bp["boxes"]:
                     patch.set_facecolor(_COLORS[(m, s)])
                     patch.set_alpha(0.6)
@@ -399,9 +485,11 @@ def write_report(db_path: str | Path, out: str | Path) -> Path:
     for t in (table1(res), table_success(res), table2(res), table_cbs_pbs(res, False), table_cbs_pbs(res, True)):
         if t:
             parts.append(t + "\n")
-    figures = (("solved_step1.png", figure_step1, "Problems solved by step 1"),
-               ("solved_cbs_pbs.png", figure_cbs_pbs, "CBS vs PBS: solved by step 1 and step 2"),
-               ("cost_time_boxplots.png", figure_boxplots, "Step-1 cost and time"))
+    figures = (
+        ("solved_step1.png", figure_step1, "Problems solved by step 1"),
+        ("solved_cbs_pbs.png", figure_cbs_pbs, "CBS vs PBS: solved by step 1 and step 2"),
+        ("cost_time_boxplots.png", figure_boxplots, "Step-1 cost and time"),
+    )
     for name, fn, caption in figures:
         if fn(res, out / name):
             parts.append(f"![{caption}]({name})\n")

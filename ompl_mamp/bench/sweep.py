@@ -53,8 +53,14 @@ def find_instances(directory: str | Path) -> InstanceSet:
         files = tuple(d / e["file"] for e in manifest["instances"])
         missing = [f.name for f in files if not f.exists()]
         if missing:
-            raise UserError(Problem(str(d / "manifest.json"), "instances", f"{len(missing)} listed file(s) missing, "
-                                    f"e.g. {missing[0]}", "re-run `ompl-mamp generate`"))
+            raise UserError(
+                Problem(
+                    str(d / "manifest.json"),
+                    "instances",
+                    f"{len(missing)} listed file(s) missing, e.g. {missing[0]}",
+                    "re-run `ompl-mamp generate`",
+                )
+            )
         name = manifest["name"]
     else:
         files = tuple(sorted([*d.glob("*.yaml"), *d.glob("*.yml"), *d.glob("*.json")]))
@@ -68,23 +74,54 @@ def experiment_for(iset: InstanceSet, time_limit: float, improve_time_limit: flo
     m = iset.manifest or {}
     gen = dict(m.get("config", {}))
     gen.pop("count", None)
-    setup = {"instances": iset.name, "generator": gen or None, "time_limit": time_limit,
-             "improve_time_limit": improve_time_limit}
+    setup = {
+        "instances": iset.name,
+        "generator": gen or None,
+        "time_limit": time_limit,
+        "improve_time_limit": improve_time_limit,
+    }
     size = m.get("size") or [None, None]
-    return Experiment(name=iset.name, setup=setup, timelimit=time_limit, runcount=len(iset.files),
-                      seed=m.get("seed"), agents=m.get("agents"), obstacles=m.get("obstacles"),
-                      map_width=size[0], map_height=size[1], improve_timelimit=improve_time_limit)
+    return Experiment(
+        name=iset.name,
+        setup=setup,
+        timelimit=time_limit,
+        runcount=len(iset.files),
+        seed=m.get("seed"),
+        agents=m.get("agents"),
+        obstacles=m.get("obstacles"),
+        map_width=size[0],
+        map_height=size[1],
+        improve_timelimit=improve_time_limit,
+    )
 
 
-def make_task(path: Path, planner: PlannerConfig, time_limit: float, improve_time_limit: float, grace: float,
-              runner: str | None = None, memory_limit: int | None = None) -> dict[str, Any]:
+def make_task(
+    path: Path,
+    planner: PlannerConfig,
+    time_limit: float,
+    improve_time_limit: float,
+    grace: float,
+    runner: str | None = None,
+    memory_limit: int | None = None,
+) -> dict[str, Any]:
     """Everything a worker needs, JSON-serialisable (it crosses process and machine borders)."""
     sc = _load(str(path.resolve()))
-    return {"instance": sc.name, "path": str(path.resolve()), "planner": planner.name, "multi": planner.multi,
-            "single": planner.single, "improve": planner.improve, "options": planner.options, "agents": len(sc.agents),
-            "obstacles": bool(sc.map.obstacles), "time_limit": float(time_limit),
-            "improve_time_limit": float(improve_time_limit), "grace": float(grace), "runner": runner,
-            "memory_limit": memory_limit}
+    return {
+        "instance": sc.name,
+        "path": str(path.resolve()),
+        "planner": planner.name,
+        "multi": planner.multi,
+        "single": planner.single,
+        "improve": planner.improve,
+        "options": planner.options,
+        "agents": len(sc.agents),
+        "obstacles": bool(sc.map.obstacles),
+        "time_limit": float(time_limit),
+        "improve_time_limit": float(improve_time_limit),
+        "grace": float(grace),
+        "runner": runner,
+        "memory_limit": memory_limit,
+    }
 
 
 @lru_cache(maxsize=256)
@@ -101,9 +138,16 @@ class _Job:
     task: dict[str, Any]
 
 
-def plan_jobs(db: ResultsDB, sets: Sequence[InstanceSet], planners: Sequence[PlannerConfig], time_limit: float,
-              improve_time_limit: float, grace: float, runner: str | None = None, memory_limit: int | None = None
-              ) -> tuple[list[_Job], int, list[int]]:
+def plan_jobs(
+    db: ResultsDB,
+    sets: Sequence[InstanceSet],
+    planners: Sequence[PlannerConfig],
+    time_limit: float,
+    improve_time_limit: float,
+    grace: float,
+    runner: str | None = None,
+    memory_limit: int | None = None,
+) -> tuple[list[_Job], int, list[int]]:
     """Jobs still to run (instance-major order), how many were skipped, and the experiment ids."""
     jobs, skipped, exp_ids = [], 0, []
     for iset in sets:
@@ -136,20 +180,30 @@ def _dask(jobs: list[_Job], address: Any) -> Iterator[tuple[_Job, list[dict]]]:
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
-        raise UserError(Problem("", "--dask", "dask.distributed is not installed",
-                                "pip install 'ompl-mamp[dask]'")) from None
+        raise UserError(
+            Problem("", "--dask", "dask.distributed is not installed", "pip install 'ompl-mamp[dask]'")
+        ) from None
     if isinstance(address, Client):
         client = address
     else:
         try:
             client = Client(address, timeout="15s")
         except (OSError, TimeoutError, ValueError) as err:
-            raise UserError(Problem("", "--dask", f"cannot reach the Dask scheduler {address!r}: {err}",
-                                    "start one (dask scheduler / LocalCluster) and pass its address, "
-                                    "e.g. tcp://127.0.0.1:8786")) from None
+            raise UserError(
+                Problem(
+                    "",
+                    "--dask",
+                    f"cannot reach the Dask scheduler {address!r}: {err}",
+                    "start one (dask scheduler / LocalCluster) and pass its address, e.g. tcp://127.0.0.1:8786",
+                )
+            ) from None
     try:
-        futures = {client.submit(run_isolated, j.task, pure=False,
-                                 key=f"run-{j.experiment_id}-{j.planner_id}-{j.task['instance']}"): j for j in jobs}
+        futures = {
+            client.submit(
+                run_isolated, j.task, pure=False, key=f"run-{j.experiment_id}-{j.planner_id}-{j.task['instance']}"
+            ): j
+            for j in jobs
+        }
         for fut in dask_completed(list(futures)):
             yield futures[fut], _rows(fut.result, futures[fut])
     finally:
@@ -165,10 +219,19 @@ def _rows(result: Callable[[], list[dict]], job: _Job) -> list[dict]:
         return crash_rows(job.task, f"executor: {type(err).__name__}: {err}")
 
 
-def run_sweep(db_path: str | Path, instance_dirs: Sequence[str | Path], planners: Sequence[PlannerConfig],
-              time_limit: float, improve_time_limit: float | None = None, workers: int | None = None,
-              dask: Any = None, grace: float = DEFAULT_GRACE, progress: bool = True,
-              runner: str | None = None, memory_limit: int | None = None) -> SweepSummary:
+def run_sweep(
+    db_path: str | Path,
+    instance_dirs: Sequence[str | Path],
+    planners: Sequence[PlannerConfig],
+    time_limit: float,
+    improve_time_limit: float | None = None,
+    workers: int | None = None,
+    dask: Any = None,
+    grace: float = DEFAULT_GRACE,
+    progress: bool = True,
+    runner: str | None = None,
+    memory_limit: int | None = None,
+) -> SweepSummary:
     """Run what is missing from ``db_path``; ``dask`` is a scheduler address or a Client;
     ``memory_limit``: bytes per run (its process stops with status out_of_memory above it)."""
     from tqdm import tqdm
@@ -182,12 +245,19 @@ def run_sweep(db_path: str | Path, instance_dirs: Sequence[str | Path], planners
     t0 = time.perf_counter()
     summary = SweepSummary()
     with ResultsDB(db_path) as db:
-        jobs, summary.skipped, exp_ids = plan_jobs(db, sets, planners, time_limit, improve_time_limit, grace, runner,
-                                                   memory_limit)
+        jobs, summary.skipped, exp_ids = plan_jobs(
+            db, sets, planners, time_limit, improve_time_limit, grace, runner, memory_limit
+        )
         summary.total = len(jobs) + summary.skipped
         stream = _dask(jobs, dask) if dask is not None else _local(jobs, workers or os.cpu_count() or 1)
-        bar = tqdm(total=summary.total, initial=summary.skipped, desc="bench", unit="run", disable=not progress,
-                   dynamic_ncols=True)
+        bar = tqdm(
+            total=summary.total,
+            initial=summary.skipped,
+            desc="bench",
+            unit="run",
+            disable=not progress,
+            dynamic_ncols=True,
+        )
         try:
             for job, rows in stream:
                 db.add_runs(job.experiment_id, job.planner_id, rows)

@@ -53,8 +53,9 @@ class CellGrid:
         return cls(nx, ny, pad, res, blocked.ravel())
 
 
-def merge_spans(lin: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_cells: int
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def merge_spans(
+    lin: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_cells: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Merge overlapping spans per cell: CSR (offsets (n_cells+1,), lo, hi), sorted by time."""
     if len(lin) == 0:
         return np.zeros(n_cells + 1, np.int64), np.zeros(0), np.zeros(0)
@@ -77,16 +78,21 @@ def _merge_sorted(lin, lo, hi):
             if hi[i] > cb:
                 cb = hi[i]
             continue
-        L[m] = cl; A[m] = ca; B[m] = cb
+        L[m] = cl
+        A[m] = ca
+        B[m] = cb
         m += 1
         cl, ca, cb = lin[i], lo[i], hi[i]
-    L[m] = cl; A[m] = ca; B[m] = cb
+    L[m] = cl
+    A[m] = ca
+    B[m] = cb
     m += 1
     return L[:m], A[:m], B[:m]
 
 
-def build_unsafe(obstacles: Sequence, pset, grid: CellGrid, wait_id: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def build_unsafe(
+    obstacles: Sequence, pset, grid: CellGrid, wait_id: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unsafe spans of every cell from other agents' plans (DynamicObstacle), CSR."""
     pk = pset.packed
     ts = float(pset.t_s)

@@ -50,8 +50,9 @@ def signed_distance(obstacle: Obstacle, px: np.ndarray, py: np.ndarray) -> np.nd
     raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
 
 
-def distance_field(width: float, height: float, obstacles, xs: np.ndarray, ys: np.ndarray, what: str,
-                   cap: float | None = None) -> np.ndarray:
+def distance_field(
+    width: float, height: float, obstacles, xs: np.ndarray, ys: np.ndarray, what: str, cap: float | None = None
+) -> np.ndarray:
     """(len(xs), len(ys)) exact signed distance of every grid point (xs[i], ys[j]) (sorted) to the
     nearest obstacle or map border, under the run budget (ompl_mamp.budget): the memory is
     reserved before it is allocated and the deadline is polled between obstacles, so a huge map
@@ -111,11 +112,19 @@ class ClearanceGrid:
     height: float
 
     @classmethod
-    def build(cls, width: float, height: float, obstacles: tuple[Obstacle, ...] | list = (),
-              h: float = 0.25) -> ClearanceGrid:
+    def build(
+        cls, width: float, height: float, obstacles: tuple[Obstacle, ...] | list = (), h: float = 0.25
+    ) -> ClearanceGrid:
         nx, ny = int(math.ceil(width / h - 1e-9)), int(math.ceil(height / h - 1e-9))
-        d = distance_field(width, height, obstacles, (np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h,
-                           "the clearance grid", cap=CLEARANCE_CAP)
+        d = distance_field(
+            width,
+            height,
+            obstacles,
+            (np.arange(nx) + 0.5) * h,
+            (np.arange(ny) + 0.5) * h,
+            "the clearance grid",
+            cap=CLEARANCE_CAP,
+        )
         return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
 
     @classmethod

@@ -26,9 +26,14 @@ def parked_frames(state: LatticeState, lattice, params: VehicleParams = DEFAULT_
     return body_frames(lattice.state(*state), params)
 
 
-def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
-                      until_step: int | None = None, final_state: LatticeState | None = None,
-                      params: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+def plan_disc_centers(
+    moves: Sequence[Move],
+    pset,
+    end_step: int | None = None,
+    until_step: int | None = None,
+    final_state: LatticeState | None = None,
+    params: VehicleParams = DEFAULT_PARAMS,
+) -> np.ndarray:
     """Disc centres (until_step * fine_k + 1, D, 2) at fine samples 0 .. until_step * fine_k.
 
     ``until_step`` defaults to ``end_step`` (default: the end of the last move); samples before the
@@ -37,9 +42,14 @@ def plan_disc_centers(moves: Sequence[Move], pset, end_step: int | None = None,
     return _plan_samples(moves, pset, end_step, until_step, final_state, params, "disc_centers", parked_centers)
 
 
-def plan_body_frames(moves: Sequence[Move], pset, end_step: int | None = None,
-                     until_step: int | None = None, final_state: LatticeState | None = None,
-                     params: VehicleParams = DEFAULT_PARAMS) -> np.ndarray:
+def plan_body_frames(
+    moves: Sequence[Move],
+    pset,
+    end_step: int | None = None,
+    until_step: int | None = None,
+    final_state: LatticeState | None = None,
+    params: VehicleParams = DEFAULT_PARAMS,
+) -> np.ndarray:
     """Body-rectangle frames (until_step * fine_k + 1, 3, 4), like ``plan_disc_centers``."""
     return _plan_samples(moves, pset, end_step, until_step, final_state, params, "body_frames", parked_frames)
 
@@ -78,8 +88,8 @@ def _plan_samples(moves, pset, end_step, until_step, final_state, params, attr: 
         first = ordered[0]
         a = first.step * k
         if a > 0:
-            out[:min(a, n)] = parked(first.state, pset.lattice, params)
-            filled[:min(a, n)] = True
+            out[: min(a, n)] = parked(first.state, pset.lattice, params)
+            filled[: min(a, n)] = True
     tail = end_step * k
     if tail < n:
         out[tail:] = rest
@@ -89,8 +99,9 @@ def _plan_samples(moves, pset, end_step, until_step, final_state, params, attr: 
     return out
 
 
-def discs_overlap(a: np.ndarray, b: np.ndarray, radii_a: np.ndarray, radii_b: np.ndarray,
-                  margin: float = 0.0) -> np.ndarray:
+def discs_overlap(
+    a: np.ndarray, b: np.ndarray, radii_a: np.ndarray, radii_b: np.ndarray, margin: float = 0.0
+) -> np.ndarray:
     """Per sample: do any disc of ``a`` (T, Da, 2) and any disc of ``b`` (T, Db, 2) overlap?"""
     d = np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=-1)
     return np.any(d < radii_a[:, None] + radii_b[None, :] + margin, axis=(1, 2))

@@ -39,10 +39,19 @@ def pick_step(solution, path: str, name: str | None):
     name = name or solution.status
     step = getattr(solution, name, None) if name in ("initial", "improved") else None
     if step is None or step.status != "solved" or not step.agents:
-        have = [s for s in ("initial", "improved") if getattr(solution, s) is not None
-                and getattr(solution, s).status == "solved"]
-        raise UserError(Problem(path, name, f"the solution has no solved {name!r} step",
-                                f"choose --step {' or '.join(have)}" if have else "solve the scenario first"))
+        have = [
+            s
+            for s in ("initial", "improved")
+            if getattr(solution, s) is not None and getattr(solution, s).status == "solved"
+        ]
+        raise UserError(
+            Problem(
+                path,
+                name,
+                f"the solution has no solved {name!r} step",
+                f"choose --step {' or '.join(have)}" if have else "solve the scenario first",
+            )
+        )
     return name, step
 
 

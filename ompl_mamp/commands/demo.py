@@ -33,17 +33,24 @@ def _out_dir(out_dir: str | Path) -> Path:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="plan a shipped example (CBS + OCP improvement) and draw it",
-                              description="Plans the shipped crossing4 example (four agents) with CBS over the "
-                                          "lattice A*, improves it with the multi-phase OCP, validates both "
-                                          "steps exactly and writes DIR/plan.png, DIR/plan.gif, DIR/plan.html "
-                                          "(open it in a browser) and DIR/solution.json.")
+    p = subparsers.add_parser(
+        "demo",
+        help="plan a shipped example (CBS + OCP improvement) and draw it",
+        description="Plans the shipped crossing4 example (four agents) with CBS over the "
+        "lattice A*, improves it with the multi-phase OCP, validates both "
+        "steps exactly and writes DIR/plan.png, DIR/plan.gif, DIR/plan.html "
+        "(open it in a browser) and DIR/solution.json.",
+    )
     p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default: ./demo-out)")
     p.add_argument("--multi", choices=MULTI_KINDS, default="cbs", help="multi-agent planner (default: cbs)")
     p.add_argument("--single", choices=SINGLE_KINDS, default="lattice", help="single-agent planner (default: lattice)")
-    p.add_argument("--fleet", choices=tuple(FLEETS), default="trucks",
-                   help="trucks: crossing4 (four 2-trailers, default); mixed: mixed3 (a 2-trailer, a "
-                        "tractor-semitrailer and a car)")
+    p.add_argument(
+        "--fleet",
+        choices=tuple(FLEETS),
+        default="trucks",
+        help="trucks: crossing4 (four 2-trailers, default); mixed: mixed3 (a 2-trailer, a "
+        "tractor-semitrailer and a car)",
+    )
     p.add_argument("--no-improve", action="store_true", help="step 1 only")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="time limit of each step")
     p.set_defaults(func=run)
@@ -60,8 +67,7 @@ def run(args: argparse.Namespace) -> int:
     out_dir = _out_dir(args.out)
     scenario = Scenario.load(example_path(FLEETS[args.fleet]))
     t0 = time.monotonic()
-    sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
-               time_limit=args.time_limit)
+    sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve, time_limit=args.time_limit)
     reports = {}
     for name in ("initial", "improved"):
         step = getattr(sol, name)
@@ -78,7 +84,9 @@ def run(args: argparse.Namespace) -> int:
     png = viz.plot(scenario, sol if sol.status != "failed" else None, out_dir / "plan.png")
     gif = viz.animate_solution(scenario, sol, out_dir / "plan.gif") if sol.status != "failed" else None
     html = write_page(scenario, sol, out_dir / "plan.html", reports=reports)
-    print(f"{scenario.name}: {sol.status} in {time.monotonic() - t0:.1f} s; wrote {png}, "
-          + (f"{gif}, " if gif else "") + f"{html} and {out_dir / 'solution.json'}")
+    print(
+        f"{scenario.name}: {sol.status} in {time.monotonic() - t0:.1f} s; wrote {png}, "
+        + (f"{gif}, " if gif else "")
+        + f"{html} and {out_dir / 'solution.json'}"
+    )
     return 0 if sol.status in ("initial", "improved") else 1
-

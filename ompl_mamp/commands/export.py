@@ -17,19 +17,36 @@ SUFFIXES = {"csv": ".csv", "jsonl": ".jsonl", "clcbs": ".clcbs.yaml"}
 def register(subparsers) -> None:
     from ompl_mamp.formats.clcbs import DEFAULT_SCALE
 
-    p = subparsers.add_parser("export", help="write a plan as CSV, JSON lines or a CL-CBS schedule",
-                              description="csv: one row per agent per time, all states and controls; jsonl: "
-                                          "fixed-rate states for a tracking controller; clcbs: CL-CBS's schedule "
-                                          "YAML (plus its map beside it) for CL-CBS's visualize.py. States "
-                                          "between samples are re-integrated with the model, never interpolated.")
+    p = subparsers.add_parser(
+        "export",
+        help="write a plan as CSV, JSON lines or a CL-CBS schedule",
+        description="csv: one row per agent per time, all states and controls; jsonl: "
+        "fixed-rate states for a tracking controller; clcbs: CL-CBS's schedule "
+        "YAML (plus its map beside it) for CL-CBS's visualize.py. States "
+        "between samples are re-integrated with the model, never interpolated.",
+    )
     p.add_argument("solution", metavar="SOLUTION", help="solution file (JSON)")
     p.add_argument("--format", required=True, choices=tuple(SUFFIXES), help="output format")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
-                   help="samples per second (default: csv the solution's own samples, jsonl 10, clcbs 2)")
-    p.add_argument("--step", choices=("initial", "improved"), default=None,
-                   help="which step (default: the one the solution's status points at)")
-    p.add_argument("--scale", type=float, default=DEFAULT_SCALE, metavar="S",
-                   help=f"clcbs: lengths are divided by S (default {DEFAULT_SCALE:g}, as `import clcbs`)")
+    p.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="samples per second (default: csv the solution's own samples, jsonl 10, clcbs 2)",
+    )
+    p.add_argument(
+        "--step",
+        choices=("initial", "improved"),
+        default=None,
+        help="which step (default: the one the solution's status points at)",
+    )
+    p.add_argument(
+        "--scale",
+        type=float,
+        default=DEFAULT_SCALE,
+        metavar="S",
+        help=f"clcbs: lengths are divided by S (default {DEFAULT_SCALE:g}, as `import clcbs`)",
+    )
     p.add_argument("--out", default=None, metavar="FILE", help="output file (default: next to SOLUTION)")
     p.set_defaults(func=run)
 
@@ -55,8 +72,10 @@ def run(args: argparse.Namespace) -> int:
         elif args.format == "jsonl":
             jsonl.write_jsonl(out, step_samples(step.agents, params, rate), rate, name, params.to_dict())
         else:
-            note = (f"ompl-mamp export of {args.solution} ({name}): lengths / {args.scale:g}, t in seconds; "
-                    f"map: {_map_path(out).name}")
+            note = (
+                f"ompl-mamp export of {args.solution} ({name}): lengths / {args.scale:g}, t in seconds; "
+                f"map: {_map_path(out).name}"
+            )
             clcbs.write_schedule(out, clcbs.schedule(scenario, step, params, args.scale, rate), note)
             clcbs.write_instance(_map_path(out), clcbs.instance_document(scenario, args.scale, params))
             print(f"wrote {_map_path(out)}")

@@ -15,8 +15,11 @@ def register(subparsers) -> None:
     b = sub.add_parser("build", help="Dijkstra over the primitives in free space, from each start class")
     b.add_argument("--rho", type=int, default=200, help="side of the square around the start (m), default 200")
     b.add_argument("--primitives", type=Path, default=None, help="primitive-set file (default: the shipped set)")
-    b.add_argument("--vehicle", default=None, help="the shipped primitive set of this vehicle model "
-                   "(`ompl-mamp vehicles`; default the 2-trailer)")
+    b.add_argument(
+        "--vehicle",
+        default=None,
+        help="the shipped primitive set of this vehicle model (`ompl-mamp vehicles`; default the 2-trailer)",
+    )
     b.add_argument("--out", type=Path, default=None, help="output file (default: the user cache directory)")
     b.set_defaults(func=_build)
 
@@ -30,6 +33,5 @@ def _build(args: argparse.Namespace) -> int:
     pset = load_primitives(args.primitives, vehicle_name(args.vehicle))
     t0 = time.perf_counter()
     h, path = build_hlut(pset, args.rho, args.out)
-    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB), table {h.table.shape}, "
-          f"{time.perf_counter() - t0:.1f} s")
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB), table {h.table.shape}, {time.perf_counter() - t0:.1f} s")
     return 0

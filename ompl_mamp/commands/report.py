@@ -9,9 +9,12 @@ from ompl_mamp.errors import Problem, UserError
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("report", help="tables and figures of a results database",
-                              description="Write DIR/report.md (Tables I-IV of the paper, a summary of all runs) "
-                                          "and PNG figures (problems solved vs agents, cost/time box plots).")
+    p = subparsers.add_parser(
+        "report",
+        help="tables and figures of a results database",
+        description="Write DIR/report.md (Tables I-IV of the paper, a summary of all runs) "
+        "and PNG figures (problems solved vs agents, cost/time box plots).",
+    )
     p.add_argument("db", metavar="RESULTS_DB", help="database written by `ompl-mamp bench`")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)

@@ -16,34 +16,56 @@ from ompl_mamp.errors import Problem, UserError
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("solve", help="plan a scenario and write the solution",
-                              description="Plan a scenario (step 1: lattice-based search) and write the solution.")
+    p = subparsers.add_parser(
+        "solve",
+        help="plan a scenario and write the solution",
+        description="Plan a scenario (step 1: lattice-based search) and write the solution.",
+    )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML or JSON)")
-    p.add_argument("--multi", choices=MULTI_KINDS, default=DEFAULT_MULTI,
-                   help=f"multi-agent planner (several agents; default {DEFAULT_MULTI})")
-    p.add_argument("--single", choices=SINGLE_KINDS, default=DEFAULT_SINGLE,
-                   help=f"single-agent planner (default {DEFAULT_SINGLE})")
-    p.add_argument("--collision", choices=COLLISION_MODELS, default="bodies",
-                   help="trucks against trucks in step 1: covering discs confirmed with the grown body rectangles "
-                        "(bodies, default) or the discs alone, as in the paper (discs)")
+    p.add_argument(
+        "--multi",
+        choices=MULTI_KINDS,
+        default=DEFAULT_MULTI,
+        help=f"multi-agent planner (several agents; default {DEFAULT_MULTI})",
+    )
+    p.add_argument(
+        "--single",
+        choices=SINGLE_KINDS,
+        default=DEFAULT_SINGLE,
+        help=f"single-agent planner (default {DEFAULT_SINGLE})",
+    )
+    p.add_argument(
+        "--collision",
+        choices=COLLISION_MODELS,
+        default="bodies",
+        help="trucks against trucks in step 1: covering discs confirmed with the grown body rectangles "
+        "(bodies, default) or the discs alone, as in the paper (discs)",
+    )
     p.add_argument("--no-improve", action="store_true", help="skip step 2 (the optimal-control improvement)")
     p.add_argument("--time-limit", type=float, default=100.0, metavar="S", help="step-1 time limit in seconds")
     p.add_argument("--improve-time-limit", type=float, default=None, metavar="S", help="step-2 time limit")
     p.add_argument("--out", default="solution.json", metavar="FILE", help="solution file to write ('-': stdout)")
     p.add_argument("--plot", default=None, metavar="FILE", help="also draw the plan (PNG, PDF, SVG)")
     p.add_argument("--animate", default=None, metavar="FILE", help="also write a GIF of the plan")
-    p.add_argument("--strict-lattice", action="store_true",
-                   help="the paper's protocol: starts and goals must be lattice poses at rest (by default any "
-                        "pose in the map, and moving starts, are joined to the lattice by short maneuvers)")
+    p.add_argument(
+        "--strict-lattice",
+        action="store_true",
+        help="the paper's protocol: starts and goals must be lattice poses at rest (by default any "
+        "pose in the map, and moving starts, are joined to the lattice by short maneuvers)",
+    )
     add_budget_arguments(p)
     p.add_argument("--json", action="store_true", help="print the run's summary as JSON on stdout (lines go to stderr)")
     p.set_defaults(func=run)
 
 
 def add_budget_arguments(p) -> None:
-    p.add_argument("--memory-limit", default=None, metavar="SIZE",
-                   help="stop with status out_of_memory (keeping the best valid result) when the run's resident "
-                        "memory grows by more than this, e.g. 4G or 500M (default: 3/4 of what the machine has free)")
+    p.add_argument(
+        "--memory-limit",
+        default=None,
+        metavar="SIZE",
+        help="stop with status out_of_memory (keeping the best valid result) when the run's resident "
+        "memory grows by more than this, e.g. 4G or 500M (default: 3/4 of what the machine has free)",
+    )
 
 
 def memory_limit(args) -> int:
@@ -55,8 +77,9 @@ def memory_limit(args) -> int:
     try:
         return budget.parse_bytes(args.memory_limit)
     except ValueError:
-        raise UserError(Problem("", "--memory-limit", f"not a size: {args.memory_limit!r}",
-                                "e.g. --memory-limit 4G or 500M")) from None
+        raise UserError(
+            Problem("", "--memory-limit", f"not a size: {args.memory_limit!r}", "e.g. --memory-limit 4G or 500M")
+        ) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,31 +113,61 @@ def run(args: argparse.Namespace) -> int:
     t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
     status = StatusLine()
     try:
-        with budget.address_space_cap(limit), budget.run(time_limit=args.time_limit + t2, memory_limit=limit,
-                                                         on_progress=status, start=cli.START):
+        with (
+            budget.address_space_cap(limit),
+            budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=cli.START),
+        ):
             with budget.run(time_limit=args.time_limit, start=cli.START, step="step 1", phase="loading"):
                 try:
                     scenario = Scenario.load(args.scenario)
                 except budget.BudgetExceeded as err:
-                    raise type(err)(f"{args.scenario}: stopped while {budget.current().state.get('phase')}: "
-                                    f"{err}") from None
-            log.info("loaded %s", fields({"scenario": args.scenario, "agents": len(scenario.agents),
-                                          "map": f"{scenario.map.width:g}x{scenario.map.height:g}",
-                                          "obstacles": len(scenario.map.obstacles),
-                                          "elapsed": time.monotonic() - cli.START}))
-            log.info("planning %s", fields({"multi": args.multi, "single": args.single, "collision": args.collision,
-                                            "improve": not args.no_improve, "time_limit": args.time_limit,
-                                            "memory_limit": budget.fmt_bytes(limit)}))
-            sol = plan(scenario, multi=args.multi, single=args.single, improve=not args.no_improve,
-                       time_limit=args.time_limit, improve_time_limit=args.improve_time_limit, start=cli.START,
-                       collision=args.collision, strict_lattice=args.strict_lattice)
+                    raise type(err)(
+                        f"{args.scenario}: stopped while {budget.current().state.get('phase')}: {err}"
+                    ) from None
+            log.info(
+                "loaded %s",
+                fields(
+                    {
+                        "scenario": args.scenario,
+                        "agents": len(scenario.agents),
+                        "map": f"{scenario.map.width:g}x{scenario.map.height:g}",
+                        "obstacles": len(scenario.map.obstacles),
+                        "elapsed": time.monotonic() - cli.START,
+                    }
+                ),
+            )
+            log.info(
+                "planning %s",
+                fields(
+                    {
+                        "multi": args.multi,
+                        "single": args.single,
+                        "collision": args.collision,
+                        "improve": not args.no_improve,
+                        "time_limit": args.time_limit,
+                        "memory_limit": budget.fmt_bytes(limit),
+                    }
+                ),
+            )
+            sol = plan(
+                scenario,
+                multi=args.multi,
+                single=args.single,
+                improve=not args.no_improve,
+                time_limit=args.time_limit,
+                improve_time_limit=args.improve_time_limit,
+                start=cli.START,
+                collision=args.collision,
+                strict_lattice=args.strict_lattice,
+            )
     finally:
         status.close()
     sol.save(args.out)
     for name, s in (("step1", sol.initial), ("step2", sol.improved)):
         if s is not None:
-            log.info("%s %s", name, fields({"status": s.status, "cost": s.cost, "seconds": s.time_s,
-                                            "message": s.message}))
+            log.info(
+                "%s %s", name, fields({"status": s.status, "cost": s.cost, "seconds": s.time_s, "message": s.message})
+            )
     log.info("wrote %s", fields({"solution": args.out, "status": sol.status}))
     step = sol.initial
     line = f"{args.scenario}: step 1 {step.status} in {step.time_s:.3f} s"
@@ -160,7 +213,13 @@ def summary(scenario_path: str, sol, written: list[str], elapsed: float, memory_
     def step(s):
         return None if s is None else {"status": s.status, "time_s": s.time_s, "cost": s.cost, "message": s.message}
 
-    return {"scenario": scenario_path, "status": sol.status, "step1": step(sol.initial),
-            "step2": step(sol.improved), "files": written, "elapsed_s": round(elapsed, 3),
-            "peak_memory_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
-            "memory_limit_mb": round(memory_limit / 2**20, 1)}
+    return {
+        "scenario": scenario_path,
+        "status": sol.status,
+        "step1": step(sol.initial),
+        "step2": step(sol.improved),
+        "files": written,
+        "elapsed_s": round(elapsed, 3),
+        "peak_memory_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+        "memory_limit_mb": round(memory_limit / 2**20, 1),
+    }

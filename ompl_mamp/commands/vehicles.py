@@ -24,10 +24,17 @@ def _run(args: argparse.Namespace) -> int:
     for m in models:
         tag = " (default)" if m["name"] == DEFAULT_VEHICLE else ""
         print(f"{m['name']}{tag}: {m['description']}")
-        print(f"  {m['overall_length']:.2f} m long, {m['width']:.2f} m wide, minimum turning radius "
-              f"{m['min_turning_radius']:.2f} m; states {', '.join(m['states'])}")
-        print("  bodies: " + "; ".join(f"{n} {b['length']:.2f} x {b['width']:.2f} m ({b['rear']:+.2f} to "
-                                       f"{b['front']:+.2f} m about its axle)" for n, b in m["bodies"].items()))
+        print(
+            f"  {m['overall_length']:.2f} m long, {m['width']:.2f} m wide, minimum turning radius "
+            f"{m['min_turning_radius']:.2f} m; states {', '.join(m['states'])}"
+        )
+        print(
+            "  bodies: "
+            + "; ".join(
+                f"{n} {b['length']:.2f} x {b['width']:.2f} m ({b['rear']:+.2f} to {b['front']:+.2f} m about its axle)"
+                for n, b in m["bodies"].items()
+            )
+        )
         print("  parameters: " + ", ".join(f"{k} {v:g}" for k, v in m["parameters"].items()))
         print(f"  source: {m['source']}")
     return 0

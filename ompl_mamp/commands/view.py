@@ -10,10 +10,13 @@ from ompl_mamp.errors import Problem, UserError
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("view", help="write an interactive HTML page of a plan (offline, one file)",
-                              description="Time slider, play/pause and speed, step 1 / step 2 and per-agent "
-                                          "toggles, hover readouts of speed, steering and joint angles, and each "
-                                          "step's cost and exact validation result.")
+    p = subparsers.add_parser(
+        "view",
+        help="write an interactive HTML page of a plan (offline, one file)",
+        description="Time slider, play/pause and speed, step 1 / step 2 and per-agent "
+        "toggles, hover readouts of speed, steering and joint angles, and each "
+        "step's cost and exact validation result.",
+    )
     p.add_argument("scenario", help="scenario file (YAML or JSON)")
     p.add_argument("solution", help="solution file (JSON)")
     p.add_argument("--out", default="plan.html", metavar="FILE", help="page to write (default plan.html)")

@@ -41,8 +41,15 @@ import numpy as np
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.formats.sampling import step_samples
 from ompl_mamp.obstacles import Circle
-from ompl_mamp.scenario import (GEOMETRY_KINDS, AgentSpec, DocumentChecker, MapSpec, Scenario, geometry_findings,
-                                read_document)
+from ompl_mamp.scenario import (
+    GEOMETRY_KINDS,
+    AgentSpec,
+    DocumentChecker,
+    MapSpec,
+    Scenario,
+    geometry_findings,
+    read_document,
+)
 from primitives.lattice import Lattice
 from statespaces import geometry
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state, wrap_angle
@@ -57,7 +64,7 @@ DEFAULT_SCALE = 7.0
 class CarShape:
     """CL-CBS's car about its rear axle (src/config.yaml)."""
 
-    rear: float = 1.0   # LB: body behind the rear axle (m)
+    rear: float = 1.0  # LB: body behind the rear axle (m)
     front: float = 2.0  # LF: body ahead of the rear axle (m)
     width: float = 2.0  # carWidth (m)
 
@@ -99,8 +106,11 @@ class _InstanceParser(DocumentChecker):
         if top is None or "map" not in top:
             return None
         m = self.mapping(top["map"], "map", ("dimensions", "obstacles"), ("dimensions",))
-        dims = self.vector(m["dimensions"], "map.dimensions", 2, "[width, height]", positive=True) \
-            if m is not None and "dimensions" in m else None
+        dims = (
+            self.vector(m["dimensions"], "map.dimensions", 2, "[width, height]", positive=True)
+            if m is not None and "dimensions" in m
+            else None
+        )
         obstacles = []
         raw = (m or {}).get("obstacles") or []
         if not isinstance(raw, list):
@@ -119,8 +129,9 @@ class _InstanceParser(DocumentChecker):
                 am = self.mapping(a, w, ("name", "start", "goal"), ("start", "goal"))
                 if am is None:
                     continue
-                poses = [self.vector(am[k], f"{w}.{k}", 3, "[x, y, yaw]") if k in am else None
-                         for k in ("start", "goal")]
+                poses = [
+                    self.vector(am[k], f"{w}.{k}", 3, "[x, y, yaw]") if k in am else None for k in ("start", "goal")
+                ]
                 if poses[0] is not None and poses[1] is not None:
                     agents.append(ClcbsAgent(str(am.get("name", f"agent{i}")), poses[0], poses[1]))  # type: ignore
         if self.problems or dims is None:
@@ -201,9 +212,9 @@ class Conversion:
     source: str
     scenario: Scenario
     rejections: list[tuple[str, Problem]] = field(default_factory=list)  # (kind, problem): empty when accepted
-    max_shift: float = 0.0        # largest distance (m) of a placed body centre from the scaled car's
-    max_turn: float = 0.0         # largest heading change (rad) from snapping to the lattice headings
-    dropped_obstacles: int = 0    # point obstacles whose discs lie wholly outside the map (CL-CBS's [-1, -1])
+    max_shift: float = 0.0  # largest distance (m) of a placed body centre from the scaled car's
+    max_turn: float = 0.0  # largest heading change (rad) from snapping to the lattice headings
+    dropped_obstacles: int = 0  # point obstacles whose discs lie wholly outside the map (CL-CBS's [-1, -1])
 
     @property
     def accepted(self) -> bool:
@@ -215,8 +226,9 @@ def _touches_map(c: tuple[float, float], r: float, width: float, height: float) 
     return math.hypot(c[0] - nx, c[1] - ny) < r
 
 
-def convert(inst: ClcbsInstance, scale: float, lattice: Lattice, p: VehicleParams = DEFAULT_PARAMS,
-            name: str | None = None) -> Conversion:
+def convert(
+    inst: ClcbsInstance, scale: float, lattice: Lattice, p: VehicleParams = DEFAULT_PARAMS, name: str | None = None
+) -> Conversion:
     """The scaled scenario of ``inst``, checked with the scenario loader's exact geometry."""
     width, height = _clean(scale * inst.width), _clean(scale * inst.height)
     radius = _clean(OBSTACLE_RADIUS * scale)
@@ -259,9 +271,17 @@ def model_clashes(scenario: Scenario, p: VehicleParams = DEFAULT_PARAMS) -> list
         centres = [cover.centers(x, p) for x in states]
         for i, j, _ in geometry.disc_clashes(centres, radii, [geometry.body_frames(x, p) for x in states], half):
             a, b = scenario.agents[i], scenario.agents[j]
-            out.append((MODEL_CLASH, Problem(scenario.source, f"agents[{j}].{key}",
-                                             f"agent {b.name!r}: {key} too close to the {key} of agent {a.name!r} "
-                                             f"for the planners' collision model (the margin of {margin:.2f} m)")))
+            out.append(
+                (
+                    MODEL_CLASH,
+                    Problem(
+                        scenario.source,
+                        f"agents[{j}].{key}",
+                        f"agent {b.name!r}: {key} too close to the {key} of agent {a.name!r} "
+                        f"for the planners' collision model (the margin of {margin:.2f} m)",
+                    ),
+                )
+            )
     return out
 
 
@@ -271,8 +291,15 @@ def _clean(v: float) -> float:
 
 
 # -- writing an instance set --------------------------------------------------------
-def import_set(inputs: Sequence[str | Path], scale: float, out: str | Path, name: str | None = None,
-               lattice: Lattice | None = None, p: VehicleParams = DEFAULT_PARAMS, progress: bool = False) -> dict:
+def import_set(
+    inputs: Sequence[str | Path],
+    scale: float,
+    out: str | Path,
+    name: str | None = None,
+    lattice: Lattice | None = None,
+    p: VehicleParams = DEFAULT_PARAMS,
+    progress: bool = False,
+) -> dict:
     """Convert CL-CBS instance files (or directories of them) into ``out``: one scenario YAML per
     accepted instance and a manifest.json (as ``ompl-mamp generate`` writes) that also lists the
     rejected ones with their reasons. Every input is read first: bad input writes nothing."""
@@ -295,27 +322,53 @@ def import_set(inputs: Sequence[str | Path], scale: float, out: str | Path, name
         if not conv.accepted:
             for kind in sorted({k for k, _ in conv.rejections}):
                 counts[kind] += 1
-            rejected.append({"source": conv.source, "kinds": sorted({k for k, _ in conv.rejections}),
-                             "reasons": [str(pr) for _, pr in conv.rejections]})
+            rejected.append(
+                {
+                    "source": conv.source,
+                    "kinds": sorted({k for k, _ in conv.rejections}),
+                    "reasons": [str(pr) for _, pr in conv.rejections],
+                }
+            )
             continue
         path = out / f"{conv.scenario.name}.yaml"
         path.write_text(yaml.safe_dump(conv.scenario.to_dict(), sort_keys=False, default_flow_style=None))
         Scenario.load(path, p)  # the written file passes the scenario loader itself
         sc = conv.scenario
-        accepted.append({"index": len(accepted), "name": sc.name, "file": path.name, "source": conv.source,
-                         "agents": len(sc.agents), "obstacles": len(sc.map.obstacles),
-                         "dropped_obstacles": conv.dropped_obstacles, "max_shift_m": round(conv.max_shift, 4),
-                         "max_turn_rad": round(conv.max_turn, 4)})
+        accepted.append(
+            {
+                "index": len(accepted),
+                "name": sc.name,
+                "file": path.name,
+                "source": conv.source,
+                "agents": len(sc.agents),
+                "obstacles": len(sc.map.obstacles),
+                "dropped_obstacles": conv.dropped_obstacles,
+                "max_shift_m": round(conv.max_shift, 4),
+                "max_turn_rad": round(conv.max_turn, 4),
+            }
+        )
     agents = sorted({e["agents"] for e in accepted})
     sizes = sorted({(_clean(scale * i.width), _clean(scale * i.height)) for i in instances})
-    manifest = {"format": MANIFEST_FORMAT, "name": name or out.name,
-                "config": {"source": "clcbs", "scale": scale, "obstacle_radius": _clean(OBSTACLE_RADIUS * scale),
-                           "inputs": [str(i) for i in inputs]},
-                "count": len(accepted), "agents": agents[0] if len(agents) == 1 else None,
-                "obstacles": any(e["obstacles"] for e in accepted),
-                "size": list(sizes[0]) if len(sizes) == 1 else None, "seed": None,
-                "read": len(instances), "rejected": {"instances": len(rejected), **counts},
-                "time_s": round(time.perf_counter() - t0, 3), "instances": accepted, "rejected_instances": rejected}
+    manifest = {
+        "format": MANIFEST_FORMAT,
+        "name": name or out.name,
+        "config": {
+            "source": "clcbs",
+            "scale": scale,
+            "obstacle_radius": _clean(OBSTACLE_RADIUS * scale),
+            "inputs": [str(i) for i in inputs],
+        },
+        "count": len(accepted),
+        "agents": agents[0] if len(agents) == 1 else None,
+        "obstacles": any(e["obstacles"] for e in accepted),
+        "size": list(sizes[0]) if len(sizes) == 1 else None,
+        "seed": None,
+        "read": len(instances),
+        "rejected": {"instances": len(rejected), **counts},
+        "time_s": round(time.perf_counter() - t0, 3),
+        "instances": accepted,
+        "rejected_instances": rejected,
+    }
     (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
 
@@ -333,8 +386,11 @@ def read_instances(inputs: Sequence[str | Path]) -> list[ClcbsInstance]:
     stems: dict[str, Path] = {}
     for f in files:
         if f.stem in stems:
-            problems.append(Problem(str(f), "", f"has the same name as {stems[f.stem]}",
-                                    "import them into separate --out directories"))
+            problems.append(
+                Problem(
+                    str(f), "", f"has the same name as {stems[f.stem]}", "import them into separate --out directories"
+                )
+            )
         stems.setdefault(f.stem, f)
     if problems:
         raise UserError(problems)
@@ -380,8 +436,9 @@ def agent_keys(scenario: Scenario) -> dict[str, str]:
     return {a.name: f"agent{i}" for i, a in enumerate(scenario.agents)}
 
 
-def schedule(scenario: Scenario, step, p: VehicleParams = DEFAULT_PARAMS, scale: float = DEFAULT_SCALE,
-             rate: float = 2.0) -> dict[str, Any]:
+def schedule(
+    scenario: Scenario, step, p: VehicleParams = DEFAULT_PARAMS, scale: float = DEFAULT_SCALE, rate: float = 2.0
+) -> dict[str, Any]:
     """CL-CBS's output document for one solved step: each agent's equivalent-car poses every
     1 / rate seconds up to its arrival (t in seconds), and CL-CBS's statistics."""
     keys = agent_keys(scenario)
@@ -391,10 +448,15 @@ def schedule(scenario: Scenario, step, p: VehicleParams = DEFAULT_PARAMS, scale:
     for a in scenario.agents:
         s = samples[a.name]
         poses = car_poses(s.x, scale, p)
-        sched[keys[a.name]] = [{"x": float(q[0]), "y": float(q[1]), "yaw": float(q[2]), "t": float(t)}
-                               for q, t in zip(poses, s.t)]
-    stats = {"cost": float(step.cost), "makespan": float(max(arrivals)), "flowtime": float(sum(arrivals)),
-             "runtime": float(step.time_s)}
+        sched[keys[a.name]] = [
+            {"x": float(q[0]), "y": float(q[1]), "yaw": float(q[2]), "t": float(t)} for q, t in zip(poses, s.t)
+        ]
+    stats = {
+        "cost": float(step.cost),
+        "makespan": float(max(arrivals)),
+        "flowtime": float(sum(arrivals)),
+        "runtime": float(step.time_s),
+    }
     return {"statistics": stats, "schedule": sched}
 
 
@@ -407,8 +469,12 @@ def write_schedule(path: str | Path, doc: dict[str, Any], note: str = "") -> Pat
     for agent, states in doc["schedule"].items():
         lines.append(f"  {agent}:")
         for s in states:
-            lines += [f"    - x: {_num(s['x'])}", f"      y: {_num(s['y'])}", f"      yaw: {_num(s['yaw'])}",
-                      f"      t: {_num(s['t'])}"]
+            lines += [
+                f"    - x: {_num(s['x'])}",
+                f"      y: {_num(s['y'])}",
+                f"      yaw: {_num(s['yaw'])}",
+                f"      t: {_num(s['t'])}",
+            ]
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -418,8 +484,9 @@ def _num(v: float) -> str:
     return repr(round(float(v), 6))
 
 
-def instance_document(scenario: Scenario, scale: float = DEFAULT_SCALE, p: VehicleParams = DEFAULT_PARAMS
-                      ) -> dict[str, Any]:
+def instance_document(
+    scenario: Scenario, scale: float = DEFAULT_SCALE, p: VehicleParams = DEFAULT_PARAMS
+) -> dict[str, Any]:
     """A CL-CBS instance of our scenario for visualize.py's ``-m``: the map divided by the scale,
     every obstacle as points (circles of radius 0.8 S exactly; others covered by a grid of
     points 0.8 apart, a picture only), and each agent's start and goal as the equivalent car."""
@@ -430,12 +497,20 @@ def instance_document(scenario: Scenario, scale: float = DEFAULT_SCALE, p: Vehic
     agents = []
     for a in scenario.agents:
         start, goal = (car_poses(rest_state(*pose), scale, p) for pose in (a.start, a.goal))
-        agents.append({"start": [round(float(v), 6) for v in start], "name": keys[a.name],
-                       "goal": [round(float(v), 6) for v in goal]})
-    return {"agents": agents,
-            "map": {"dimensions": [_int_if_whole(scenario.map.width / scale),
-                                   _int_if_whole(scenario.map.height / scale)],
-                    "obstacles": points}}
+        agents.append(
+            {
+                "start": [round(float(v), 6) for v in start],
+                "name": keys[a.name],
+                "goal": [round(float(v), 6) for v in goal],
+            }
+        )
+    return {
+        "agents": agents,
+        "map": {
+            "dimensions": [_int_if_whole(scenario.map.width / scale), _int_if_whole(scenario.map.height / scale)],
+            "obstacles": points,
+        },
+    }
 
 
 def _int_if_whole(v: float) -> float | int:

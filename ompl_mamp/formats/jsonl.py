@@ -20,21 +20,32 @@ from statespaces.tractor_trailer import CONTROL_NAMES, STATE_NAMES
 FORMAT = "ompl-mamp-states/1"
 
 
-def write_jsonl(path: str | Path, samples: dict[str, AgentSamples], rate: float, step: str,
-                vehicle: dict[str, Any]) -> Path:
+def write_jsonl(
+    path: str | Path, samples: dict[str, AgentSamples], rate: float, step: str, vehicle: dict[str, Any]
+) -> Path:
     """``samples`` must share one time grid (sampling.step_samples with common=True)."""
     names = list(samples)
     times = samples[names[0]].t if names else np.zeros(0)
     if any(len(s.t) != len(times) or not np.array_equal(s.t, times) for s in samples.values()):
         raise ValueError("every agent must be sampled on the same times")
     path = Path(path)
-    header = {"format": FORMAT, "rate_hz": rate, "step": step, "agents": names, "state_names": list(STATE_NAMES),
-              "control_names": list(CONTROL_NAMES), "vehicle": vehicle}
+    header = {
+        "format": FORMAT,
+        "rate_hz": rate,
+        "step": step,
+        "agents": names,
+        "state_names": list(STATE_NAMES),
+        "control_names": list(CONTROL_NAMES),
+        "vehicle": vehicle,
+    }
     with path.open("w") as f:
         f.write(json.dumps(header) + "\n")
         for k, t in enumerate(times):
-            line = {"t": float(t), "x": {n: samples[n].x[k].tolist() for n in names},
-                    "u": {n: samples[n].u[k].tolist() for n in names}}
+            line = {
+                "t": float(t),
+                "x": {n: samples[n].x[k].tolist() for n in names},
+                "u": {n: samples[n].u[k].tolist() for n in names},
+            }
             f.write(json.dumps(line, allow_nan=False) + "\n")
     return path
 
@@ -47,5 +58,7 @@ def read_jsonl(path: str | Path) -> tuple[dict[str, Any], dict[str, AgentSamples
             raise ValueError(f"{path}: not an {FORMAT} file (format is {header.get('format')!r})")
         ticks = [json.loads(line) for line in f if line.strip()]
     t = np.array([tick["t"] for tick in ticks])
-    return header, {n: AgentSamples(t, np.array([tick["x"][n] for tick in ticks]),
-                                    np.array([tick["u"][n] for tick in ticks])) for n in header["agents"]}
+    return header, {
+        n: AgentSamples(t, np.array([tick["x"][n] for tick in ticks]), np.array([tick["u"][n] for tick in ticks]))
+        for n in header["agents"]
+    }

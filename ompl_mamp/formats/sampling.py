@@ -54,12 +54,18 @@ def resample(traj: AgentTrajectory, times: np.ndarray, p: VehicleParams = DEFAUL
     return AgentSamples(times, x, u)
 
 
-def step_samples(agents: dict[str, AgentTrajectory], p: VehicleParams = DEFAULT_PARAMS, rate: float | None = None,
-                 common: bool = True) -> dict[str, AgentSamples]:
+def step_samples(
+    agents: dict[str, AgentTrajectory],
+    p: VehicleParams = DEFAULT_PARAMS,
+    rate: float | None = None,
+    common: bool = True,
+) -> dict[str, AgentSamples]:
     """Every agent's samples: its own (``rate`` None) or at a fixed rate, on one common time grid up
     to the last arrival (``common``) or each agent up to its own arrival."""
     if rate is None:
         return {name: own_samples(tr) for name, tr in agents.items()}
     t_all = max((tr.arrival_time for tr in agents.values()), default=0.0)
-    return {name: resample(tr, fixed_rate_times(t_all if common else tr.arrival_time, rate), p)
-            for name, tr in agents.items()}
+    return {
+        name: resample(tr, fixed_rate_times(t_all if common else tr.arrival_time, rate), p)
+        for name, tr in agents.items()
+    }

@@ -43,5 +43,5 @@ def read_csv(path: str | Path) -> dict[str, AgentSamples]:
     out = {}
     for name, values in rows.items():
         a = np.asarray(values)
-        out[name] = AgentSamples(a[:, 0], a[:, 1:1 + NX], a[:, 1 + NX:])
+        out[name] = AgentSamples(a[:, 0], a[:, 1 : 1 + NX], a[:, 1 + NX :])
     return out

@@ -156,7 +156,7 @@ class BlockNLP:
                 gv.append(ca.vec(fn["gf"].map(k)(Z, Q, D)))
             if "H" in fn:
                 r, c = (np.array(a) for a in fn["_Hsp"].get_triplet())
-                L = ca.reshape(lam_g[grp.row0:grp.row0 + k * bt.ng], bt.ng, k) if bt.ng else S(0, k)
+                L = ca.reshape(lam_g[grp.row0 : grp.row0 + k * bt.ng], bt.ng, k) if bt.ng else S(0, k)
                 vals = ca.vec(fn["H"].map(k)(Z, Q, D, ca.repmat(lam_f, 1, k), L))
                 R, C = grp.zidx[:, r].ravel(), grp.zidx[:, c].ravel()
                 keep = R <= C  # the block is symmetric: one triangle carries everything
@@ -171,8 +171,9 @@ class BlockNLP:
         opts = dict(options)
         opts["grad_f"] = ca.Function("grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"])
         opts["jac_g"] = ca.Function("jac_g", [w, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
-        opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [H],
-                                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        opts["hess_lag"] = ca.Function(
+            "hess_lag", [w, p, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+        )
         g0 = ca.vertcat(*g_plain) if g_plain else S(0, 1)
         f0 = sum(f_plain[1:], f_plain[0]) if f_plain else S(0)
         budget.check()

@@ -41,8 +41,13 @@ class ImproveOutcome:
         return self.step.status == "solved"
 
 
-def improve(scenario, initial: StepResult, params: VehicleParams = DEFAULT_PARAMS, time_limit: float = 100.0,
-            config: OcpConfig = OcpConfig()) -> ImproveOutcome:
+def improve(
+    scenario,
+    initial: StepResult,
+    params: VehicleParams = DEFAULT_PARAMS,
+    time_limit: float = 100.0,
+    config: OcpConfig = OcpConfig(),
+) -> ImproveOutcome:
     """Improve ``initial`` for ``scenario`` within ``time_limit`` seconds (build + solve + check)."""
     t_start = time.perf_counter()
     deadline = t_start + min(float(time_limit), budget.remaining())
@@ -61,8 +66,9 @@ def improve(scenario, initial: StepResult, params: VehicleParams = DEFAULT_PARAM
     except Fail as f:
         msg = f"{f.message}; kept step 1"  # as when the budget stops step 2: the caller keeps step 1
         stats["reason"] = msg
-        return ImproveOutcome(StepResult(f.status, time.perf_counter() - t_start, message=msg, stats=stats),
-                              stats.get("_report"))
+        return ImproveOutcome(
+            StepResult(f.status, time.perf_counter() - t_start, message=msg, stats=stats), stats.get("_report")
+        )
     except Exception as err:  # noqa: BLE001 - the safety net: never lose step 1 over a bug in step 2
         msg = f"improvement failed: {type(err).__name__}: {err}"
         stats["reason"] = msg
@@ -71,8 +77,13 @@ def improve(scenario, initial: StepResult, params: VehicleParams = DEFAULT_PARAM
         stats.pop("_report", None)
 
 
-def improve_solution(solution: Solution, scenario, params: VehicleParams = DEFAULT_PARAMS,
-                     time_limit: float = 100.0, config: OcpConfig = OcpConfig()) -> Solution:
+def improve_solution(
+    solution: Solution,
+    scenario,
+    params: VehicleParams = DEFAULT_PARAMS,
+    time_limit: float = 100.0,
+    config: OcpConfig = OcpConfig(),
+) -> Solution:
     """Set ``solution.improved`` and ``solution.status`` ('improved' only when validated)."""
     if solution.initial is None or solution.initial.status != "solved":
         solution.improved = StepResult("error", 0.0, message="no feasible step-1 plan to improve")
@@ -102,11 +113,20 @@ def _check_input(scenario, initial: StepResult, p: VehicleParams = DEFAULT_PARAM
         if tr is None:
             raise Fail("error", f"step-1 plan has no trajectory for agent {a.name!r}")
         t, x, u = np.asarray(tr.t, float), np.asarray(tr.x, float), np.asarray(tr.u, float)
-        if (t.ndim != 1 or len(t) < 2 or x.shape != (len(t), m.nx) or u.shape != (len(t) - 1, m.nu)
-                or not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(u).all())
-                or np.any(np.diff(t) <= 0) or abs(t[0]) > 1e-9):
-            raise Fail("error", f"step-1 trajectory of agent {a.name!r} is malformed (shapes, non-finite "
-                                 f"numbers or non-increasing times): cannot warm-start from it")
+        if (
+            t.ndim != 1
+            or len(t) < 2
+            or x.shape != (len(t), m.nx)
+            or u.shape != (len(t) - 1, m.nu)
+            or not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(u).all())
+            or np.any(np.diff(t) <= 0)
+            or abs(t[0]) > 1e-9
+        ):
+            raise Fail(
+                "error",
+                f"step-1 trajectory of agent {a.name!r} is malformed (shapes, non-finite "
+                f"numbers or non-increasing times): cannot warm-start from it",
+            )
         trajs[a.name] = tr
     if initial.cost is None or not math.isfinite(_cost(initial) or math.nan):
         raise Fail("error", "step-1 plan has no finite cost to improve on")
@@ -163,8 +183,11 @@ def _checker(scenario, prob: Problem):
     reach = {n: sweeps.vehicle_reach(prob.vehicle(n)) for n in prob.names}
 
     def check(plan: dict, changed: str) -> str | None:
-        near = [a for a in scenario.agents if a.name == changed
-                or sweeps.paths_near(plan[a.name], plan[changed], reach[a.name] + reach[changed])]
+        near = [
+            a
+            for a in scenario.agents
+            if a.name == changed or sweeps.paths_near(plan[a.name], plan[changed], reach[a.name] + reach[changed])
+        ]
         step = StepResult("solved", 0.0, agents={a.name: plan[a.name] for a in near})
         report = _validate(replace(scenario, agents=near), step, prob.p)
         if report is None or report.ok:
@@ -178,8 +201,15 @@ def _checker(scenario, prob: Problem):
 MAX_CHECKS = 3
 
 
-def _best_valid(scenario, prob: Problem, candidates: list[Candidate], cfg: OcpConfig, stats: dict,
-                failure: Fail | None, deadline: float):
+def _best_valid(
+    scenario,
+    prob: Problem,
+    candidates: list[Candidate],
+    cfg: OcpConfig,
+    stats: dict,
+    failure: Fail | None,
+    deadline: float,
+):
     """The cheapest candidate that costs less than step 1 and passes the exact check
     (converged solutions first, then anytime iterates by objective)."""
     tried, last = 0, None
@@ -189,19 +219,24 @@ def _best_valid(scenario, prob: Problem, candidates: list[Candidate], cfg: OcpCo
             break
         step = StepResult("solved", 0.0, agents=cand.trajectories(prob, cfg.substeps))
         if not step.cost < prob.J1:
-            last = last or Fail("failed", f"no improvement: J2 = {step.cost:.3f} is not lower than "
-                                              f"J1 = {prob.J1:.3f}")
+            last = last or Fail("failed", f"no improvement: J2 = {step.cost:.3f} is not lower than J1 = {prob.J1:.3f}")
             continue
         tried += 1
         report = _validate(scenario, step, prob.p)
         stats["_report"] = report
         if report is not None and not report.ok:
             worst = "; ".join(str(v) for v in report.violations[:3])
-            last = last or Fail("failed", f"the optimized plan fails the exact check "
-                                              f"({len(report.violations)} violation(s)): {worst}")
+            last = last or Fail(
+                "failed", f"the optimized plan fails the exact check ({len(report.violations)} violation(s)): {worst}"
+            )
             continue
-        stats.update(J2=step.cost, validated=report is not None, anytime=cand.source == "iterate",
-                     candidate=cand.source, candidates_checked=tried)
+        stats.update(
+            J2=step.cost,
+            validated=report is not None,
+            anytime=cand.source == "iterate",
+            candidate=cand.source,
+            candidates_checked=tried,
+        )
         if cand.source == "iterate" and failure is not None:
             stats["anytime_reason"] = failure.message
         return step, report

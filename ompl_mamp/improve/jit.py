@@ -26,7 +26,9 @@ _LOADED: dict[str, ca.Function] = {}
 FLAGS = ("-O2", "-shared", "-fPIC")
 #: One compile: its own shell renames the output in (atomic: concurrent builders never see half a
 #: file) and removes its folder, so it needs nothing of the run that started it.
-_COMPILE = 'cc=$1 dir=$2 c=$3 so=$4; shift 4; "$cc" "$@" -o "$dir/out.so" "$c" -lm && mv "$dir/out.so" "$so"; rm -rf "$dir"'
+_COMPILE = (
+    'cc=$1 dir=$2 c=$3 so=$4; shift 4; "$cc" "$@" -o "$dir/out.so" "$c" -lm && mv "$dir/out.so" "$so"; rm -rf "$dir"'
+)
 
 
 def cache_dir() -> Path:
@@ -67,11 +69,17 @@ def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
         tmpdir = Path(tempfile.mkdtemp(prefix="jit", dir=out_dir))
         c = tmpdir / f"{f.name()}.c"
         c.write_text(src)
-        jobs.append(subprocess.Popen(["sh", "-c", _COMPILE, "sh", cc, str(tmpdir), str(c), str(so), *FLAGS],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        jobs.append(
+            subprocess.Popen(
+                ["sh", "-c", _COMPILE, "sh", cc, str(tmpdir), str(c), str(so), *FLAGS],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        )
     for proc in jobs:
         while proc.poll() is None:  # a first compile takes seconds: the run's deadline stops the wait, and
-            budget.check()          # the compilers finish in the background (the next run loads them)
+            budget.check()  # the compilers finish in the background (the next run loads them)
             time.sleep(0.02)
     result = []
     for f, key, so in plan:

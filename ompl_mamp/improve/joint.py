@@ -23,29 +23,52 @@ from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
 from statespaces import geometry
 from statespaces.tractor_trailer import VehicleParams
 
-FAILED = ("Infeasible_Problem_Detected", "Restoration_Failed", "Error_In_Step_Computation",
-          "Invalid_Number_Detected", "Not_Enough_Degrees_Of_Freedom")
-STOPPED = ("User_Requested_Stop", "Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded",
-           "Maximum_WallTime_Exceeded")
+FAILED = (
+    "Infeasible_Problem_Detected",
+    "Restoration_Failed",
+    "Error_In_Step_Computation",
+    "Invalid_Number_Detected",
+    "Not_Enough_Degrees_Of_Freedom",
+)
+STOPPED = (
+    "User_Requested_Stop",
+    "Maximum_Iterations_Exceeded",
+    "Maximum_CpuTime_Exceeded",
+    "Maximum_WallTime_Exceeded",
+)
 
 
-def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates: list[Candidate],
-          initial: dict | None = None) -> None:
+def solve(
+    prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates: list[Candidate], initial: dict | None = None
+) -> None:
     """Run the rounds until a solve needs no new rows and no finer mesh (its solution becomes a
     candidate) or raise Fail; ``initial`` (name -> AgentTrajectory, a valid plan such as the
     sweeps') replaces step 1 as the warm start and the phases' source."""
     p = prob.p
     warm_trajs = initial or prob.trajs
-    plan = make_phases({n: float(tr.t[-1]) for n, tr in warm_trajs.items()}, cfg.dt_target, cfg.min_intervals,
-                       cfg.max_intervals)
+    plan = make_phases(
+        {n: float(tr.t[-1]) for n, tr in warm_trajs.items()}, cfg.dt_target, cfg.min_intervals, cfg.max_intervals
+    )
     M = plan.n_phases
     stats.update(agents=M, phases_s1=plan.durations.round(3).tolist())
     starts = [prob.starts[n] for n in plan.order]
     goals = [prob.goals[n] for n in plan.order]
     X, U = on_grid(plan, [warm_trajs[n] for n in plan.order], plan.durations, starts, goals, p)
     T = np.maximum(plan.durations, 1e-2)
-    rows = select_rows(X, plan, prob.model, prob.W, prob.H, p, cfg.prefilter, cfg, cfg.pair_window_s,
-                       plan.node_times(T), cfg.pair_prefilter, cfg.retime_share)
+    rows = select_rows(
+        X,
+        plan,
+        prob.model,
+        prob.W,
+        prob.H,
+        p,
+        cfg.prefilter,
+        cfg,
+        cfg.pair_window_s,
+        plan.node_times(T),
+        cfg.pair_prefilter,
+        cfg.retime_share,
+    )
     normals = None
     prev = None  # the duals of the last solve, when its solution (or a blend towards it) is the warm start
     cap = _interval_cap(plan, cfg)
@@ -68,8 +91,15 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
         iter_budget = None if cfg.stop_after is None else max(1, cfg.stop_after - iters)
         built.monitor.arm(stop_at, (lbx, ubx, lbg, ubg), cfg.anytime_tol, iter_budget, keep=2, below=prob.J1)
         t0 = time.perf_counter()
-        res = built.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params(built, prob.model),
-                           **(warm_duals(built, prev) if prev else {}))
+        res = built.solver(
+            x0=w0,
+            lbx=lbx,
+            ubx=ubx,
+            lbg=lbg,
+            ubg=ubg,
+            p=params(built, prob.model),
+            **(warm_duals(built, prev) if prev else {}),
+        )
         t_solve += time.perf_counter() - t0
         st = built.solver.stats()
         status = st.get("return_status", "?")
@@ -78,29 +108,54 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
             Xc, Uc, Tc = unpack(built, w)
             if collision_free(prob, plan, Xc, cfg):
                 candidates.append(Candidate(f, "iterate", plan, Xc, Uc, Tc))
-        log = {"iter": int(st.get("iter_count", 0)), "status": status, "rows": count(rows),
-               "intervals": sum(plan.intervals), "solve_s": round(time.perf_counter() - t0, 3)}
+        log = {
+            "iter": int(st.get("iter_count", 0)),
+            "status": status,
+            "rows": count(rows),
+            "intervals": sum(plan.intervals),
+            "solve_s": round(time.perf_counter() - t0, 3),
+        }
         stats.setdefault("round_log", []).append(log)
-        stats.update(build_s=round(t_build, 3), solve_s=round(t_solve, 3), iterations=iters, rounds=rnd + 1,
-                     ipopt_status=status, rows=counts(rows), intervals=list(plan.intervals))
+        stats.update(
+            build_s=round(t_build, 3),
+            solve_s=round(t_solve, 3),
+            iterations=iters,
+            rounds=rnd + 1,
+            ipopt_status=status,
+            rows=counts(rows),
+            intervals=list(plan.intervals),
+        )
         if built.monitor.stopped_by is not None:
             raise built.monitor.stopped_by  # the run budget (memory, the run's deadline)
         if status in STOPPED or time.perf_counter() >= stop_at:
-            why = "the iteration budget" if status == "User_Requested_Stop" and iter_budget is not None \
-                and built.monitor.iterations >= iter_budget else "the deadline"
-            raise Fail("timeout", f"{why} stopped the IPOPT solve after {iters} iterations "
-                                  f"(build {t_build:.2f} s, solve {t_solve:.2f} s)")
+            why = (
+                "the iteration budget"
+                if status == "User_Requested_Stop"
+                and iter_budget is not None
+                and built.monitor.iterations >= iter_budget
+                else "the deadline"
+            )
+            raise Fail(
+                "timeout",
+                f"{why} stopped the IPOPT solve after {iters} iterations "
+                f"(build {t_build:.2f} s, solve {t_solve:.2f} s)",
+            )
         if status in FAILED:
             raise Fail("failed", f"IPOPT: {status} after {iters} iterations")
         w = np.asarray(res["x"], float).ravel()
         Xn, Un, Tn = unpack(built, w)
-        more = select_rows(Xn, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg,
-                           pair_threshold=cfg.pair_prefilter / 2)
+        more = select_rows(
+            Xn, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg, pair_threshold=cfg.pair_prefilter / 2
+        )
         added = merge(rows, more)
         errors, excess = mesh.interval_checks(plan, Xn, Un, Tn, p, cfg.substeps)
         finer = mesh.refine(plan, Tn, errors, cfg.integration_tol, cfg.max_interval_s, excess=excess)
-        log.update(added_rows=added, max_interval_error=float(errors.max(initial=0.0)),
-                   max_bound_excess=float(excess.max(initial=0.0)), refined=finer is not None)
+        log.update(
+            added_rows=added,
+            max_interval_error=float(errors.max(initial=0.0)),
+            max_bound_excess=float(excess.max(initial=0.0)),
+            refined=finer is not None,
+        )
         if not added and finer is None:
             if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
                 stats["note"] = f"IPOPT returned {status}; kept only if the exact check passes"
@@ -127,15 +182,40 @@ def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates
             plan = finer
             X, U = regrid(old, plan, X, U, T, starts, goals, p, cfg)
             Xs, _ = regrid(old, plan, Xn, Un, Tn, starts, goals, p, cfg)  # where the solution went
-            rows = select_rows(X, plan, prob.model, prob.W, prob.H, p, cfg.prefilter, cfg, cfg.pair_window_s,
-                               plan.node_times(T), cfg.pair_prefilter, cfg.retime_share)
-            merge(rows, select_rows(Xs, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg,
-                                    pair_threshold=cfg.pair_prefilter / 2))
+            rows = select_rows(
+                X,
+                plan,
+                prob.model,
+                prob.W,
+                prob.H,
+                p,
+                cfg.prefilter,
+                cfg,
+                cfg.pair_window_s,
+                plan.node_times(T),
+                cfg.pair_prefilter,
+                cfg.retime_share,
+            )
+            merge(
+                rows,
+                select_rows(
+                    Xs,
+                    plan,
+                    prob.model,
+                    prob.W,
+                    prob.H,
+                    p,
+                    cfg.prefilter / 2,
+                    cfg,
+                    pair_threshold=cfg.pair_prefilter / 2,
+                ),
+            )
             normals = prev = None
             cap = _interval_cap(plan, cfg)
             stats["refinements"] = stats.get("refinements", 0) + 1
-    raise Fail("failed", f"the OCP solution kept needing new collision rows or a finer mesh after "
-                             f"{cfg.max_rounds} rounds")
+    raise Fail(
+        "failed", f"the OCP solution kept needing new collision rows or a finer mesh after {cfg.max_rounds} rounds"
+    )
 
 
 def collision_free(prob: Problem, plan: PhasePlan, X: list, cfg: OcpConfig) -> bool:
@@ -161,14 +241,17 @@ def unpack(built, w: np.ndarray) -> tuple[list, list, np.ndarray]:
     n = plan.node_offsets[-1] + 1
     X = [w[lay.x(i, np.arange(n))] for i in range(plan.n_phases)]
     U = [w[lay.u(i, np.arange(plan.last_node(i)))] for i in range(plan.n_phases)]
-    return X, U, w[lay.t0:lay.t0 + plan.n_phases].copy()
+    return X, U, w[lay.t0 : lay.t0 + plan.n_phases].copy()
 
 
 def keep_duals(built, res) -> tuple:
     """The multipliers of a solve, keyed so that the next round (same grid, more rows) can start from them."""
     lam_x = np.asarray(res["lam_x"], float).ravel()
-    return (built.duals(np.asarray(res["lam_g"], float).ravel()), lam_x[:built.layout.n0],
-            {k: lam_x[idx] for k, idx in normal_map(built).items()})
+    return (
+        built.duals(np.asarray(res["lam_g"], float).ravel()),
+        lam_x[: built.layout.n0],
+        {k: lam_x[idx] for k, idx in normal_map(built).items()},
+    )
 
 
 def warm_duals(built, prev: tuple) -> dict:
@@ -176,7 +259,7 @@ def warm_duals(built, prev: tuple) -> dict:
     duals, lam_x, normals = prev
     lam_x0 = np.zeros(built.layout.nw)
     if len(lam_x) == built.layout.n0:
-        lam_x0[:len(lam_x)] = lam_x
+        lam_x0[: len(lam_x)] = lam_x
     for k, idx in normal_map(built).items():
         if k in normals:
             lam_x0[idx] = normals[k]
@@ -193,8 +276,21 @@ def normal_map(built) -> dict:
 
 
 # -- numbers for one solve ---------------------------------------------------------------
-def vectors(built, X, U, T, starts, goals, rows, model: ObstacleModel, p: VehicleParams, cfg: OcpConfig,
-            normals: dict | None, cap: np.ndarray, fix_T: bool = False):
+def vectors(
+    built,
+    X,
+    U,
+    T,
+    starts,
+    goals,
+    rows,
+    model: ObstacleModel,
+    p: VehicleParams,
+    cfg: OcpConfig,
+    normals: dict | None,
+    cap: np.ndarray,
+    fix_T: bool = False,
+):
     """Initial guess and simple bounds; ``fix_T`` fixes the phase durations at T (lbx = ubx)."""
     lay = built.layout
     plan = lay.plan
@@ -206,7 +302,7 @@ def vectors(built, X, U, T, starts, goals, rows, model: ObstacleModel, p: Vehicl
     for i in range(plan.n_phases):
         K = plan.last_node(i)
         ix = lay.x(i, np.arange(K + 1))
-        w0[ix] = X[i][:K + 1]
+        w0[ix] = X[i][: K + 1]
         lbx[ix] = np.where(np.isfinite(slo), slo, -BIG)
         ubx[ix] = np.where(np.isfinite(shi), shi, BIG)
         lbx[ix[0]] = ubx[ix[0]] = starts[i]

@@ -27,15 +27,24 @@ from statespaces.tractor_trailer import IX, NU, VehicleParams
 MANEUVER_CONFIG = OcpConfig(dt_target=0.25, max_rounds=4, retime_share=0.5, pair_window_s=2.0)
 
 
-def maneuver(x0: np.ndarray, x1: np.ndarray, model: ObstacleModel, W: float, H: float, p: VehicleParams,
-             deadline: float, reverse: bool | None = None, cfg: OcpConfig = MANEUVER_CONFIG
-             ) -> AgentTrajectory | None:
+def maneuver(
+    x0: np.ndarray,
+    x1: np.ndarray,
+    model: ObstacleModel,
+    W: float,
+    H: float,
+    p: VehicleParams,
+    deadline: float,
+    reverse: bool | None = None,
+    cfg: OcpConfig = MANEUVER_CONFIG,
+) -> AgentTrajectory | None:
     """The maneuver from x0 to x1 (None when IPOPT finds none before ``deadline``); ``reverse``
     chooses the direction of the warm start (default: the way x1 lies, or x0 moves)."""
     guess = warm_start(x0, x1, p, cfg.dt_target, reverse)
     goal = guess.x[-1].copy()  # x1 with theta3 wound the way the curve turns
-    prob = Problem(("m",), {"m": guess}, {"m": np.asarray(x0, float)}, {"m": goal}, model, float(W), float(H),
-                   p, math.inf)
+    prob = Problem(
+        ("m",), {"m": guess}, {"m": np.asarray(x0, float)}, {"m": goal}, model, float(W), float(H), p, math.inf
+    )
     candidates: list[Candidate] = []
     try:
         joint.solve(prob, deadline, replace(cfg, method="joint"), {}, candidates)
@@ -47,8 +56,9 @@ def maneuver(x0: np.ndarray, x1: np.ndarray, model: ObstacleModel, W: float, H: 
     return done[0].trajectories(prob, cfg.substeps)["m"]
 
 
-def warm_start(x0: np.ndarray, x1: np.ndarray, p: VehicleParams, dt: float, reverse: bool | None = None
-               ) -> AgentTrajectory:
+def warm_start(
+    x0: np.ndarray, x1: np.ndarray, p: VehicleParams, dt: float, reverse: bool | None = None
+) -> AgentTrajectory:
     """A smooth drive from x0's pose to x1's along a cubic Hermite curve of the trailer axle
     (tangents along the headings), speed from a smooth time scaling; joint angles and steering 0."""
     x0, x1 = np.asarray(x0, float), np.asarray(x1, float)

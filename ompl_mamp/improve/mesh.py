@@ -35,15 +35,17 @@ def state_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum(pos, np.max(np.abs(d[..., 2:]), axis=-1))
 
 
-def local_errors(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: np.ndarray, p: VehicleParams,
-                 substeps: int) -> np.ndarray:
+def local_errors(
+    plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: np.ndarray, p: VehicleParams, substeps: int
+) -> np.ndarray:
     """Per phase: the largest gap, over its intervals and moving agents, between the OCP's
     integrator and the fine reference integration from the same node and control."""
     return interval_checks(plan, X, U, T, p, substeps)[0]
 
 
-def interval_checks(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: np.ndarray, p: VehicleParams,
-                    substeps: int) -> tuple[np.ndarray, np.ndarray]:
+def interval_checks(
+    plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T: np.ndarray, p: VehicleParams, substeps: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Per phase: ``local_errors`` and how far the fine integration leaves the model's state
     bounds between the nodes (0 when it stays inside). The node bounds hold only at the nodes;
     the joint angles bend between them, by about h^2, and the validator checks every fine step."""
@@ -69,8 +71,15 @@ def interval_checks(plan: PhasePlan, X: list[np.ndarray], U: list[np.ndarray], T
     return errors, excess
 
 
-def refine(plan: PhasePlan, T: np.ndarray, errors: np.ndarray, tol: float, max_interval_s: float,
-           max_growth: float = 4.0, excess: np.ndarray | None = None) -> PhasePlan | None:
+def refine(
+    plan: PhasePlan,
+    T: np.ndarray,
+    errors: np.ndarray,
+    tol: float,
+    max_interval_s: float,
+    max_growth: float = 4.0,
+    excess: np.ndarray | None = None,
+) -> PhasePlan | None:
     """A plan with more intervals where ``errors`` exceed ``tol``, a duration sits at its cap
     (N_m * max_interval_s) or a state leaves its bounds between the nodes by more than ``tol``
     (``excess``); None when every phase is fine. RK4's local error ~ h^5 sizes the growth."""

@@ -75,8 +75,13 @@ class OcpConfig:
     anytime_tol: float = 1e-4  # an IPOPT iterate this feasible is an anytime candidate (then validated)
     stop_after: int | None = None  # stop IPOPT after this many iterations in all, as a deadline would
     # IPOPT options of a round that starts from the last round's primal and dual solution
-    warm_ipopt: tuple = (("warm_start_init_point", "yes"), ("mu_init", 1e-4), ("warm_start_bound_push", 1e-6),
-                         ("warm_start_mult_bound_push", 1e-6), ("warm_start_slack_bound_push", 1e-6))
+    warm_ipopt: tuple = (
+        ("warm_start_init_point", "yes"),
+        ("mu_init", 1e-4),
+        ("warm_start_bound_push", 1e-6),
+        ("warm_start_mult_bound_push", 1e-6),
+        ("warm_start_slack_bound_push", 1e-6),
+    )
     method: str = "auto"  # 'joint' (one NLP), 'sweeps' (Gauss-Seidel), 'hybrid' (sweeps, then joint), 'auto'
     max_sweeps: int = 4  # Gauss-Seidel sweeps over all agents at most
     sweep_tol: float = 0.002  # stop when a sweep gains less than this share of the cost
@@ -164,8 +169,14 @@ def _onehot_corner(x, d, p: VehicleParams):
     cx = cy = 0
     for b, ((bx, by, th), rect) in enumerate(zip(geometry.body_poses(x, p), geometry.body_rectangles(p))):
         c, s = ca.cos(th), ca.sin(th)
-        for k, (lx, ly) in enumerate(((rect.rear, -rect.width / 2), (rect.front, -rect.width / 2),
-                                      (rect.front, rect.width / 2), (rect.rear, rect.width / 2))):
+        for k, (lx, ly) in enumerate(
+            (
+                (rect.rear, -rect.width / 2),
+                (rect.front, -rect.width / 2),
+                (rect.front, rect.width / 2),
+                (rect.rear, rect.width / 2),
+            )
+        ):
             cx = cx + d[4 * b + k] * (bx + c * lx - s * ly)
             cy = cy + d[4 * b + k] * (by + s * lx + c * ly)
     return cx, cy
@@ -179,13 +190,13 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
     NX, NU = p.nx, p.nu
 
     def dyn(z, q, d):
-        x, u, xn, T = z[:NX], z[NX:NX + NU], z[NX + NU:2 * NX + NU], z[2 * NX + NU]
+        x, u, xn, T = z[:NX], z[NX : NX + NU], z[NX + NU : 2 * NX + NU], z[2 * NX + NU]
         x1, c = rk4_step(x, u, T * d[0], p, substeps)
         return x1 - xn, c
 
     def pair(z, q, d):
         ax, ay = _onehot_center(z[:NX], d[:D], p)
-        bx, by = _onehot_center(z[NX:], d[D:2 * D], p)
+        bx, by = _onehot_center(z[NX:], d[D : 2 * D], p)
         return (ax - bx) ** 2 + (ay - by) ** 2 - d[2 * D] ** 2, None
 
     def circle(z, q, d):
@@ -220,7 +231,7 @@ def poly_block(p: VehicleParams, nv: int) -> BlockType:
             ax, ay = _onehot_center(z[:NX], d[:D], p)
             nx_, ny_ = z[NX], z[NX + 1]
             g = [nx_ * (q[2 * j] - ax) + ny_ * (q[2 * j + 1] - ay) - d[D] for j in range(nv)]
-            g.append(1 - nx_ ** 2 - ny_ ** 2)
+            g.append(1 - nx_**2 - ny_**2)
             return ca.vertcat(*g), None
 
         _BLOCKS[key] = BlockType.create(f"poly{nv}", NX + 2, 2 * nv, D + 1, poly)
@@ -242,8 +253,16 @@ class Monitor(ca.Callback):
         self.arm(float("inf"))
         self.construct("monitor", {})
 
-    def arm(self, deadline: float, bounds=None, feasible_tol: float = 0.0, stop_after: int | None = None,
-            keep: int = 3, below: float = float("inf"), give_up: tuple[int, float] | None = None) -> None:
+    def arm(
+        self,
+        deadline: float,
+        bounds=None,
+        feasible_tol: float = 0.0,
+        stop_after: int | None = None,
+        keep: int = 3,
+        below: float = float("inf"),
+        give_up: tuple[int, float] | None = None,
+    ) -> None:
         """Before a solve: its deadline and, for the candidates, (lbx, ubx, lbg, ubg), the
         feasibility tolerance and an objective they must beat (``below``, e.g. step 1's cost).
         ``give_up`` (k, v): stop when after k iterations the constraint violation is still above v
@@ -291,20 +310,27 @@ class Monitor(ca.Callback):
             self._consider(float(arg[1]), np.asarray(arg[0]).ravel(), np.asarray(arg[2]).ravel())
         if self.bounds is not None and self.give_up and self.iterations == self.give_up[0]:
             self.gave_up = self._violation(np.asarray(arg[0]).ravel(), np.asarray(arg[2]).ravel()) > self.give_up[1]
-        stop = self.gave_up or time.perf_counter() > self.deadline or (self.stop_after is not None
-                                                                       and self.iterations >= self.stop_after)
+        stop = (
+            self.gave_up
+            or time.perf_counter() > self.deadline
+            or (self.stop_after is not None and self.iterations >= self.stop_after)
+        )
         return [1 if stop else 0]
 
     def _violation(self, x: np.ndarray, g: np.ndarray) -> float:
         lbx, ubx, lbg, ubg = self.bounds
-        return max(float(np.max(lbx - x, initial=0.0)), float(np.max(x - ubx, initial=0.0)),
-                   float(np.max(lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
+        return max(
+            float(np.max(lbx - x, initial=0.0)),
+            float(np.max(x - ubx, initial=0.0)),
+            float(np.max(lbg - g, initial=0.0)),
+            float(np.max(g - ubg, initial=0.0)),
+        )
 
     def _consider(self, f: float, x: np.ndarray, g: np.ndarray) -> None:
         if not f < self.below or (len(self.best) >= self.keep and f >= self.best[-1][0]):
             return
         if self._violation(x, g) <= self.feasible_tol:
-            self.best = sorted(self.best + [(f, x.copy())], key=lambda c: c[0])[:self.keep]
+            self.best = sorted(self.best + [(f, x.copy())], key=lambda c: c[0])[: self.keep]
 
 
 # -- the built problem ---------------------------------------------------------------
@@ -327,9 +353,9 @@ class BuiltOcp:
     def duals(self, lam_g: np.ndarray) -> dict:
         """Multipliers keyed by row: 'fixed' (dynamics and hull rows, same for the same grid) and
         (kind, row tuple) for every collision row."""
-        out = {"fixed": lam_g[:self.hull_rows.stop].copy()}
+        out = {"fixed": lam_g[: self.hull_rows.stop].copy()}
         for kind, r, first, per in self.row_groups:
-            vals = lam_g[first:first + per * len(r)].reshape(len(r), per)
+            vals = lam_g[first : first + per * len(r)].reshape(len(r), per)
             out.update(zip(((kind, tuple(row)) for row in r.tolist()), vals))
         return out
 
@@ -338,12 +364,12 @@ class BuiltOcp:
         lam = np.zeros(self.ng)
         fixed = duals.get("fixed")
         if fixed is not None and len(fixed) == self.hull_rows.stop:
-            lam[:len(fixed)] = fixed
+            lam[: len(fixed)] = fixed
         for kind, r, first, per in self.row_groups:
             for k, row in enumerate(r.tolist()):
                 v = duals.get((kind, tuple(row)))
                 if v is not None:
-                    lam[first + per * k:first + per * (k + 1)] = v
+                    lam[first + per * k : first + per * (k + 1)] = v
         return lam
 
 
@@ -353,8 +379,7 @@ CACHE_SIZE = 8
 
 def cache_key(shape: Shape, cfg: OcpConfig) -> tuple:
     """A built solver is reused for the same shape and the same solver options."""
-    return (shape, cfg.tol, cfg.max_iter, cfg.mu_strategy, cfg.mu_init, cfg.mu_max, cfg.print_level, cfg.ipopt,
-            cfg.jit)
+    return (shape, cfg.tol, cfg.max_iter, cfg.mu_strategy, cfg.mu_init, cfg.mu_max, cfg.print_level, cfg.ipopt, cfg.jit)
 
 
 def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
@@ -395,11 +420,17 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
         phase = np.searchsorted(plan.node_offsets, k, side="right") - 1
         xi = lay.x(i, k)
         ix = p.ix
-        hull_parts.append((np.concatenate([xi[:, [ix["alpha"], ix["omega"], ix["v1"], ix["a1"]]],
-                                           (lay.t0 + phase)[:, None]], axis=1),
-                           1.0 / np.asarray(plan.intervals)[phase][:, None]))
-    hull_rows = nlp.add(bt["hull"], np.concatenate([z for z, _ in hull_parts]),
-                        data=np.concatenate([d for _, d in hull_parts]))
+        hull_parts.append(
+            (
+                np.concatenate(
+                    [xi[:, [ix["alpha"], ix["omega"], ix["v1"], ix["a1"]]], (lay.t0 + phase)[:, None]], axis=1
+                ),
+                1.0 / np.asarray(plan.intervals)[phase][:, None],
+            )
+        )
+    hull_rows = nlp.add(
+        bt["hull"], np.concatenate([z for z, _ in hull_parts]), data=np.concatenate([d for _, d in hull_parts])
+    )
     groups = []  # (kind, rows, first g row, g rows per row): the duals of one solve warm-start the next
     # agent pairs
     pr = rows(shape.pairs, 5)
@@ -413,8 +444,9 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     if len(cr):
         z = _xs(lay, cr[:, 1], cr[:, 0])
         q = 3 * cr[:, 3:4] + np.arange(3)
-        s = nlp.add(bt["circle"], z, q, np.concatenate([eye[cr[:, 2]], (cover.radius[cr[:, 2]] + ob_m)[:, None]],
-                                                       axis=1))
+        s = nlp.add(
+            bt["circle"], z, q, np.concatenate([eye[cr[:, 2]], (cover.radius[cr[:, 2]] + ob_m)[:, None]], axis=1)
+        )
         groups.append(("circles", cr, s.start, 1))
     # polygons
     normal_idx, nxt = [], lay.n0
@@ -426,8 +458,9 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
             continue
         z = np.concatenate([_xs(lay, r[:, 1], r[:, 0]), nidx], axis=1)
         q = np.array([np.arange(p_polys[k].start, p_polys[k].stop) for k in r[:, 3]])
-        s = nlp.add(poly_block(p, nv), z, q, np.concatenate([eye[r[:, 2]], (cover.radius[r[:, 2]] + ob_m)[:, None]],
-                                                            axis=1))
+        s = nlp.add(
+            poly_block(p, nv), z, q, np.concatenate([eye[r[:, 2]], (cover.radius[r[:, 2]] + ob_m)[:, None]], axis=1)
+        )
         groups.append((f"poly{nv}", r, s.start, nv + 1))
     # border
     br = rows(shape.border, 3)
@@ -437,17 +470,36 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     groups.append(("border", br, border_rows.start, 2))
     monitor = Monitor(lay.nw, nlp.ng, npar)
     opts = {
-        "ipopt.print_level": cfg.print_level, "print_time": False, "ipopt.sb": "yes",
-        "ipopt.mumps_pivot_order": 0, "ipopt.linear_solver": "mumps",
-        "ipopt.tol": cfg.tol, "ipopt.max_iter": cfg.max_iter, "ipopt.mu_strategy": cfg.mu_strategy,
-        "ipopt.mu_init": cfg.mu_init, "ipopt.mu_max": cfg.mu_max,
-        "error_on_fail": False, "iteration_callback": monitor,
+        "ipopt.print_level": cfg.print_level,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.mumps_pivot_order": 0,
+        "ipopt.linear_solver": "mumps",
+        "ipopt.tol": cfg.tol,
+        "ipopt.max_iter": cfg.max_iter,
+        "ipopt.mu_strategy": cfg.mu_strategy,
+        "ipopt.mu_init": cfg.mu_init,
+        "ipopt.mu_max": cfg.mu_max,
+        "error_on_fail": False,
+        "iteration_callback": monitor,
     }
     opts.update({f"ipopt.{k}": v for k, v in cfg.ipopt})
     solver, _ = nlp.build(opts, jit=cfg.jit)
-    built = BuiltOcp(shape, lay, solver, nlp.ng, border_rows, np.full(len(br), bd_m),
-                     normal_idx, time.perf_counter() - t0, monitor, hull_rows, slice(0, 3 * shape.n_circles), p_polys,
-                     groups)
+    built = BuiltOcp(
+        shape,
+        lay,
+        solver,
+        nlp.ng,
+        border_rows,
+        np.full(len(br), bd_m),
+        normal_idx,
+        time.perf_counter() - t0,
+        monitor,
+        hull_rows,
+        slice(0, 3 * shape.n_circles),
+        p_polys,
+        groups,
+    )
     _CACHE[key] = built
     while len(_CACHE) > CACHE_SIZE:
         _CACHE.popitem(last=False)

@@ -54,8 +54,9 @@ class PhasePlan:
         return np.concatenate(parts)
 
 
-def make_phases(arrivals: dict[str, float], dt_target: float = 0.5, min_intervals: int = 2,
-                max_intervals: int = 600) -> PhasePlan:
+def make_phases(
+    arrivals: dict[str, float], dt_target: float = 0.5, min_intervals: int = 2, max_intervals: int = 600
+) -> PhasePlan:
     """Phases from step-1 arrival times: about one interval per ``dt_target`` seconds.
 
     ``max_intervals`` caps the total; beyond it the intervals simply get longer."""
@@ -68,8 +69,9 @@ def make_phases(arrivals: dict[str, float], dt_target: float = 0.5, min_interval
     return PhasePlan(order, tuple(float(e) for e in ends), tuple(n))
 
 
-def states_at(t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams,
-              max_step: float = 0.05) -> np.ndarray:
+def states_at(
+    t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams, max_step: float = 0.05
+) -> np.ndarray:
     """Exact states at ``times`` of the ZOH plan (t, x, u): the held control re-integrated from
     the last sample (RK4 steps of at most ``max_step``, one batch); parked after the end."""
     times = np.asarray(times, float)
@@ -92,8 +94,9 @@ def control_at(t: np.ndarray, u: np.ndarray, tau: float) -> np.ndarray:
     return u[k].copy()
 
 
-def resample(t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams
-             ) -> tuple[np.ndarray, np.ndarray]:
+def resample(
+    t: np.ndarray, x: np.ndarray, u: np.ndarray, times: np.ndarray, p: VehicleParams
+) -> tuple[np.ndarray, np.ndarray]:
     """States at ``times`` and, per interval, the time average of the step-1 control over it.
 
     The average (not the control at the midpoint) matters when the OCP grid is not aligned

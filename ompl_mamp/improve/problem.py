@@ -19,6 +19,7 @@ from ompl_mamp.solution import AgentTrajectory
 from statespaces.model import VehicleModel
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rk4_step
 
+
 class Fail(Exception):
     """A method's reason for returning no plan: status ('timeout', 'infeasible', 'error') and message."""
 
@@ -51,9 +52,18 @@ class Problem:
             starts[a.name][3:] = a.start_state[3:]  # a moving start keeps its motion
             goals[a.name] = wound(a.goal, tr.x[-1, 2], m)
         first = models[scenario.agents[0].name] if scenario.agents else p
-        return cls(tuple(a.name for a in scenario.agents), trajs, starts, goals,
-                   ObstacleModel.from_obstacles(scenario.map.obstacles), float(scenario.map.width),
-                   float(scenario.map.height), first, float(J1), models)
+        return cls(
+            tuple(a.name for a in scenario.agents),
+            trajs,
+            starts,
+            goals,
+            ObstacleModel.from_obstacles(scenario.map.obstacles),
+            float(scenario.map.width),
+            float(scenario.map.height),
+            first,
+            float(J1),
+            models,
+        )
 
     def vehicle(self, name: str) -> VehicleModel:
         return self.models.get(name, self.p)
@@ -96,8 +106,9 @@ class Candidate:
         return trajectories(self.plan, self.X, self.U, self.T, starts, prob.p, substeps)
 
 
-def on_grid(plan: PhasePlan, trajs: list[AgentTrajectory], durations: np.ndarray, starts: list, goals: list,
-            p: VehicleParams) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def on_grid(
+    plan: PhasePlan, trajs: list[AgentTrajectory], durations: np.ndarray, starts: list, goals: list, p: VehicleParams
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Trajectories (in ``plan.order``) sampled onto the phase grid for phase ``durations``:
     states at every global node (parked after arrival), time-averaged controls per interval."""
     times = plan.node_times(durations)
@@ -124,8 +135,7 @@ def blend(old: tuple, new: tuple, clear, steps=(0.8, 0.6, 0.4, 0.2, 0.1)) -> tup
     return 0.0, old
 
 
-def trajectories(plan: PhasePlan, X, U, T, starts: list, p: VehicleParams, substeps: int
-                 ) -> dict[str, AgentTrajectory]:
+def trajectories(plan: PhasePlan, X, U, T, starts: list, p: VehicleParams, substeps: int) -> dict[str, AgentTrajectory]:
     """The OCP's nodes and controls as ZOH trajectories (zero-length intervals of tied phases
     dropped), with the cost of each interval by the OCP's own RK4 quadrature.
 
@@ -140,7 +150,7 @@ def trajectories(plan: PhasePlan, X, U, T, starts: list, p: VehicleParams, subst
     agents = {}
     for i, name in enumerate(plan.order):
         K = plan.last_node(i)
-        dt = np.diff(times[:K + 1])
+        dt = np.diff(times[: K + 1])
         keep = np.flatnonzero(dt > 1e-6)
         xs = np.concatenate([np.asarray(starts[i], float)[None], X[i][keep + 1]])
         u = np.clip(U[i][:K][keep], clo, chi)

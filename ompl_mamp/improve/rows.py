@@ -24,10 +24,20 @@ def empty() -> dict:
     return {"pairs": set(), "circles": set(), "polys": {}, "border": set()}
 
 
-def select_rows(X: list[np.ndarray], plan: PhasePlan, model: ObstacleModel, W: float, H: float,
-                p: VehicleParams, threshold: float, cfg: OcpConfig, window_s: float = 0.0,
-                times: np.ndarray | None = None, pair_threshold: float | None = None,
-                retime_share: float = 0.0) -> dict:
+def select_rows(
+    X: list[np.ndarray],
+    plan: PhasePlan,
+    model: ObstacleModel,
+    W: float,
+    H: float,
+    p: VehicleParams,
+    threshold: float,
+    cfg: OcpConfig,
+    window_s: float = 0.0,
+    times: np.ndarray | None = None,
+    pair_threshold: float | None = None,
+    retime_share: float = 0.0,
+) -> dict:
     """Rows whose disc gap at the given node states is below ``threshold`` metres (agent
     pairs: ``pair_threshold``, default the same) plus the constraint's margin.
 
@@ -96,12 +106,19 @@ class _PathWindow:
         out = np.empty_like(d)
         for j in np.unique(self.level):
             sel = np.flatnonzero(self.level == j)
-            out[sel] = np.minimum(table[j][self.lo[sel]], table[j][self.hi[sel] - 2 ** j])
+            out[sel] = np.minimum(table[j][self.lo[sel]], table[j][self.hi[sel] - 2**j])
         return out
 
 
-def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times: np.ndarray, window_s: float,
-                r_j: np.ndarray | None = None):
+def _near_pairs(
+    Ci: np.ndarray,
+    Cj: np.ndarray,
+    r: np.ndarray,
+    thr: float,
+    times: np.ndarray,
+    window_s: float,
+    r_j: np.ndarray | None = None,
+):
     """(n, a, b): disc a of i at node n and disc b of j come within thr at nodes n, n' with
     |t_n - t_n'| <= window_s (either agent's node n gets the row). ``r_j``: j's radii when j has
     another model (default: i's, ``r``)."""
@@ -115,7 +132,7 @@ def _near_pairs(Ci: np.ndarray, Cj: np.ndarray, r: np.ndarray, thr: float, times
     n, m = np.nonzero(coarse)
     found = set()
     for s in range(0, len(n), 4096):  # bounded memory
-        nn, mm = n[s:s + 4096], m[s:s + 4096]
+        nn, mm = n[s : s + 4096], m[s : s + 4096]
         d = np.linalg.norm(Ci[nn][:, :, None] - Cj[mm][:, None], axis=-1) - r[:, None] - rj[None, :]
         k, a, b = np.nonzero(d < thr)
         found.update(zip(nn[k].tolist(), a.tolist(), b.tolist()))
@@ -142,19 +159,31 @@ def count(rows: dict) -> int:
 
 
 def counts(rows: dict) -> dict:
-    return {"pairs": len(rows["pairs"]), "circles": len(rows["circles"]),
-            "polys": sum(len(s) for s in rows["polys"].values()), "border": len(rows["border"])}
+    return {
+        "pairs": len(rows["pairs"]),
+        "circles": len(rows["circles"]),
+        "polys": sum(len(s) for s in rows["polys"].values()),
+        "border": len(rows["border"]),
+    }
 
 
 def _sorted(s, width: int) -> np.ndarray:
     return np.array(sorted(s), dtype=np.int64).reshape(-1, width)
 
 
-def shape_of(plan: PhasePlan, p: VehicleParams, cfg: OcpConfig, rows: dict, model: ObstacleModel,
-             n_circles: int | None = None) -> Shape:
-    polys = tuple((nv, pack(_sorted(rows["polys"][nv], 4)))
-                  for nv in sorted(rows["polys"]) if rows["polys"][nv])
-    return Shape(plan.intervals, p, cfg.substeps, (cfg.pair_margin, cfg.obstacle_margin, cfg.border_margin),
-                 pack(_sorted(rows["pairs"], 5)), pack(_sorted(rows["circles"], 4)), polys,
-                 pack(_sorted(rows["border"], 3)), len(model.circles) if n_circles is None else n_circles,
-                 tuple(len(v) for v in model.polygons))
+def shape_of(
+    plan: PhasePlan, p: VehicleParams, cfg: OcpConfig, rows: dict, model: ObstacleModel, n_circles: int | None = None
+) -> Shape:
+    polys = tuple((nv, pack(_sorted(rows["polys"][nv], 4))) for nv in sorted(rows["polys"]) if rows["polys"][nv])
+    return Shape(
+        plan.intervals,
+        p,
+        cfg.substeps,
+        (cfg.pair_margin, cfg.obstacle_margin, cfg.border_margin),
+        pack(_sorted(rows["pairs"], 5)),
+        pack(_sorted(rows["circles"], 4)),
+        polys,
+        pack(_sorted(rows["border"], 3)),
+        len(model.circles) if n_circles is None else n_circles,
+        tuple(len(v) for v in model.polygons),
+    )

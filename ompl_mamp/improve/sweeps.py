@@ -21,8 +21,17 @@ from collections.abc import Callable
 import numpy as np
 
 from ompl_mamp.improve import mesh, ocp as ocpmod
-from ompl_mamp.improve.joint import (FAILED, STOPPED, g_bounds, keep_duals, normal_map, params, unpack, vectors,
-                                     warm_duals)
+from ompl_mamp.improve.joint import (
+    FAILED,
+    STOPPED,
+    g_bounds,
+    keep_duals,
+    normal_map,
+    params,
+    unpack,
+    vectors,
+    warm_duals,
+)
 from ompl_mamp.improve.ocp import OcpConfig
 from ompl_mamp.improve.phases import PhasePlan, states_at
 from ompl_mamp.improve.problem import Candidate, Problem, blend, on_grid, trajectories
@@ -46,8 +55,15 @@ class Trial:
     iterations: int
 
 
-def solve(prob: Problem, stop_at: float, cfg: OcpConfig, stats: dict, candidates: list[Candidate],
-          check: Check, plan: dict | None = None) -> dict:
+def solve(
+    prob: Problem,
+    stop_at: float,
+    cfg: OcpConfig,
+    stats: dict,
+    candidates: list[Candidate],
+    check: Check,
+    plan: dict | None = None,
+) -> dict:
     """Sweep until a sweep gains less than ``sweep_tol`` of the cost (or the deadline); every
     accepted plan is a candidate. Returns the last accepted plan (name -> AgentTrajectory).
 
@@ -101,9 +117,13 @@ def vehicle_reach(p: VehicleModel) -> float:
     if hasattr(p, "L3"):
         return p.L3 + p.L2 + p.M1 + float(np.max(np.abs(cover.offset) + cover.radius))
     x = p.rest_state(0.0, 0.0, 0.0)
-    return float(sum(np.hypot(pose[0] - x[0], pose[1] - x[1])
-                     + np.max(np.abs(cover.offset[cover.body == b]) + cover.radius[cover.body == b])
-                     for b, pose in enumerate(p.body_poses(x))))
+    return float(
+        sum(
+            np.hypot(pose[0] - x[0], pose[1] - x[1])
+            + np.max(np.abs(cover.offset[cover.body == b]) + cover.radius[cover.body == b])
+            for b, pose in enumerate(p.body_poses(x))
+        )
+    )
 
 
 def paths_near(a: AgentTrajectory, b: AgentTrajectory, margin: float) -> bool:
@@ -114,8 +134,7 @@ def paths_near(a: AgentTrajectory, b: AgentTrajectory, margin: float) -> bool:
 
 
 # -- one agent ------------------------------------------------------------------------------
-def improve_agent(prob: Problem, name: str, plan: dict, stop_at: float, cfg: OcpConfig, stats: dict
-                  ) -> Trial | None:
+def improve_agent(prob: Problem, name: str, plan: dict, stop_at: float, cfg: OcpConfig, stats: dict) -> Trial | None:
     """The cheapest fixed-time solve found by a search on the arrival node K (``next_arrival``),
     from the current arrival; each solve warm-starts from the nearest one solved so far."""
     h = cfg.dt_target
@@ -211,12 +230,21 @@ def time_scaled(traj: AgentTrajectory, T: float) -> AgentTrajectory:
     x[:, SPEED] /= s  # every model's state ends with alpha, omega, v1, a1
     x[:, OMEGA] /= s
     x[:, ACCEL] /= s * s
-    u = traj.u / np.array([s * s, s ** 3])
+    u = traj.u / np.array([s * s, s**3])
     return AgentTrajectory(traj.t * s, x, u, traj.cost)
 
 
-def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K: int, h: float, stop_at: float,
-                cfg: OcpConfig, stats: dict) -> Trial | None:
+def solve_agent(
+    prob: Problem,
+    name: str,
+    cur: AgentTrajectory,
+    others: dict,
+    K: int,
+    h: float,
+    stop_at: float,
+    cfg: OcpConfig,
+    stats: dict,
+) -> Trial | None:
     """One agent, K intervals of h, the others at its node times as circle obstacles; rounds of
     missing rows and integrator refinement as in the joint solve. None if IPOPT fails. Each agent
     has its own model: the others' discs come from theirs (a mixed fleet's pair rows)."""
@@ -228,8 +256,19 @@ def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K:
     times = h * np.arange(K + 1)
     discs = _others_discs(others, times, prob)
     slots = MovingDiscs(len(prob.model.circles), p, cfg)
-    rows = select_rows(X, plan, prob.model, prob.W, prob.H, p, cfg.prefilter, cfg, cfg.pair_window_s, times,
-                       retime_share=cfg.retime_share)
+    rows = select_rows(
+        X,
+        plan,
+        prob.model,
+        prob.W,
+        prob.H,
+        p,
+        cfg.prefilter,
+        cfg,
+        cfg.pair_window_s,
+        times,
+        retime_share=cfg.retime_share,
+    )
     slots.add_rows(rows, X[0], discs, times, cfg.pair_prefilter, cfg.pair_window_s)
     substeps = cfg.substeps
     normals = None
@@ -238,18 +277,27 @@ def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K:
     for _ in range(cfg.max_rounds):
         if time.perf_counter() >= stop_at:
             return None
-        c = replace(cfg, substeps=substeps, max_iter=cfg.agent_max_iter,
-                    ipopt=cfg.ipopt + (cfg.warm_ipopt if prev else ()))
+        c = replace(
+            cfg, substeps=substeps, max_iter=cfg.agent_max_iter, ipopt=cfg.ipopt + (cfg.warm_ipopt if prev else ())
+        )
         shape = shape_of(plan, p, c, rows, prob.model, slots.n_circles)
         built = ocpmod.build_by(shape, plan, c, stop_at)
         if built is None:
             return None
-        w0, lbx, ubx = vectors(built, X, U, T, [start], [goal], rows, prob.model, p, c, normals,
-                               np.array([h]), fix_T=True)
+        w0, lbx, ubx = vectors(
+            built, X, U, T, [start], [goal], rows, prob.model, p, c, normals, np.array([h]), fix_T=True
+        )
         lbg, ubg = g_bounds(built, prob.W, prob.H, p)
         built.monitor.arm(stop_at, (lbx, ubx, lbg, ubg), keep=0, give_up=tuple(cfg.agent_give_up) or None)
-        res = built.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params(built, prob.model, slots.values),
-                           **(warm_duals(built, prev) if prev else {}))
+        res = built.solver(
+            x0=w0,
+            lbx=lbx,
+            ubx=ubx,
+            lbg=lbg,
+            ubg=ubg,
+            p=params(built, prob.model, slots.values),
+            **(warm_duals(built, prev) if prev else {}),
+        )
         st = built.solver.stats()
         status = st.get("return_status", "?")
         iters += int(st.get("iter_count", 0))
@@ -269,9 +317,11 @@ def solve_agent(prob: Problem, name: str, cur: AgentTrajectory, others: dict, K:
             return Trial(K, traj.cost, -lam_T, traj, iters)
         if err > cfg.integration_tol:
             substeps += 1
+
         def clear(Xc):
-            return not (count(select_rows(Xc, plan, prob.model, prob.W, prob.H, p, -1e-4, cfg))
-                        or slots.violated(Xc[0], discs))
+            return not (
+                count(select_rows(Xc, plan, prob.model, prob.W, prob.H, p, -1e-4, cfg)) or slots.violated(Xc[0], discs)
+            )
 
         if clear(Xn):
             X, U = Xn, Un
@@ -316,8 +366,9 @@ class MovingDiscs:
     def values(self) -> np.ndarray:
         return np.array(self.rows, float).reshape(-1, 3)
 
-    def add_rows(self, rows: dict, X: np.ndarray, discs: dict, times: np.ndarray, threshold: float,
-                 window_s: float) -> int:
+    def add_rows(
+        self, rows: dict, X: np.ndarray, discs: dict, times: np.ndarray, threshold: float, window_s: float
+    ) -> int:
         """Circle rows for every (node, disc a, other's disc b) within ``threshold`` (+ margin),
         looking ``window_s`` either way along the agent's own path; returns how many are new."""
         r = self.cover.radius
@@ -332,7 +383,9 @@ class MovingDiscs:
                 if key not in self.index:
                     self.index[key] = self.n_static + len(self.rows)
                     cx, cy = Cj[n, b]
-                    self.rows.append((float(cx), float(cy), float(rj[b] + self.cfg.pair_margin - self.cfg.obstacle_margin)))
+                    self.rows.append(
+                        (float(cx), float(cy), float(rj[b] + self.cfg.pair_margin - self.cfg.obstacle_margin))
+                    )
                 row = (int(n), 0, int(a), self.index[key])
                 if row not in rows["circles"]:
                     rows["circles"].add(row)

@@ -45,12 +45,14 @@ def wait(seconds: float) -> list[list[float]]:
 def steer(alpha: float, hold: float = 0.0) -> list[list[float]]:
     """Steering pulse to alpha and back (omega ramps through 0.5 s pulses of u_omega)."""
     u = 2 * alpha / (T_S * T_S) / 2  # omega peaks at u * t_s, alpha = u * t_s^2
-    return (_rep([u, 0.0], T_S) + _rep([-u, 0.0], T_S) + _rep([0.0, 0.0], hold)
-            + _rep([-u, 0.0], T_S) + _rep([u, 0.0], T_S))
+    return (
+        _rep([u, 0.0], T_S) + _rep([-u, 0.0], T_S) + _rep([0.0, 0.0], hold) + _rep([-u, 0.0], T_S) + _rep([u, 0.0], T_S)
+    )
 
 
-def drive(start: tuple[float, float, float], controls: list, p: VehicleParams = DEFAULT_PARAMS,
-          substeps: int = 10) -> AgentTrajectory:
+def drive(
+    start: tuple[float, float, float], controls: list, p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10
+) -> AgentTrajectory:
     """Simulate ZOH controls from a rest start; a trailing stop at rest is assumed."""
     u = np.asarray(controls, float).reshape(-1, NU)
     x, cost = simulate(rest_state(*start), u, T_S, p, substeps)
@@ -76,25 +78,39 @@ class Case:
 
 
 def _scenario(name: str, size, trajs: dict[str, AgentTrajectory], starts: dict, obstacles=()) -> dict:
-    return {"name": name, "map": {"size": list(size), "obstacles": list(obstacles)},
-            "agents": [{"name": n, "start": list(starts[n]), "goal": list(goal_of(t))} for n, t in trajs.items()]}
+    return {
+        "name": name,
+        "map": {"size": list(size), "obstacles": list(obstacles)},
+        "agents": [{"name": n, "start": list(starts[n]), "goal": list(goal_of(t))} for n, t in trajs.items()],
+    }
 
 
-def crossing(wait_s: float = 42.0, cruise_v: float = 0.8, scale: float = 1.0,
-             p: VehicleParams = DEFAULT_PARAMS) -> Case:
+def crossing(
+    wait_s: float = 42.0, cruise_v: float = 0.8, scale: float = 1.0, p: VehicleParams = DEFAULT_PARAMS
+) -> Case:
     """Two agents on crossing routes; b waits at its start until a has passed.
 
     ``scale`` < 1 shortens the routes (and the wait) for fast tests."""
     c = 5.0 + 45.0 * scale
     sa, sb = (5.0, c, 0.0), (c, 5.0, math.pi / 2)
     ua = accelerate(cruise_v) + cruise((35.0 + 45.0 * scale) / cruise_v) + brake(cruise_v)
-    ub = wait(wait_s * (0.5 + 0.5 * scale)) + accelerate(cruise_v) + cruise((15.0 + 45.0 * scale) / cruise_v) + brake(cruise_v)
+    ub = (
+        wait(wait_s * (0.5 + 0.5 * scale))
+        + accelerate(cruise_v)
+        + cruise((15.0 + 45.0 * scale) / cruise_v)
+        + brake(cruise_v)
+    )
     trajs = {"a": drive(sa, ua, p), "b": drive(sb, ub, p)}
     return Case(_scenario("crossing", (c + 70, c + 60), trajs, {"a": sa, "b": sb}), step(trajs))
 
 
-def parallel(n: int = 3, obstacles: bool = False, length: float = 40.0, lane_change: bool = True,
-             p: VehicleParams = DEFAULT_PARAMS) -> Case:
+def parallel(
+    n: int = 3,
+    obstacles: bool = False,
+    length: float = 40.0,
+    lane_change: bool = True,
+    p: VehicleParams = DEFAULT_PARAMS,
+) -> Case:
     """n agents in lanes 8 m apart, slow with a lane change each; with obstacles between lanes.
 
     ``length`` is the straight run after the lane change (shorter = faster tests; the joint
@@ -104,15 +120,25 @@ def parallel(n: int = 3, obstacles: bool = False, length: float = 40.0, lane_cha
         s = (5.0, 10.0 + 8.0 * k, 0.0)
         v = 0.6 + 0.1 * (k % 4)  # within v_max for any fleet size
         a = 0.12 * (-1) ** k if lane_change else 0.0
-        u = (wait(2.0 * k) + accelerate(v) + cruise(15.0 / v) + steer(a, 1.0)
-             + cruise(4.0 / v) + steer(-a, 1.0) + cruise(length / v) + brake(v))
+        u = (
+            wait(2.0 * k)
+            + accelerate(v)
+            + cruise(15.0 / v)
+            + steer(a, 1.0)
+            + cruise(4.0 / v)
+            + steer(-a, 1.0)
+            + cruise(length / v)
+            + brake(v)
+        )
         trajs[f"t{k}"] = drive(s, u, p)
         starts[f"t{k}"] = s
     height = 10.0 + 8.0 * (n - 1) + 10.0
     if obstacles:
-        obs = [{"circle": {"center": [60.0, 14.0], "radius": 1.0}},
-               {"rectangle": {"center": [80.0, height - 5.0], "size": [20.0, 1.2], "yaw": 0.1}},
-               {"polygon": [[40.0, 0.0], [50.0, 0.0], [45.0, 6.0]]}]
+        obs = [
+            {"circle": {"center": [60.0, 14.0], "radius": 1.0}},
+            {"rectangle": {"center": [80.0, height - 5.0], "size": [20.0, 1.2], "yaw": 0.1}},
+            {"polygon": [[40.0, 0.0], [50.0, 0.0], [45.0, 6.0]]},
+        ]
     return Case(_scenario("parallel", (80 + length, height), trajs, starts, obs), step(trajs))
 
 
@@ -153,8 +179,10 @@ def crossings(n: int, seed: int = 0, spacing: float = 22.0, p: VehicleParams = D
         for delay in np.arange(0.0, 2000.0, 2.0):
             k = int(round(delay / T_S))  # waiting at the start, at rest, then the same drive
             x = np.concatenate([np.repeat(base.x[:1], k, axis=0), base.x])
-            if all(_clear(AgentTrajectory(np.arange(len(x)) * T_S, x, np.zeros((len(x) - 1, NU)), 0.0), other,
-                          cover, p) for other in placed.values()):
+            if all(
+                _clear(AgentTrajectory(np.arange(len(x)) * T_S, x, np.zeros((len(x) - 1, NU)), 0.0), other, cover, p)
+                for other in placed.values()
+            ):
                 placed[name] = drive(starts[name], wait(delay) + go, p)
                 break
     trajs = {name: placed[name] for name in sorted(placed)}

@@ -69,8 +69,9 @@ class CBSOptions:
     @classmethod
     def sound(cls) -> CBSOptions:
         """The improvements that keep CBS optimal (sum of costs over the lattice)."""
-        return cls(prioritize=True, bypass=True, window=20, window_mode="move", equivalent=True,
-                   tiebreak_conflicts=True)
+        return cls(
+            prioritize=True, bypass=True, window=20, window_mode="move", equivalent=True, tiebreak_conflicts=True
+        )
 
     @classmethod
     def improved(cls) -> CBSOptions:
@@ -79,8 +80,15 @@ class CBSOptions:
         as the other agent's plan still collides, up to 100 s), bypassing and conflict
         tie-breaking. Cost at most 2 x the optimum over the lattice; the windows may lose
         completeness."""
-        return cls(bypass=True, window=200, window_mode="plan", equivalent=True, tiebreak_conflicts=True,
-                   focal_w=2.0, avoid=True)
+        return cls(
+            bypass=True,
+            window=200,
+            window_mode="plan",
+            equivalent=True,
+            tiebreak_conflicts=True,
+            focal_w=2.0,
+            avoid=True,
+        )
 
 
 class _Link:
@@ -209,10 +217,15 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                     best = child
                 open_.push(child, next(counter))
         if opt.complete:
-            return ctx.finish("infeasible", None,
-                              "CBS open list exhausted: no conflict-free plan exists on the lattice")
-        return ctx.finish("failed", None, "CBS open list exhausted under aggressive time windows (window_mode "
-                                          "'plan', which may lose completeness): no proof that no plan exists")
+            return ctx.finish(
+                "infeasible", None, "CBS open list exhausted: no conflict-free plan exists on the lattice"
+            )
+        return ctx.finish(
+            "failed",
+            None,
+            "CBS open list exhausted under aggressive time windows (window_mode "
+            "'plan', which may lose completeness): no proof that no plan exists",
+        )
     except (BudgetExceeded, MemoryError) as e:
         open_ = None  # noqa: F841 - free the open list before the report is built
         status, message = stopped("CBS", e)
@@ -225,18 +238,29 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], rec: PlanRecord,
-           lb: float) -> _Node:
+def _child(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], rec: PlanRecord, lb: float) -> _Node:
     plans = dict(node.plans)
     plans[agent] = rec
     cons = dict(node.cons)
     cons[agent] = _Link(c, node.cons[agent])
-    return _Node(plans, cons, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, [agent]),
-                 node.depth + 1, {**node.lbs, agent: lb})
+    return _Node(
+        plans,
+        cons,
+        _sum(plans, ctx.order),
+        ctx.conflicts(plans, node.conflicts, [agent]),
+        node.depth + 1,
+        {**node.lbs, agent: lb},
+    )
 
 
-def _plan(ctx: SearchContext, agent: str, cons: list[Constraint], others: dict[str, PlanRecord],
-          other_lbs: dict[str, float], opt: CBSOptions) -> tuple[PlanRecord | None, float]:
+def _plan(
+    ctx: SearchContext,
+    agent: str,
+    cons: list[Constraint],
+    others: dict[str, PlanRecord],
+    other_lbs: dict[str, float],
+    opt: CBSOptions,
+) -> tuple[PlanRecord | None, float]:
     """(plan, its lower bound): the optimal plan under ``cons``; with ``opt.avoid``, when that one
     conflicts, a plan around the ``others`` instead if the node still costs at most ``focal_w``
     times its lower bound (the flexible bound of FECBS: one agent may wait for all the others)."""
@@ -257,20 +281,23 @@ def _plan(ctx: SearchContext, agent: str, cons: list[Constraint], others: dict[s
     return rec, lb
 
 
-def _replan(ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], opt: CBSOptions
-            ) -> tuple[PlanRecord | None, float]:
+def _replan(
+    ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], opt: CBSOptions
+) -> tuple[PlanRecord | None, float]:
     # oldest first: the order constraints were added
     cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
     return _plan(ctx, agent, cons, node.plans, node.lbs, opt)
 
 
-def _split(ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
-           ) -> list[tuple[str, tuple[Constraint, ...], tuple[PlanRecord | None, float]]]:
+def _split(
+    ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
+) -> list[tuple[str, tuple[Constraint, ...], tuple[PlanRecord | None, float]]]:
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
     for i, agent in enumerate(conflict.agents):
-        c = constraints_for(conflict, i, occ[i], occ[1 - i], ctx.problem.geometry_of(agent), opt.window,
-                            opt.window_mode, opt.equivalent)
+        c = constraints_for(
+            conflict, i, occ[i], occ[1 - i], ctx.problem.geometry_of(agent), opt.window, opt.window_mode, opt.equivalent
+        )
         out.append((agent, c, _replan(ctx, node, agent, c, opt)))
     return out
 
@@ -284,7 +311,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
         pos = {n: i for i, n in enumerate(ctx.order)}
         ranked = sorted(node.conflicts.values(), key=lambda c: (c.fine, pos[c.agents[0]], pos[c.agents[1]]))
         best_rank = -1
-        for conf in ranked[:opt.max_classify]:
+        for conf in ranked[: opt.max_classify]:
             s = _split(ctx, node, conf, opt)
             rises = sum(1 for a, _, (r, lb) in s if r is None or lb > node.lbs[a] + _EPS)
             if rises > best_rank:
@@ -299,8 +326,12 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
         if rec is None:
             continue
         child = _child(ctx, node, agent, c, rec, lb)
-        if (opt.bypass and child.cost <= node.cost + _EPS and lb <= node.lbs[agent] + _EPS
-                and len(child.conflicts) < len(node.conflicts)):
+        if (
+            opt.bypass
+            and child.cost <= node.cost + _EPS
+            and lb <= node.lbs[agent] + _EPS
+            and len(child.conflicts) < len(node.conflicts)
+        ):
             # adopt the child's plan: the node's constraints are a subset of the child's
             st["bypasses"] += 1
             return [_Node(child.plans, node.cons, child.cost, child.conflicts, node.depth, node.lbs)]

@@ -52,8 +52,9 @@ class Conflict:
 ExactCheck = Callable[[Occupancy, Occupancy, int], bool]
 
 
-def first_overlap(a: Occupancy, b: Occupancy, ra: np.ndarray, rb: np.ndarray,
-                  exact: ExactCheck | None = None, start: int = 0) -> int | None:
+def first_overlap(
+    a: Occupancy, b: Occupancy, ra: np.ndarray, rb: np.ndarray, exact: ExactCheck | None = None, start: int = 0
+) -> int | None:
     """Earliest fine sample >= start at which a and b overlap, or None."""
     n = max(a.end_fine, b.end_fine) + 1
     if start >= n:
@@ -66,7 +67,7 @@ def first_overlap(a: Occupancy, b: Occupancy, ra: np.ndarray, rb: np.ndarray,
         return None
     r2 = (ra[:, None] + rb[None, :]) ** 2
     for lo in range(0, cand.size, _CHUNK):
-        c = cand[lo:lo + _CHUNK]
+        c = cand[lo : lo + _CHUNK]
         pa, pb = a.centres[ia[c]], b.centres[ib[c]]  # (C, D, 2)
         diff = pa[:, :, None, :] - pb[:, None, :, :]
         hit = ((diff * diff).sum(-1) < r2).any(axis=(1, 2))
@@ -85,8 +86,15 @@ def make_conflict(a: Occupancy, b: Occupancy, names: tuple[str, str], fine: int,
     return Conflict(fine, fine * t_s / a.k, names, (ev[0], ev[1]), (a.state_at(fine), b.state_at(fine)), a.k)
 
 
-def pair_conflict(a: Occupancy, b: Occupancy, names: tuple[str, str], radii: np.ndarray, t_s: float,
-                  exact: ExactCheck | None = None, start: int = 1) -> Conflict | None:
+def pair_conflict(
+    a: Occupancy,
+    b: Occupancy,
+    names: tuple[str, str],
+    radii: np.ndarray,
+    t_s: float,
+    exact: ExactCheck | None = None,
+    start: int = 1,
+) -> Conflict | None:
     """First conflict from fine sample ``start`` on. The default 1 skips sample 0: the start poses,
     which no plan can change (the scenario loader checks them with the exact bodies), exactly as
     the single-agent planners do."""
@@ -94,12 +102,18 @@ def pair_conflict(a: Occupancy, b: Occupancy, names: tuple[str, str], radii: np.
     return None if f is None else make_conflict(a, b, names, f, t_s)
 
 
-def all_conflicts(occ: dict[str, Occupancy], order: Sequence[str], radii: np.ndarray, t_s: float,
-                  exact: ExactCheck | None = None, start: int = 1) -> dict[tuple[str, str], Conflict]:
+def all_conflicts(
+    occ: dict[str, Occupancy],
+    order: Sequence[str],
+    radii: np.ndarray,
+    t_s: float,
+    exact: ExactCheck | None = None,
+    start: int = 1,
+) -> dict[tuple[str, str], Conflict]:
     """First conflict of every conflicting pair (pairs in ``order``)."""
     out = {}
     for i, ni in enumerate(order):
-        for nj in order[i + 1:]:
+        for nj in order[i + 1 :]:
             c = pair_conflict(occ[ni], occ[nj], (ni, nj), radii, t_s, exact, start)
             if c is not None:
                 out[(ni, nj)] = c
@@ -137,8 +151,9 @@ def fcl_exact_check(params) -> ExactCheck:
     return check
 
 
-def overlap_window(event_centres: np.ndarray, fine0: int, other: Occupancy, radii: np.ndarray,
-                   k: int, max_shift: int) -> int:
+def overlap_window(
+    event_centres: np.ndarray, fine0: int, other: Occupancy, radii: np.ndarray, k: int, max_shift: int
+) -> int:
     """How many extra steps (0..max_shift) the same piece of motion, started ``d`` steps later,
     still overlaps ``other``'s fixed plan for every d in 0..result (a contiguous run).
 

@@ -34,8 +34,7 @@ from ompl_mamp.single.base import Constraint, PrimitiveConstraint, StateConstrai
 WINDOW_MODES = ("move", "plan")
 
 
-def event_piece(conflict: Conflict, idx: int, own: Occupancy, geometry: PlanGeometry
-                ) -> tuple[np.ndarray, int, str]:
+def event_piece(conflict: Conflict, idx: int, own: Occupancy, geometry: PlanGeometry) -> tuple[np.ndarray, int, str]:
     """(disc centres (S, D, 2), first fine sample, kind) of what agent ``idx`` does at the conflict."""
     k, f = conflict.k, conflict.fine
     ev, state = conflict.moves[idx], conflict.states[idx]
@@ -45,11 +44,12 @@ def event_piece(conflict: Conflict, idx: int, own: Occupancy, geometry: PlanGeom
         t0 = f // k
         return np.repeat(geometry.state_centres(state)[None], k + 1, axis=0), t0 * k, "parked"
     n = geometry.move_steps(ev.primitive)
-    return own.centres[ev.step * k: (ev.step + n) * k + 1], ev.step * k, "move"
+    return own.centres[ev.step * k : (ev.step + n) * k + 1], ev.step * k, "move"
 
 
-def _piece_window(piece: np.ndarray, fine0: int, other: np.ndarray, other0: int, radii: np.ndarray, k: int,
-                  max_shift: int) -> int:
+def _piece_window(
+    piece: np.ndarray, fine0: int, other: np.ndarray, other0: int, radii: np.ndarray, k: int, max_shift: int
+) -> int:
     """Largest w <= max_shift such that ``piece`` shifted by every d in 1..w steps overlaps the
     fixed piece ``other`` (at fine samples other0..) at some common sample."""
     if max_shift <= 0:
@@ -62,8 +62,8 @@ def _piece_window(piece: np.ndarray, fine0: int, other: np.ndarray, other0: int,
         hi = min(fine0 + d * k + S, other0 + So)  # exclusive
         if lo >= hi:
             break
-        a = piece[lo - fine0 - d * k: hi - fine0 - d * k]
-        b = other[lo - other0: hi - other0]
+        a = piece[lo - fine0 - d * k : hi - fine0 - d * k]
+        b = other[lo - other0 : hi - other0]
         diff = a[:, :, None, :] - b[:, None, :, :]
         if not ((diff * diff).sum(-1) < r2).any():
             break
@@ -71,8 +71,16 @@ def _piece_window(piece: np.ndarray, fine0: int, other: np.ndarray, other0: int,
     return w
 
 
-def constraints_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupancy, geometry: PlanGeometry,
-                    window: int = 0, mode: str = "move", equivalent: bool = False) -> tuple[Constraint, ...]:
+def constraints_for(
+    conflict: Conflict,
+    idx: int,
+    own: Occupancy,
+    other: Occupancy,
+    geometry: PlanGeometry,
+    window: int = 0,
+    mode: str = "move",
+    equivalent: bool = False,
+) -> tuple[Constraint, ...]:
     """The constraints on agent ``conflict.agents[idx]`` that resolve its side of ``conflict``.
 
     ``equivalent``: inside a move, forbid every primitive application that puts the vehicle in
@@ -88,7 +96,7 @@ def constraints_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupan
     apps, lat_state = eq(ev, f)
     w = 0
     if window > 0 and mode == "plan":
-        piece = own.centres[f:f + 1]
+        piece = own.centres[f : f + 1]
         w = overlap_window(piece, f, other, np.asarray(geometry.radii, dtype=float), k, window)
     out: list[Constraint] = [PrimitiveConstraint(name, ev.state, ev.primitive, ev.step, ev.step + w if w else None)]
     for state, prim, step in apps:
@@ -100,8 +108,15 @@ def constraints_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupan
     return tuple(out)
 
 
-def constraint_for(conflict: Conflict, idx: int, own: Occupancy, other: Occupancy, geometry: PlanGeometry,
-                   window: int = 0, mode: str = "move") -> Constraint:
+def constraint_for(
+    conflict: Conflict,
+    idx: int,
+    own: Occupancy,
+    other: Occupancy,
+    geometry: PlanGeometry,
+    window: int = 0,
+    mode: str = "move",
+) -> Constraint:
     """The constraint on agent ``conflict.agents[idx]`` that resolves its side of ``conflict``.
 
     ``own``/``other``: the occupancies of this agent and of the other agent of the conflict."""

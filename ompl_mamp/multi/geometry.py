@@ -38,8 +38,14 @@ class PrimitiveGeometry:
         z = self.pset.lattice.zero_velocity_index
         self._wait: dict[int, int] = {}
         for p in self.pset.primitives:  # the one-step wait at rest of each heading
-            if (p.start_v == z and p.end_v == z and p.dx == 0 and p.dy == 0 and p.n_steps == 1
-                    and p.end_heading == p.start_heading):
+            if (
+                p.start_v == z
+                and p.end_v == z
+                and p.dx == 0
+                and p.dy == 0
+                and p.n_steps == 1
+                and p.end_heading == p.start_heading
+            ):
                 self._wait.setdefault(p.start_heading, p.id)
 
     def move_steps(self, primitive: int) -> int:
@@ -85,8 +91,9 @@ class PrimitiveGeometry:
         x[:, IX["y3"]] += move.state[1] * self.res
         return x
 
-    def equivalent_applications(self, move: Move, fine: int) -> tuple[list[tuple[LatticeState, int, int]],
-                                                                      LatticeState | None]:
+    def equivalent_applications(
+        self, move: Move, fine: int
+    ) -> tuple[list[tuple[LatticeState, int, int]], LatticeState | None]:
         """Every primitive application that puts the vehicle where ``move`` has it at fine sample
         ``fine`` (same configuration, same time), and the lattice state there when the sample is
         a step boundary at a lattice state (else None)."""

@@ -283,8 +283,11 @@ def _blocker_position(fleet: _Fleet, agent: str, earlier: list[str]) -> int:
     for k, other in enumerate(earlier):
         ctx.check_time()
         occ = ctx.occupancy(fleet.solo[other])
-        if (ctx.conflict(solo, fleet.solo[other]) is not None or last_overlap_at_rest(start_c, occ, ctx.radii) >= 0
-                or last_overlap_at_rest(goal_c, occ, ctx.radii) >= 0):
+        if (
+            ctx.conflict(solo, fleet.solo[other]) is not None
+            or last_overlap_at_rest(start_c, occ, ctx.radii) >= 0
+            or last_overlap_at_rest(goal_c, occ, ctx.radii) >= 0
+        ):
             return k
     return 0
 

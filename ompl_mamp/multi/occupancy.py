@@ -84,8 +84,9 @@ class Occupancy:
         return None
 
 
-def trajectory_occupancy(geometry, trajectory, final_state: LatticeState, with_states: bool = False,
-                         with_frames: bool = False) -> Occupancy:
+def trajectory_occupancy(
+    geometry, trajectory, final_state: LatticeState, with_states: bool = False, with_frames: bool = False
+) -> Occupancy:
     """The occupancy of a plan given as a sampled trajectory (no lattice moves: e.g. an OMPL
     control planner's), on the same fine grid (``single.sampled``: each ZOH interval re-integrated
     with the one model). The geometry needs ``pset``, ``params`` and ``radii``; there are no moves,
@@ -94,8 +95,14 @@ def trajectory_occupancy(geometry, trajectory, final_state: LatticeState, with_s
     from statespaces.geometry import body_frames, disc_cover
 
     xs = fine_states(trajectory, float(geometry.pset.t_s), geometry.fine_k, geometry.params)
-    occ = Occupancy((), final_state, (len(xs) - 1) // geometry.fine_k, geometry.fine_k,
-                    disc_cover(geometry.params).centers(xs, geometry.params), np.zeros(0, dtype=np.int64))
+    occ = Occupancy(
+        (),
+        final_state,
+        (len(xs) - 1) // geometry.fine_k,
+        geometry.fine_k,
+        disc_cover(geometry.params).centers(xs, geometry.params),
+        np.zeros(0, dtype=np.int64),
+    )
     occ.set_radii(np.asarray(geometry.radii, dtype=float))
     if with_states:
         occ.states = xs
@@ -104,9 +111,15 @@ def trajectory_occupancy(geometry, trajectory, final_state: LatticeState, with_s
     return occ
 
 
-def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence[Move],
-                    final_state: LatticeState, end_step: int, with_states: bool = False,
-                    with_frames: bool = False) -> Occupancy:
+def build_occupancy(
+    geometry: PlanGeometry,
+    start: LatticeState,
+    moves: Sequence[Move],
+    final_state: LatticeState,
+    end_step: int,
+    with_states: bool = False,
+    with_frames: bool = False,
+) -> Occupancy:
     """Concatenate the per-move disc centres of a plan (moves must be contiguous in time).
 
     ``with_states``: also the full states at the fine samples (for the exact FCL check; the
@@ -132,8 +145,14 @@ def build_occupancy(geometry: PlanGeometry, start: LatticeState, moves: Sequence
     if moves and step != end_step:
         raise ValueError(f"plan ends at step {step} but end_step is {end_step}")
     pieces.append(geometry.state_centres(final_state if moves else start)[None])
-    occ = Occupancy(tuple(moves), final_state if moves else start, end_step if moves else 0, k,
-                    np.concatenate(pieces, axis=0), np.array(starts, dtype=np.int64))
+    occ = Occupancy(
+        tuple(moves),
+        final_state if moves else start,
+        end_step if moves else 0,
+        k,
+        np.concatenate(pieces, axis=0),
+        np.array(starts, dtype=np.int64),
+    )
     occ.set_radii(np.asarray(geometry.radii, dtype=float))
     if with_states:
         if moves and moves[0].step != 0:

@@ -139,8 +139,12 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
             # cheaper child on top of the stack (expanded first)
             for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
                 stack.append(child)
-        return ctx.finish("failed", None, "PBS priority tree exhausted: every priority order it tried conflicts "
-                                          "(PBS is incomplete: this does not prove that no plan exists)")
+        return ctx.finish(
+            "failed",
+            None,
+            "PBS priority tree exhausted: every priority order it tried conflicts "
+            "(PBS is incomplete: this does not prove that no plan exists)",
+        )
     except (BudgetExceeded, MemoryError) as e:
         stack = None  # noqa: F841 - free the tree before the report is built
         status, message = stopped("PBS", e)
@@ -174,5 +178,4 @@ def _child(ctx: SearchContext, node: _Node, hi: str, lo: str) -> _Node | None:
             return None
         plans[agent] = rec
         changed.append(agent)
-    return _Node(plans, prio, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, changed),
-                 node.depth + 1)
+    return _Node(plans, prio, _sum(plans, ctx.order), ctx.conflicts(plans, node.conflicts, changed), node.depth + 1)

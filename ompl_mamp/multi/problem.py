@@ -22,8 +22,15 @@ from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, ExactCheck, pair_conflict
 from ompl_mamp.multi.occupancy import Occupancy, PlanGeometry, build_occupancy, trajectory_occupancy
-from ompl_mamp.single.base import (Constraint, DynamicObstacle, LatticeState, Move, PlanRequest, PlanResult,
-                                   SingleAgentPlanner)
+from ompl_mamp.single.base import (
+    Constraint,
+    DynamicObstacle,
+    LatticeState,
+    Move,
+    PlanRequest,
+    PlanResult,
+    SingleAgentPlanner,
+)
 from ompl_mamp.solution import AgentTrajectory
 
 #: 'infeasible' only when proven (on the lattice); 'failed': an incomplete search gave up (why in the message).
@@ -137,9 +144,15 @@ class SearchContext:
         self._pairs: OrderedDict[tuple[int, int], Conflict | None] = OrderedDict()
         #: (seconds, expansions, status) of every low-level call with constraints or other agents
         self.call_log: list[tuple[float, int, str]] = []
-        self.stats: dict[str, Any] = {"nodes_expanded": 0, "nodes_generated": 0, "low_level_calls": 0,
-                                      "low_level_expansions": 0, "low_level_time_s": 0.0,
-                                      "low_level_infeasible": 0, "conflict_checks": 0}
+        self.stats: dict[str, Any] = {
+            "nodes_expanded": 0,
+            "nodes_generated": 0,
+            "low_level_calls": 0,
+            "low_level_expansions": 0,
+            "low_level_time_s": 0.0,
+            "low_level_infeasible": 0,
+            "conflict_checks": 0,
+        }
 
     # -- time ---------------------------------------------------------------
     def elapsed(self) -> float:
@@ -155,15 +168,30 @@ class SearchContext:
         budget.check()
 
     # -- low level ------------------------------------------------------------
-    def plan(self, agent: str, constraints: Sequence[Constraint] = (),
-             obstacles: Sequence[DynamicObstacle] = (), max_expansions: int | None = None,
-             forward_only: bool = False, suboptimality: float = 1.0) -> PlanRecord | None:
+    def plan(
+        self,
+        agent: str,
+        constraints: Sequence[Constraint] = (),
+        obstacles: Sequence[DynamicObstacle] = (),
+        max_expansions: int | None = None,
+        forward_only: bool = False,
+        suboptimality: float = 1.0,
+    ) -> PlanRecord | None:
         """A new plan for ``agent``; None when infeasible (or over its own expansion budget);
         Timeout when out of overall time."""
         self.check_time()
         task = self.tasks[agent]
-        req = PlanRequest(agent, task.start, task.goal, list(constraints), list(obstacles), self.deadline,
-                          max_expansions, suboptimality, forward_only)
+        req = PlanRequest(
+            agent,
+            task.start,
+            task.goal,
+            list(constraints),
+            list(obstacles),
+            self.deadline,
+            max_expansions,
+            suboptimality,
+            forward_only,
+        )
         t = time.monotonic()
         res = self.problem.planner_of(agent).plan(req)
         dt = time.monotonic() - t
@@ -199,8 +227,13 @@ class SearchContext:
         if wait < 0 or start[3] != pset.lattice.zero_velocity_index:
             return None
         shifted = [Move(i, start, wait) for i in range(steps)] + [replace(m, step=m.step + steps) for m in moves]
-        res = PlanResult("solved", shifted, None, rec.result.cost + steps * float(pset.primitives[wait].cost),
-                         rec.result.end_step + steps)
+        res = PlanResult(
+            "solved",
+            shifted,
+            None,
+            rec.result.cost + steps * float(pset.primitives[wait].cost),
+            rec.result.end_step + steps,
+        )
         late = PlanRecord(next(self._serial), rec.agent, res, rec.final)
         self._cache_occupancy(late, _delayed_occupancy(self.occupancy(rec), shifted, steps))
         return late
@@ -218,8 +251,10 @@ class SearchContext:
             if clashes:
                 i, j, depth = clashes[0]
                 a, b = self.problem.agents[i].name, self.problem.agents[j].name
-                return (f"the {key}s of {a!r} and {b!r} are closer than the planners' collision model allows "
-                        f"(their covering discs overlap by {depth:.2f} m)")
+                return (
+                    f"the {key}s of {a!r} and {b!r} are closer than the planners' collision model allows "
+                    f"(their covering discs overlap by {depth:.2f} m)"
+                )
         return None
 
     # -- geometry -------------------------------------------------------------
@@ -232,8 +267,15 @@ class SearchContext:
             if not rec.result.moves and rec.result.end_step > 0:
                 occ = trajectory_occupancy(geometry, rec.result.trajectory, rec.final, with_states, self.bodies)
             else:
-                occ = build_occupancy(geometry, task.start, rec.result.moves, rec.final, rec.result.end_step,
-                                      with_states=with_states, with_frames=self.bodies)
+                occ = build_occupancy(
+                    geometry,
+                    task.start,
+                    rec.result.moves,
+                    rec.final,
+                    rec.result.end_step,
+                    with_states=with_states,
+                    with_frames=self.bodies,
+                )
             self._cache_occupancy(rec, occ)
         else:
             self._occ.move_to_end(rec.serial)
@@ -258,21 +300,26 @@ class SearchContext:
             self._pairs.move_to_end(key)
             return self._pairs[key]
         self.stats["conflict_checks"] += 1
-        c = pair_conflict(self.occupancy(a), self.occupancy(b), (a.agent, b.agent), self.radii,
-                          self.problem.t_s, self.problem.exact)
+        c = pair_conflict(
+            self.occupancy(a), self.occupancy(b), (a.agent, b.agent), self.radii, self.problem.t_s, self.problem.exact
+        )
         self._pairs[key] = c
         if len(self._pairs) > self.PAIR_CACHE:
             self._pairs.popitem(last=False)
         return c
 
-    def conflicts(self, plans: dict[str, PlanRecord], old: dict[tuple[str, str], Conflict] | None = None,
-                  changed: Sequence[str] | None = None) -> dict[tuple[str, str], Conflict]:
+    def conflicts(
+        self,
+        plans: dict[str, PlanRecord],
+        old: dict[tuple[str, str], Conflict] | None = None,
+        changed: Sequence[str] | None = None,
+    ) -> dict[tuple[str, str], Conflict]:
         """First conflict of every conflicting pair; with ``old`` and ``changed``, only pairs
         touching a changed agent are rechecked."""
         out: dict[tuple[str, str], Conflict] = {}
         ch = set(changed) if changed is not None else None
         for i, ni in enumerate(self.order):
-            for nj in self.order[i + 1:]:
+            for nj in self.order[i + 1 :]:
                 if ch is not None and old is not None and ni not in ch and nj not in ch:
                     c = old.get((ni, nj))
                 else:
@@ -282,8 +329,13 @@ class SearchContext:
         return out
 
     # -- results --------------------------------------------------------------
-    def finish(self, status: str, plans: dict[str, PlanRecord] | None, message: str | None = None,
-               best: dict[str, PlanRecord] | None = None) -> MultiResult:
+    def finish(
+        self,
+        status: str,
+        plans: dict[str, PlanRecord] | None,
+        message: str | None = None,
+        best: dict[str, PlanRecord] | None = None,
+    ) -> MultiResult:
         self.stats["time_s"] = self.elapsed()
         self.stats["constrained_calls"] = call_summary(self.call_log)
         out = {n: self.result_of(plans[n]) for n in self.order} if plans else {}
@@ -307,9 +359,16 @@ def _delayed_occupancy(occ: Occupancy, moves: list[Move], steps: int) -> Occupan
     def shifted(a: np.ndarray | None) -> np.ndarray | None:
         return None if a is None else np.concatenate([np.repeat(a[:1], pad, axis=0), a])
 
-    out = Occupancy(tuple(moves), occ.final_state, occ.end_step + steps, occ.k, shifted(occ.centres),
-                    np.concatenate([np.arange(steps) * occ.k, occ.move_start + pad]).astype(np.int64),
-                    states=shifted(occ.states), frames=shifted(occ.frames))
+    out = Occupancy(
+        tuple(moves),
+        occ.final_state,
+        occ.end_step + steps,
+        occ.k,
+        shifted(occ.centres),
+        np.concatenate([np.arange(steps) * occ.k, occ.move_start + pad]).astype(np.int64),
+        states=shifted(occ.states),
+        frames=shifted(occ.frames),
+    )
     out.bc = shifted(occ.bc)
     out.br = shifted(occ.br)
     return out
@@ -326,9 +385,14 @@ def call_summary(calls: Sequence[tuple[float, int, str]]) -> dict[str, Any]:
         return {"count": 0, "hist": [0] * (len(CALL_BINS) - 1)}
     t = np.array([c[0] for c in calls])
     e = np.array([c[1] for c in calls])
-    out: dict[str, Any] = {"count": len(calls), "mean_s": float(t.mean()), "max_s": float(t.max()),
-                           "mean_expansions": float(e.mean()), "max_expansions": int(e.max()),
-                           "solved": sum(1 for c in calls if c[2] == "solved")}
+    out: dict[str, Any] = {
+        "count": len(calls),
+        "mean_s": float(t.mean()),
+        "max_s": float(t.max()),
+        "mean_expansions": float(e.mean()),
+        "max_expansions": int(e.max()),
+        "solved": sum(1 for c in calls if c[2] == "solved"),
+    }
     for q in (50, 90, 99):
         out[f"p{q}_s"] = float(np.percentile(t, q))
     out["hist"] = np.histogram(t, bins=np.array(CALL_BINS))[0].tolist()

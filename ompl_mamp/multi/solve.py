@@ -50,8 +50,16 @@ def make_options(multi: str, options: Any = None):
 COLLISION_MODELS = ("bodies", "discs")
 
 
-def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
-                  planner=None, exact: bool = False, collision: str = "bodies") -> MultiProblem:
+def build_problem(
+    scenario,
+    single: str = "lattice",
+    pset=None,
+    hlut=None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    planner=None,
+    exact: bool = False,
+    collision: str = "bodies",
+) -> MultiProblem:
     """The scenario as a MultiProblem: lattice start/goal states, one planner for the map (a mixed
     fleet: one per vehicle model, ``fleet_problem``)."""
     if collision not in COLLISION_MODELS:
@@ -71,8 +79,7 @@ def build_problem(scenario, single: str = "lattice", pset=None, hlut=None, param
     if planner is None:
         planner = make_planner(single, scenario, pset, hlut, params, exact_bodies=collision == "bodies")
     z = lat.zero_velocity_index
-    tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z))
-             for a in scenario.agents]
+    tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z)) for a in scenario.agents]
     geo = PrimitiveGeometry(pset, params, planner_margin(planner), planner_exact_bodies(planner))
     check = geo.bodies_check() if geo.exact_bodies else fcl_exact_check(params) if exact else None
 
@@ -91,8 +98,10 @@ def fleet_psets(scenario, pset=None) -> dict[str, object]:
     from primitives.store import for_fleet, load_default
     from statespaces.geometry import fleet_covers
 
-    base = {name: pset if pset is not None and pset.params.name == name else load_default(name)
-            for name in scenario.vehicles}
+    base = {
+        name: pset if pset is not None and pset.params.name == name else load_default(name)
+        for name in scenario.vehicles
+    }
     lattices = {name: s.lattice for name, s in base.items()}
     if len(set(lattices.values())) > 1:  # equal up to the vehicle (which is not compared)
         raise ValueError(f"a mixed fleet needs one lattice for every vehicle, got {lattices}")
@@ -112,11 +121,23 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     if single.startswith("ompl:"):
         from ompl_mamp.single.ompl_control import vehicle_problem
 
-        raise UserError(Problem(scenario.source, "agents", vehicle_problem(single, scenario.vehicles),
-                                "use --single lattice or lattice-sipp"))
+        raise UserError(
+            Problem(
+                scenario.source,
+                "agents",
+                vehicle_problem(single, scenario.vehicles),
+                "use --single lattice or lattice-sipp",
+            )
+        )
     if single == "sipp-ip":  # its obstacles are other agents' moves, looked up in its own primitive set
-        raise UserError(Problem(scenario.source, "agents", f"sipp-ip plans fleets of one vehicle model only (this "
-                                f"fleet has {', '.join(scenario.vehicles)})", "use --single lattice or lattice-sipp"))
+        raise UserError(
+            Problem(
+                scenario.source,
+                "agents",
+                f"sipp-ip plans fleets of one vehicle model only (this fleet has {', '.join(scenario.vehicles)})",
+                "use --single lattice or lattice-sipp",
+            )
+        )
     psets = fleet_psets(scenario, pset)
     margin = max(s.collision_margin for s in psets.values())
     planners, geos = {}, {}
@@ -133,19 +154,22 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     lat = next(iter(psets.values())).lattice
     scenario.check_lattice(lat)
     z = lat.zero_velocity_index
-    tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z))
-             for a in scenario.agents]
+    tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z)) for a in scenario.agents]
     kind = {a.name: a.vehicle for a in scenario.agents}
     first = scenario.agents[0].vehicle
-    return MultiProblem(tasks, planners[first], geos[first], float(lat.t_s), None,
-                        trajectory=lambda task, res: moves_to_trajectory(res.moves, psets[kind[task.name]],
-                                                                         start=task.start),
-                        planners={n: planners[v] for n, v in kind.items()},
-                        geometries={n: geos[v] for n, v in kind.items()})
+    return MultiProblem(
+        tasks,
+        planners[first],
+        geos[first],
+        float(lat.t_s),
+        None,
+        trajectory=lambda task, res: moves_to_trajectory(res.moves, psets[kind[task.name]], start=task.start),
+        planners={n: planners[v] for n, v in kind.items()},
+        geometries={n: geos[v] for n, v in kind.items()},
+    )
 
 
-def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100.0, options: Any = None
-              ) -> MultiResult:
+def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100.0, options: Any = None) -> MultiResult:
     if multi not in MULTI_KINDS:
         raise ValueError(f"unknown multi-agent planner {multi!r}; choose one of {MULTI_KINDS}")
     why = pair_problem(multi, getattr(problem.planner, "name", ""))
@@ -155,9 +179,20 @@ def run_multi(problem: MultiProblem, multi: str = "cbs", time_limit: float = 100
     return MULTI_PLANNERS[multi][0](problem, time_limit, opt)
 
 
-def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limit: float = 100.0,
-                options: Any = None, *, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
-                planner=None, exact: bool = False, collision: str = "bodies") -> StepResult:
+def solve_multi(
+    scenario,
+    multi: str = "cbs",
+    single: str = "lattice",
+    time_limit: float = 100.0,
+    options: Any = None,
+    *,
+    pset=None,
+    hlut=None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    planner=None,
+    exact: bool = False,
+    collision: str = "bodies",
+) -> StepResult:
     """Plan every agent of ``scenario``; the time limit covers building the planner too.
 
     Returns a StepResult with one AgentTrajectory per agent when solved; otherwise no
@@ -170,8 +205,13 @@ def solve_multi(scenario, multi: str = "cbs", single: str = "lattice", time_limi
     stats = dict(res.stats)
     if problem.planners is not None:  # a mixed fleet plans with the covering discs (fleet_problem)
         collision = "discs"
-    stats.update(multi=multi, single=single, options=_opt_dict(make_options(multi, options)), collision=collision,
-                 setup_s=elapsed - res.time_s)
+    stats.update(
+        multi=multi,
+        single=single,
+        options=_opt_dict(make_options(multi, options)),
+        collision=collision,
+        setup_s=elapsed - res.time_s,
+    )
     if res.status != "solved":
         return StepResult(res.status, elapsed, None, {}, message=res.message, stats=stats)
     agents = {a.name: res.plans[a.name].trajectory for a in scenario.agents}
@@ -194,8 +234,11 @@ def _add_gear_report(stats: dict[str, Any], problem: MultiProblem, agents: dict)
             return
         solo[task.name] = problem.trajectory(task, r)
     gears = gear_report(agents, solo)
-    stats.update(gears=gears, gear_changes=sum(g["gear_changes"] for g in gears.values()),
-                 solo_gear_changes=sum(g["solo_gear_changes"] for g in gears.values()))
+    stats.update(
+        gears=gears,
+        gear_changes=sum(g["gear_changes"] for g in gears.values()),
+        solo_gear_changes=sum(g["solo_gear_changes"] for g in gears.values()),
+    )
 
 
 def _opt_dict(opt) -> dict[str, Any]:

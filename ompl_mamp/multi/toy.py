@@ -18,8 +18,7 @@ import numpy as np
 
 from ompl_mamp.multi.conflicts import last_overlap_at_rest, piece_overlaps
 from ompl_mamp.multi.occupancy import Occupancy, build_occupancy
-from ompl_mamp.single.base import (LatticeState, Move, PlanRequest, PlanResult, PrimitiveConstraint,
-                                   StateConstraint)
+from ompl_mamp.single.base import LatticeState, Move, PlanRequest, PlanResult, PrimitiveConstraint, StateConstraint
 
 WAIT = 0
 #: primitive id -> (dx, dy)
@@ -78,8 +77,10 @@ class GridPlanner:
             elif isinstance(c, PrimitiveConstraint):
                 pc.setdefault((c.state, c.primitive), []).append((c.step, c.last_step))
             last = max(last, c.last_step)
-        obs: list[Occupancy] = [build_occupancy(g, o.final_state if not o.moves else o.moves[0].state,
-                                                o.moves, o.final_state, o.end_step) for o in request.obstacles]
+        obs: list[Occupancy] = [
+            build_occupancy(g, o.final_state if not o.moves else o.moves[0].state, o.moves, o.final_state, o.end_step)
+            for o in request.obstacles
+        ]
         for o in obs:
             last = max(last, o.end_step)
         goal = request.goal

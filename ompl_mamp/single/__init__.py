@@ -17,8 +17,16 @@ OMPL_KINDS = tuple(f"ompl:{name}" for name in OMPL_CONTROL_PLANNERS)
 PLANNER_KINDS = LATTICE_KINDS + OMPL_KINDS
 
 
-def make_planner(kind: str, scenario_or_map: Any, pset=None, hlut=None, params: VehicleParams = DEFAULT_PARAMS,
-                 clearance_h: float = 0.25, exact_bodies: bool = True, margin: float | None = None):
+def make_planner(
+    kind: str,
+    scenario_or_map: Any,
+    pset=None,
+    hlut=None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    clearance_h: float = 0.25,
+    exact_bodies: bool = True,
+    margin: float | None = None,
+):
     """A planner for one map. ``scenario_or_map``: a Scenario or a MapSpec (anything with
     ``width``, ``height``, ``obstacles``). ``pset`` defaults to the shipped primitive set,
     ``hlut``: an HLUT, None (default: load or build the one for ``pset`` via primitives.hlut) or

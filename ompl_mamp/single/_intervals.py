@@ -37,10 +37,38 @@ ALL_PAIRS = np.int64(-1)
 def dynamic_args(pr, dyn):
     """The arrays and numbers ``move_free``, ``rest_until`` and ``last_touch`` read, out of the
     bundles once per kernel call (module docstring: why); pass on as ``*dargs``, in this order."""
-    return (pr.exact, pr.k, pr.n_steps, pr.step_bc, pr.step_br, pr.frames, pr.half, pr.half_r, pr.disc_centers,
-            pr.disc_radius, pr.body_off, pr.body_c, pr.body_r, dyn.step_bc, dyn.step_br, dyn.frames, dyn.centers,
-            dyn.radius, dyn.body_c, dyn.body_r, dyn.agent_end, dyn.end, dyn.gap, dyn.blk_c, dyn.blk_r, dyn.block,
-            pr.step_body_c, pr.step_body_r, dyn.step_body_c, dyn.step_body_r)
+    return (
+        pr.exact,
+        pr.k,
+        pr.n_steps,
+        pr.step_bc,
+        pr.step_br,
+        pr.frames,
+        pr.half,
+        pr.half_r,
+        pr.disc_centers,
+        pr.disc_radius,
+        pr.body_off,
+        pr.body_c,
+        pr.body_r,
+        dyn.step_bc,
+        dyn.step_br,
+        dyn.frames,
+        dyn.centers,
+        dyn.radius,
+        dyn.body_c,
+        dyn.body_r,
+        dyn.agent_end,
+        dyn.end,
+        dyn.gap,
+        dyn.blk_c,
+        dyn.blk_r,
+        dyn.block,
+        pr.step_body_c,
+        pr.step_body_r,
+        dyn.step_body_c,
+        dyn.step_body_r,
+    )
 
 
 @njit(cache=True)
@@ -111,8 +139,20 @@ def bodies_hit(pf, p, f, ox, oy, df, g, a, half, half_r, pairs):
             rr = half_r[bp] + half_r[bo]
             if dx * dx + dy * dy >= rr * rr:
                 continue
-            if boxes_overlap(px, py, pf[p, f, bp, 2], pf[p, f, bp, 3], half[bp, 0], half[bp, 1], df[g, a, bo, 0],
-                             df[g, a, bo, 1], df[g, a, bo, 2], df[g, a, bo, 3], half[bo, 0], half[bo, 1]):
+            if boxes_overlap(
+                px,
+                py,
+                pf[p, f, bp, 2],
+                pf[p, f, bp, 3],
+                half[bp, 0],
+                half[bp, 1],
+                df[g, a, bo, 0],
+                df[g, a, bo, 1],
+                df[g, a, bo, 2],
+                df[g, a, bo, 3],
+                half[bo, 0],
+                half[bo, 1],
+            ):
                 return True
     return False
 
@@ -150,8 +190,30 @@ def discs_hit(dc, p, f, ox, oy, dr, body_off, body_c, body_r, cen, rad, a, g, d_
 
 
 @njit(cache=True)
-def sample_hit(exact, p, f, ox, oy, a, g, pf, half, half_r, df, dc, dr, body_off, body_c, body_r, cen, rad,
-               d_body_c, d_body_r, gap, pairs=ALL_PAIRS):
+def sample_hit(
+    exact,
+    p,
+    f,
+    ox,
+    oy,
+    a,
+    g,
+    pf,
+    half,
+    half_r,
+    df,
+    dc,
+    dr,
+    body_off,
+    body_c,
+    body_r,
+    cen,
+    rad,
+    d_body_c,
+    d_body_r,
+    gap,
+    pairs=ALL_PAIRS,
+):
     """One fine sample of p against one of agent a's, in the chosen collision model (body pairs:
     ``bodies_hit``; default all)."""
     if exact:
@@ -179,9 +241,47 @@ def step_pairs(p, j, ox, oy, s, a, sbc, sbr, d_sbc, d_sbr, gap):
 
 
 @njit(cache=True)
-def move_free(p, ox, oy, t, mask, cell, memo_keys, memo_vals, memo_used, exact, k, n_steps, step_bc, step_br,
-              pf, half, half_r, dc, dr, body_off, body_c, body_r, d_step_bc, d_step_br, d_frames, cen, rad,
-              d_body_c, d_body_r, agent_end, end, gap, blk_c, blk_r, block, sbc, sbr, d_sbc, d_sbr):
+def move_free(
+    p,
+    ox,
+    oy,
+    t,
+    mask,
+    cell,
+    memo_keys,
+    memo_vals,
+    memo_used,
+    exact,
+    k,
+    n_steps,
+    step_bc,
+    step_br,
+    pf,
+    half,
+    half_r,
+    dc,
+    dr,
+    body_off,
+    body_c,
+    body_r,
+    d_step_bc,
+    d_step_br,
+    d_frames,
+    cen,
+    rad,
+    d_body_c,
+    d_body_r,
+    agent_end,
+    end,
+    gap,
+    blk_c,
+    blk_r,
+    block,
+    sbc,
+    sbr,
+    d_sbc,
+    d_sbr,
+):
     """Primitive p from lattice point ``cell`` (at (ox, oy)) departing at step t against the agents
     and steps flagged in ``mask`` (``near_steps``), at its fine samples t k + 1 .. (t + n) k (sample
     t k is the previous primitive's end, checked there). An agent parked for the whole primitive is
@@ -222,8 +322,30 @@ def move_free(p, ox, oy, t, mask, cell, memo_keys, memo_vals, memo_used, exact, 
                 g = t * k + f
                 if g > F - 1:
                     g = F - 1
-                if sample_hit(exact, p, f, ox, oy, a, g, pf, half, half_r, d_frames, dc, dr, body_off, body_c,
-                              body_r, cen, rad, d_body_c, d_body_r, gap, pairs):
+                if sample_hit(
+                    exact,
+                    p,
+                    f,
+                    ox,
+                    oy,
+                    a,
+                    g,
+                    pf,
+                    half,
+                    half_r,
+                    d_frames,
+                    dc,
+                    dr,
+                    body_off,
+                    body_c,
+                    body_r,
+                    cen,
+                    rad,
+                    d_body_c,
+                    d_body_r,
+                    gap,
+                    pairs,
+                ):
                     free = False
                     break
             if not free:
@@ -236,8 +358,31 @@ def move_free(p, ox, oy, t, mask, cell, memo_keys, memo_vals, memo_used, exact, 
 
 
 @njit(cache=True)
-def free_departures(p, ox, oy, sk, sk2, d_lo, d_hi, n_prims, mask, n_near, out_lo, out_hi, cell, memo_keys,
-                    memo_vals, memo_used, sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, *dargs):
+def free_departures(
+    p,
+    ox,
+    oy,
+    sk,
+    sk2,
+    d_lo,
+    d_hi,
+    n_prims,
+    mask,
+    n_near,
+    out_lo,
+    out_hi,
+    cell,
+    memo_keys,
+    memo_vals,
+    memo_used,
+    sc_key,
+    sc_lo,
+    sc_hi,
+    pc_key,
+    pc_lo,
+    pc_hi,
+    *dargs,
+):
     """Maximal runs of departure steps in [d_lo, d_hi] at which p is free of the agents in ``mask``
     and breaks no constraint (on applying p from state ``sk``, on arriving in ``sk2``); the runs go
     to ``out_lo``/``out_hi`` (room for (d_hi - d_lo) // 2 + 1); returns how many. ``dargs``:
@@ -270,9 +415,51 @@ def free_departures(p, ox, oy, sk, sk2, d_lo, d_hi, n_prims, mask, n_near, out_l
 
 
 @njit(cache=True)
-def rest_until(p, ox, oy, a, sk2, wait_p, n_prims, sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, exact, k, n_steps,
-               step_bc, step_br, pf, half, half_r, dc, dr, body_off, body_c, body_r, d_step_bc, d_step_br, d_frames,
-               cen, rad, d_body_c, d_body_r, agent_end, end, gap, blk_c, blk_r, block, sbc, sbr, d_sbc, d_sbr):
+def rest_until(
+    p,
+    ox,
+    oy,
+    a,
+    sk2,
+    wait_p,
+    n_prims,
+    sc_key,
+    sc_lo,
+    sc_hi,
+    pc_key,
+    pc_lo,
+    pc_hi,
+    exact,
+    k,
+    n_steps,
+    step_bc,
+    step_br,
+    pf,
+    half,
+    half_r,
+    dc,
+    dr,
+    body_off,
+    body_c,
+    body_r,
+    d_step_bc,
+    d_step_br,
+    d_frames,
+    cen,
+    rad,
+    d_body_c,
+    d_body_r,
+    agent_end,
+    end,
+    gap,
+    blk_c,
+    blk_r,
+    block,
+    sbc,
+    sbr,
+    d_sbc,
+    d_sbr,
+):
     """The last step U >= a up to which the vehicle, arrived at rest at step a in the end state
     ``sk2`` of primitive p started from (ox, oy), may stay there: its footprint (p's last fine
     sample) touches no other agent at fine samples a k + 1 .. U k, and no constraint forbids being
@@ -302,8 +489,29 @@ def rest_until(p, ox, oy, a, sk2, wait_p, n_prims, sc_key, sc_lo, sc_hi, pc_key,
             if sx * sx + sy * sy < rs * rs:
                 for f in range(s * k + 1, (s + 1) * k + 1):
                     g = f if f < F else F - 1
-                    if sample_hit(exact, p, fe, ox, oy, ag, g, pf, half, half_r, d_frames, dc, dr, body_off, body_c,
-                                  body_r, cen, rad, d_body_c, d_body_r, gap):
+                    if sample_hit(
+                        exact,
+                        p,
+                        fe,
+                        ox,
+                        oy,
+                        ag,
+                        g,
+                        pf,
+                        half,
+                        half_r,
+                        d_frames,
+                        dc,
+                        dr,
+                        body_off,
+                        body_c,
+                        body_r,
+                        cen,
+                        rad,
+                        d_body_c,
+                        d_body_r,
+                        gap,
+                    ):
                         if f < first:
                             first = f
                         break
@@ -330,9 +538,41 @@ def rest_until(p, ox, oy, a, sk2, wait_p, n_prims, sc_key, sc_lo, sc_hi, pc_key,
 
 
 @njit(cache=True)
-def last_touch(p, ox, oy, exact, k, n_steps, step_bc, step_br, pf, half, half_r, dc, dr, body_off, body_c, body_r,
-               d_step_bc, d_step_br, d_frames, cen, rad, d_body_c, d_body_r, agent_end, end_all, gap, blk_c, blk_r,
-               block, sbc, sbr, d_sbc, d_sbr):
+def last_touch(
+    p,
+    ox,
+    oy,
+    exact,
+    k,
+    n_steps,
+    step_bc,
+    step_br,
+    pf,
+    half,
+    half_r,
+    dc,
+    dr,
+    body_off,
+    body_c,
+    body_r,
+    d_step_bc,
+    d_step_br,
+    d_frames,
+    cen,
+    rad,
+    d_body_c,
+    d_body_r,
+    agent_end,
+    end_all,
+    gap,
+    blk_c,
+    blk_r,
+    block,
+    sbc,
+    sbr,
+    d_sbc,
+    d_sbr,
+):
     """The last fine sample at which the rest footprint (primitive p's last sample, started from
     (ox, oy)) touches another agent: -1 never, ``INF_STEP`` for ever (an agent parked on it)."""
     fe = n_steps[p] * k
@@ -345,8 +585,29 @@ def last_touch(p, ox, oy, exact, k, n_steps, step_bc, step_br, pf, half, half_r,
     last = np.int64(-1)
     for ag in range(A):
         end = min(agent_end[ag], end_all)
-        if sample_hit(exact, p, fe, ox, oy, ag, min(end * k, F - 1), pf, half, half_r, d_frames, dc, dr, body_off,
-                      body_c, body_r, cen, rad, d_body_c, d_body_r, gap):
+        if sample_hit(
+            exact,
+            p,
+            fe,
+            ox,
+            oy,
+            ag,
+            min(end * k, F - 1),
+            pf,
+            half,
+            half_r,
+            d_frames,
+            dc,
+            dr,
+            body_off,
+            body_c,
+            body_r,
+            cen,
+            rad,
+            d_body_c,
+            d_body_r,
+            gap,
+        ):
             return INF_STEP
         s = end
         while s >= 0 and (s + 1) * k > last:
@@ -364,8 +625,29 @@ def last_touch(p, ox, oy, exact, k, n_steps, step_bc, step_br, pf, half, half_r,
                 for f in range((s + 1) * k, s * k - 1, -1):
                     if f <= last:
                         break
-                    if sample_hit(exact, p, fe, ox, oy, ag, f if f < F else F - 1, pf, half, half_r, d_frames, dc, dr,
-                                  body_off, body_c, body_r, cen, rad, d_body_c, d_body_r, gap):
+                    if sample_hit(
+                        exact,
+                        p,
+                        fe,
+                        ox,
+                        oy,
+                        ag,
+                        f if f < F else F - 1,
+                        pf,
+                        half,
+                        half_r,
+                        d_frames,
+                        dc,
+                        dr,
+                        body_off,
+                        body_c,
+                        body_r,
+                        cen,
+                        rad,
+                        d_body_c,
+                        d_body_r,
+                        gap,
+                    ):
                         last = f
                         break
             s -= 1

@@ -30,8 +30,14 @@ class ChunkPolicy:
     hi: int = 1 << 18
 
 
-def drive(request, kernel: Callable[[int], int], expanded: Callable[[], int], grow: Callable[[], None],
-          nbytes: Callable[[], int], policy: ChunkPolicy = ChunkPolicy()) -> str:
+def drive(
+    request,
+    kernel: Callable[[int], int],
+    expanded: Callable[[], int],
+    grow: Callable[[], None],
+    nbytes: Callable[[], int],
+    policy: ChunkPolicy = ChunkPolicy(),
+) -> str:
     """Call ``kernel(chunk)`` until the search ends; returns 'solved', 'infeasible' or 'timeout'.
 
     ``expanded()``: expansions so far (for ``request.max_expansions``); ``grow()``: enlarge the

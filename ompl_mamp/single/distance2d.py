@@ -63,8 +63,15 @@ def grid_distance(free: np.ndarray, gx: int, gy: int) -> np.ndarray:
 class GoalDistances:
     """The distance field of each goal cell of one map (built on first use, then kept)."""
 
-    def __init__(self, lat_clear: np.ndarray, res: float, axle_half_width: float, cost_per_cell: float,
-                 enabled: bool, table_half: int = -1):
+    def __init__(
+        self,
+        lat_clear: np.ndarray,
+        res: float,
+        axle_half_width: float,
+        cost_per_cell: float,
+        enabled: bool,
+        table_half: int = -1,
+    ):
         self.enabled = enabled
         self.table_half = table_half  # the HLUT's reach in cells (goals farther in x or y: beyond it)
         #: cost per cell of the field: the table's fallback rate, octile excess divided out
@@ -103,5 +110,6 @@ def goal_distances(tables, heur) -> GoalDistances:
     obstacles = bool(np.any(tables.lat_clear < border - 1e-6))
     beyond = heur.half < max(nx, ny) - 1
     axle_half_width = float(body_half_extents(tables.params)[-1, 1])
-    return GoalDistances(tables.lat_clear, res, axle_half_width, float(heur.fallback_scale), obstacles and beyond,
-                         int(heur.half))
+    return GoalDistances(
+        tables.lat_clear, res, axle_half_width, float(heur.fallback_scale), obstacles and beyond, int(heur.half)
+    )

@@ -78,9 +78,18 @@ def exact_map(map_spec) -> ExactMap:
     keys = np.array([c for c, _ in cells], np.int64)
     off = np.searchsorted(keys, np.arange(bnx * bny + 1)).astype(np.int64)
     poly_off = np.concatenate([[0], np.cumsum([len(p) for p in pieces])]).astype(np.int64)
-    return ExactMap(W, H, np.array(circles, float).reshape(-1, 3),
-                    np.concatenate(pieces).astype(float) if pieces else np.zeros((0, 2)), poly_off,
-                    float(side), bnx, bny, off, np.array([i for _, i in cells], np.int64))
+    return ExactMap(
+        W,
+        H,
+        np.array(circles, float).reshape(-1, 3),
+        np.concatenate(pieces).astype(float) if pieces else np.zeros((0, 2)),
+        poly_off,
+        float(side),
+        bnx,
+        bny,
+        off,
+        np.array([i for _, i in cells], np.int64),
+    )
 
 
 def _bucket(v: float, side: float, n: int) -> int:
@@ -163,8 +172,17 @@ def rect_obstacle_distance(cx, cy, c, s, hl, hw, cs, em):
                         d = min(d, _rect_point(cx, cy, c, s, hl, hw, em.poly_v[k, 0], em.poly_v[k, 1]))
                         k2 = a + (k - a + 1) % (b - a)
                         for m in range(4):
-                            d = min(d, _seg_point(em.poly_v[k, 0], em.poly_v[k, 1], em.poly_v[k2, 0],
-                                                  em.poly_v[k2, 1], cs[m, 0], cs[m, 1]))
+                            d = min(
+                                d,
+                                _seg_point(
+                                    em.poly_v[k, 0],
+                                    em.poly_v[k, 1],
+                                    em.poly_v[k2, 0],
+                                    em.poly_v[k2, 1],
+                                    cs[m, 0],
+                                    cs[m, 1],
+                                ),
+                            )
                 if d < best:
                     best = d
                     if best < -TOL:

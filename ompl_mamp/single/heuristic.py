@@ -19,9 +19,16 @@ def fallback_only(pset, p: VehicleParams) -> HLUTArrays:
     """No table (``half`` = -1): the trailer-axle distance over the largest axle speed, times the time weight."""
     H = pset.lattice.n_headings
     scale = p.time_weight * pset.lattice.resolution / (p.v_max * axle_speed_ratio(p))
-    return HLUTArrays(np.zeros((1, 1, 1, 1, 1), np.uint16), QUANTUM, -1, np.zeros(H, np.int64),
-                      np.zeros((H, 2, 2), np.int64), np.zeros((H, H), np.int64), pset.lattice.zero_velocity_index,
-                      float(scale))
+    return HLUTArrays(
+        np.zeros((1, 1, 1, 1, 1), np.uint16),
+        QUANTUM,
+        -1,
+        np.zeros(H, np.int64),
+        np.zeros((H, 2, 2), np.int64),
+        np.zeros((H, H), np.int64),
+        pset.lattice.zero_velocity_index,
+        float(scale),
+    )
 
 
 def from_hlut(pset, hlut, p: VehicleParams) -> HLUTArrays:

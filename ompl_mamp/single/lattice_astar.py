@@ -35,12 +35,24 @@ from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.distance2d import goal_distances
 from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.heuristic import goal_h, h_value
-from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, N_SLOTS, S_EXPANDED, S_HASH, S_HEAP,
-                                          S_NODES, S_RESULT, new_parked_memo)
+from ompl_mamp.single.kernel_args import (
+    BUDGET,
+    EMPTY_OPEN,
+    FOUND,
+    FULL,
+    N_SLOTS,
+    S_EXPANDED,
+    S_HASH,
+    S_HEAP,
+    S_NODES,
+    S_RESULT,
+    new_parked_memo,
+)
 from ompl_mamp.single.query import prepare
 from ompl_mamp.single.tables import MapTables
 from ompl_mamp.single.trajectory import finished
 from primitives.hlut import HLUTArrays
+
 
 class Nodes(NamedTuple):
     """One node per (state, time layer); ``g`` and ``step`` improve in place."""
@@ -73,8 +85,9 @@ def _arrival_free(nodes, v, pr, dims, near, memo_keys, memo_vals, memo_used, nar
     p = nodes.prim[v]
     ps = nodes.state[nodes.par[v]] // (dims.nv * dims.nh)
     ix, iy = ps // dims.ny, ps % dims.ny
-    return _move_free(p, ix, iy, nodes.step[v] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used,
-                      nargs, dargs)
+    return _move_free(
+        p, ix, iy, nodes.step[v] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used, nargs, dargs
+    )
 
 
 @njit(cache=True)
@@ -96,8 +109,11 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
     while budget > 0:
         if st[S_HEAP] == 0:
             return EMPTY_OPEN
-        if (st[S_NODES] + max_succ > len(nodes.key) or st[S_HEAP] + max_succ > len(op.hf)
-                or 2 * (st[S_HASH] + max_succ) > len(op.hk)):
+        if (
+            st[S_NODES] + max_succ > len(nodes.key)
+            or st[S_HEAP] + max_succ > len(op.hf)
+            or 2 * (st[S_HASH] + max_succ) > len(op.hk)
+        ):
             return FULL
         u, f, size = K.heap_pop(op.hf, op.hg, op.hid, st[S_HEAP])
         st[S_HEAP] = size
@@ -202,8 +218,9 @@ class LatticeAStar:
 
     kind = "lattice"
 
-    def __init__(self, tables: MapTables, heur: HLUTArrays, policy: ChunkPolicy = ChunkPolicy(first=512, lo=64,
-                                                                                                  hi=1 << 20)):
+    def __init__(
+        self, tables: MapTables, heur: HLUTArrays, policy: ChunkPolicy = ChunkPolicy(first=512, lo=64, hi=1 << 20)
+    ):
         self.tables = tables
         self.heur = heur
         self.policy = policy
@@ -233,11 +250,33 @@ class LatticeAStar:
         memo = new_parked_memo()
 
         def kernel(chunk: int) -> int:
-            return _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, q.dyn,
-                        q.cons, self.heur, q.goal, q.t_cap, near, memo, self.max_succ, self.counters)
+            return _run(
+                search.st,
+                chunk,
+                search.nodes,
+                search.open,
+                self.dims,
+                self.prims,
+                self.static,
+                q.dyn,
+                q.cons,
+                self.heur,
+                q.goal,
+                q.t_cap,
+                near,
+                memo,
+                self.max_succ,
+                self.counters,
+            )
 
-        status = drive(request, kernel, lambda: int(search.st[S_EXPANDED]), lambda: search.grow(self.max_succ * 64),
-                       search.nbytes, self.policy)
+        status = drive(
+            request,
+            kernel,
+            lambda: int(search.st[S_EXPANDED]),
+            lambda: search.grow(self.max_succ * 64),
+            search.nbytes,
+            self.policy,
+        )
         moves = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else None
         end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves) if moves else 0
         return finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)

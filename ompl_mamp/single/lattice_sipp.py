@@ -44,8 +44,20 @@ from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.distance2d import goal_distances
 from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.heuristic import goal_h, h_value
-from ompl_mamp.single.kernel_args import (BUDGET, EMPTY_OPEN, FOUND, FULL, INF_STEP, N_SLOTS, S_EXPANDED,
-                                          S_HASH, S_HEAP, S_NODES, S_RESULT, new_parked_memo)
+from ompl_mamp.single.kernel_args import (
+    BUDGET,
+    EMPTY_OPEN,
+    FOUND,
+    FULL,
+    INF_STEP,
+    N_SLOTS,
+    S_EXPANDED,
+    S_HASH,
+    S_HEAP,
+    S_NODES,
+    S_RESULT,
+    new_parked_memo,
+)
 from ompl_mamp.single.query import prepare
 from ompl_mamp.single.tables import MapTables
 from ompl_mamp.single.trajectory import finished
@@ -161,8 +173,27 @@ def _add(nodes, op, st, goal, sk, lo, hi, ahi, base, h, par, prim, key):
 
 
 @njit(cache=True)
-def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, window, near, out_lo, out_hi,
-         memo, max_new, cnt):
+def _run(
+    st,
+    budget,
+    nodes,
+    op,
+    dims,
+    pr,
+    stat,
+    dyn,
+    cons,
+    heur,
+    goal,
+    t_cap,
+    window,
+    near,
+    out_lo,
+    out_hi,
+    memo,
+    max_new,
+    cnt,
+):
     n_prims = len(pr.dx)
     n_states = dims.nx * dims.ny * dims.nh * dims.nv
     dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)  # read once (see _intervals: why)
@@ -174,8 +205,11 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
     while budget > 0:
         if st[S_HEAP] == 0:
             return EMPTY_OPEN
-        if (st[S_NODES] + max_new > len(nodes.state) or st[S_HEAP] + max_new > len(op.hf)
-                or 2 * (st[S_HASH] + max_new) > len(op.hk)):
+        if (
+            st[S_NODES] + max_new > len(nodes.state)
+            or st[S_HEAP] + max_new > len(op.hf)
+            or 2 * (st[S_HASH] + max_new) > len(op.hk)
+        ):
             return FULL
         u, f, size = K.heap_pop(op.hf, op.hg, op.hid, st[S_HEAP])
         st[S_HEAP] = size
@@ -229,9 +263,31 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
             else:
                 n_near = near_steps(p, ox, oy, d_lo, d_hi, near, *nargs)
                 cnt[K.C_DYN] += d_hi - d_lo + 1
-                m = free_departures(p, ox, oy, sk, sk2, d_lo, d_hi, n_prims, near, n_near, out_lo, out_hi,
-                                    ix * dims.ny + iy, memo_keys, memo_vals, memo_used, sc_key, sc_lo, sc_hi, pc_key,
-                                    pc_lo, pc_hi, *dargs)
+                m = free_departures(
+                    p,
+                    ox,
+                    oy,
+                    sk,
+                    sk2,
+                    d_lo,
+                    d_hi,
+                    n_prims,
+                    near,
+                    n_near,
+                    out_lo,
+                    out_hi,
+                    ix * dims.ny + iy,
+                    memo_keys,
+                    memo_vals,
+                    memo_used,
+                    sc_key,
+                    sc_lo,
+                    sc_hi,
+                    pc_key,
+                    pc_lo,
+                    pc_hi,
+                    *dargs,
+                )
             hval = -1.0
             for j in range(m):
                 a1 = out_lo[j] + n
@@ -240,8 +296,22 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
                 if rest and quiet:
                     top = INF_STEP
                 elif rest:
-                    top = rest_until(p, ox, oy, a2, sk2, pr.wait_id[pr.end_h[p]], n_prims, sc_key, sc_lo, sc_hi, pc_key,
-                                     pc_lo, pc_hi, *dargs)
+                    top = rest_until(
+                        p,
+                        ox,
+                        oy,
+                        a2,
+                        sk2,
+                        pr.wait_id[pr.end_h[p]],
+                        n_prims,
+                        sc_key,
+                        sc_lo,
+                        sc_hi,
+                        pc_key,
+                        pc_lo,
+                        pc_hi,
+                        *dargs,
+                    )
                 # time-dependent part (arrivals before t_cap): cut by explored intervals at no higher base
                 head = K.hash_get(op.hk, op.hv, sk2)
                 lo_c = a1
@@ -273,10 +343,26 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
                     if e == K.EMPTY or nodes.base[e] + w * nodes.lo[e] > g2 + _EPS:
                         if hval < 0:
                             hval = _h(heur, goal, x2, y2, pr.end_h[p], pr.end_v[p])
-                        _add(nodes, op, st, goal, sk2, ts, INF_STEP if rest else ts, a2, base2, hval, u, p,
-                             sk2 + n_states)
-                if (st[S_NODES] + 4 * m + 8 > len(nodes.state) or st[S_HEAP] + 4 * m + 8 > len(op.hf)
-                        or 2 * (st[S_HASH] + 4 * m + 8) > len(op.hk)):
+                        _add(
+                            nodes,
+                            op,
+                            st,
+                            goal,
+                            sk2,
+                            ts,
+                            INF_STEP if rest else ts,
+                            a2,
+                            base2,
+                            hval,
+                            u,
+                            p,
+                            sk2 + n_states,
+                        )
+                if (
+                    st[S_NODES] + 4 * m + 8 > len(nodes.state)
+                    or st[S_HEAP] + 4 * m + 8 > len(op.hf)
+                    or 2 * (st[S_HASH] + 4 * m + 8) > len(op.hk)
+                ):
                     # rare: one expansion made very many pieces. Expand u again after growing;
                     # what it made so far is explored, so nothing is made twice.
                     st[S_HEAP] = K.heap_push(op.hf, op.hg, op.hid, st[S_HEAP], f, base0 + w * c, u)
@@ -284,8 +370,9 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, wi
                     return FULL
         if c < t_cap and d_hi < nodes.hi[u]:  # a time-dependent interval with departures left
             nodes.cur[u] = d_hi + 1
-            st[S_HEAP] = K.heap_push(op.hf, op.hg, op.hid, st[S_HEAP], _f(nodes, goal, u, d_hi + 1),
-                                     base0 + w * (d_hi + 1), u)
+            st[S_HEAP] = K.heap_push(
+                op.hf, op.hg, op.hid, st[S_HEAP], _f(nodes, goal, u, d_hi + 1), base0 + w * (d_hi + 1), u
+            )
         else:
             nodes.cur[u] = DONE
     return BUDGET
@@ -314,8 +401,7 @@ class LatticeSIPP:
 
     kind = "lattice-sipp"
 
-    def __init__(self, tables: MapTables, heur: HLUTArrays, window: int = WINDOW,
-                 policy: ChunkPolicy = ChunkPolicy()):
+    def __init__(self, tables: MapTables, heur: HLUTArrays, window: int = WINDOW, policy: ChunkPolicy = ChunkPolicy()):
         self.tables = tables
         self.heur = heur
         self.policy = policy
@@ -349,9 +435,24 @@ class LatticeSIPP:
         if rest:
             wait_p = int(tb.wait_id[start[2]])
             c = q.cons
-            hi0 = int(rest_until(wait_p, start[0] * self.dims.res, start[1] * self.dims.res, 0, q.start_key, wait_p,
-                                 tb.n_prims, c.sc_key, c.sc_lo, c.sc_hi, c.pc_key, c.pc_lo, c.pc_hi,
-                                 *dynamic_args(self.prims, q.dyn)))
+            hi0 = int(
+                rest_until(
+                    wait_p,
+                    start[0] * self.dims.res,
+                    start[1] * self.dims.res,
+                    0,
+                    q.start_key,
+                    wait_p,
+                    tb.n_prims,
+                    c.sc_key,
+                    c.sc_lo,
+                    c.sc_hi,
+                    c.pc_key,
+                    c.pc_lo,
+                    c.pc_hi,
+                    *dynamic_args(self.prims, q.dyn),
+                )
+            )
         else:
             hi0 = 0
         n_states = tb.nx * tb.ny * tb.n_h * tb.n_v
@@ -366,12 +467,37 @@ class LatticeSIPP:
         max_new = 4 * self.max_succ
 
         def kernel(chunk: int) -> int:
-            return _run(search.st, chunk, search.nodes, search.open, self.dims, self.prims, self.static, q.dyn, q.cons,
-                        self.heur, q.goal, q.t_cap, self.window, near, out_lo, out_hi, memo, max_new, self.counters)
+            return _run(
+                search.st,
+                chunk,
+                search.nodes,
+                search.open,
+                self.dims,
+                self.prims,
+                self.static,
+                q.dyn,
+                q.cons,
+                self.heur,
+                q.goal,
+                q.t_cap,
+                self.window,
+                near,
+                out_lo,
+                out_hi,
+                memo,
+                max_new,
+                self.counters,
+            )
 
-        status = drive(request, kernel, lambda: int(search.st[S_EXPANDED]), lambda: search.grow(max_new * 64),
-                       search.nbytes, self.policy)
-        moves, end_step = (self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else (None, 0))
+        status = drive(
+            request,
+            kernel,
+            lambda: int(search.st[S_EXPANDED]),
+            lambda: search.grow(max_new * 64),
+            search.nbytes,
+            self.policy,
+        )
+        moves, end_step = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else (None, 0)
         return finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)
 
     def _moves(self, search: _Search, record: int, start) -> tuple[list[Move], int]:

@@ -19,8 +19,14 @@ import numpy as np
 
 from ompl_mamp.collision.discs import parked_centers, parked_frames, plan_body_frames, plan_disc_centers
 from ompl_mamp.single.base import DynamicObstacle
-from ompl_mamp.single.tables import (OBSTACLE_BLOCK, MapTables, Obstacles, body_circles, bounding_circles,
-                                     step_body_circles)
+from ompl_mamp.single.tables import (
+    OBSTACLE_BLOCK,
+    MapTables,
+    Obstacles,
+    body_circles,
+    bounding_circles,
+    step_body_circles,
+)
 
 
 @dataclass(frozen=True)
@@ -70,8 +76,9 @@ class TrackCache:
         return tr
 
 
-def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables,
-                    cache: TrackCache | None = None) -> Obstacles:
+def build_obstacles(
+    obstacles: Sequence[DynamicObstacle], tables: MapTables, cache: TrackCache | None = None
+) -> Obstacles:
     """Every other agent's discs on one fine time grid up to the latest end, with per-step,
     per-block and per-body bounding circles (parked after each agent's own end)."""
     k = tables.k
@@ -80,10 +87,22 @@ def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables,
     B = len(tables.foot.body_off) - 1
     if not obstacles:
         n_frames = tables.pset.packed.body_frames.shape[2] if tables.exact_bodies else 1
-        return Obstacles(np.zeros((F, 0, 2)), np.zeros(0), np.zeros(1, np.int64), np.zeros((S, 0, 2)), np.zeros((S, 0)),
-                         end, np.zeros((nb, 0, 2)), np.zeros((nb, 0)), np.zeros((F, 0, B, 2)), np.zeros((F, 0, B)),
-                         np.zeros(0, np.int64), np.zeros((F if tables.exact_bodies else 1, 0, n_frames, 4)),
-                         np.zeros((S, 0, B, 2)), np.zeros((S, 0, B)))
+        return Obstacles(
+            np.zeros((F, 0, 2)),
+            np.zeros(0),
+            np.zeros(1, np.int64),
+            np.zeros((S, 0, 2)),
+            np.zeros((S, 0)),
+            end,
+            np.zeros((nb, 0, 2)),
+            np.zeros((nb, 0)),
+            np.zeros((F, 0, B, 2)),
+            np.zeros((F, 0, B)),
+            np.zeros(0, np.int64),
+            np.zeros((F if tables.exact_bodies else 1, 0, n_frames, 4)),
+            np.zeros((S, 0, B, 2)),
+            np.zeros((S, 0, B)),
+        )
     tracks = [cache.track(o, tables) if cache is not None else make_track(o, tables) for o in obstacles]
     D = len(tables.disc_radius)
 
@@ -91,11 +110,22 @@ def build_obstacles(obstacles: Sequence[DynamicObstacle], tables: MapTables,
         return np.ascontiguousarray(np.stack([_fit(getattr(t, attr), n) for t in tracks], axis=1))
 
     frames = stack("frames", F) if tables.exact_bodies else np.stack([t.frames for t in tracks], axis=1)
-    return Obstacles(stack("centers", F).reshape(F, len(tracks) * D, 2), np.tile(tables.disc_radius, len(tracks)),
-                     np.arange(len(tracks) + 1, dtype=np.int64) * D, stack("step_c", S), stack("step_r", S), end,
-                     stack("blk_c", nb), stack("blk_r", nb), stack("body_c", F), stack("body_r", F),
-                     np.array([t.end for t in tracks], dtype=np.int64), frames,
-                     stack("step_body_c", S), stack("step_body_r", S))
+    return Obstacles(
+        stack("centers", F).reshape(F, len(tracks) * D, 2),
+        np.tile(tables.disc_radius, len(tracks)),
+        np.arange(len(tracks) + 1, dtype=np.int64) * D,
+        stack("step_c", S),
+        stack("step_r", S),
+        end,
+        stack("blk_c", nb),
+        stack("blk_r", nb),
+        stack("body_c", F),
+        stack("body_r", F),
+        np.array([t.end for t in tracks], dtype=np.int64),
+        frames,
+        stack("step_body_c", S),
+        stack("step_body_r", S),
+    )
 
 
 def make_track(o: DynamicObstacle, tables: MapTables) -> Track:
@@ -106,8 +136,11 @@ def make_track(o: DynamicObstacle, tables: MapTables) -> Track:
     horizon = nb * OBSTACLE_BLOCK - 1
     F = horizon * k + 1
     centers = _samples(o, "centres", plan_disc_centers, parked_centers, F, horizon, tables)
-    frames = (_samples(o, "frames", plan_body_frames, parked_frames, F, horizon, tables) if tables.exact_bodies
-              else np.zeros((1, 1, 4)))
+    frames = (
+        _samples(o, "frames", plan_body_frames, parked_frames, F, horizon, tables)
+        if tables.exact_bodies
+        else np.zeros((1, 1, 4))
+    )
     # step s covers fine samples s k .. (s+1) k (clipped to the last one)
     idx = np.minimum(np.arange(horizon + 1)[:, None] * k + np.arange(k + 1)[None, :], F - 1)
     step_c, step_r = bounding_circles(centers[idx].reshape(horizon + 1, -1, 2), np.tile(tables.disc_radius, k + 1))

@@ -62,8 +62,9 @@ class GoalConnector(Protocol):
     """A maneuver from state x0 to the exact goal state at rest, clear of the map (not of other
     trucks), found within ``seconds``; None when there is none."""
 
-    def __call__(self, x0: np.ndarray, goal: np.ndarray, map_spec: Any, params: VehicleParams, seconds: float,
-                 forward_only: bool) -> AgentTrajectory | None: ...
+    def __call__(
+        self, x0: np.ndarray, goal: np.ndarray, map_spec: Any, params: VehicleParams, seconds: float, forward_only: bool
+    ) -> AgentTrajectory | None: ...
 
 
 _CONNECTOR: list[GoalConnector] = []
@@ -101,8 +102,16 @@ class OMPLControlPlanner:
 
     supports_constraints = False
 
-    def __init__(self, planner: str, map_spec: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                 options: OMPLOptions | None = None, exact_bodies: bool = True, margin: float | None = None):
+    def __init__(
+        self,
+        planner: str,
+        map_spec: Any,
+        pset,
+        params: VehicleParams = DEFAULT_PARAMS,
+        options: OMPLOptions | None = None,
+        exact_bodies: bool = True,
+        margin: float | None = None,
+    ):
         from ompl import control as oc
 
         from ompl_mamp.collision.clearance import ClearanceGrid
@@ -124,10 +133,12 @@ class OMPLControlPlanner:
         self.margin = float(pset.collision_margin if margin is None else margin)
         self.exact_bodies = bool(exact_bodies)
         clearance = ClearanceGrid.for_map(self.map, float(pset.lattice.resolution))
-        self.world = otm.TimedWorld(clearance, params, self.t_s, self.fine_k, self.margin,
-                                    float(pset.max_fine_displacement), self.exact_bodies)
-        self.space, self.time_space = otm.make_timed_space(self.map.width, self.map.height, params, 1.0,
-                                                            (1.0, self.opt.shape_weight, self.opt.time_weight))
+        self.world = otm.TimedWorld(
+            clearance, params, self.t_s, self.fine_k, self.margin, float(pset.max_fine_displacement), self.exact_bodies
+        )
+        self.space, self.time_space = otm.make_timed_space(
+            self.map.width, self.map.height, params, 1.0, (1.0, self.opt.shape_weight, self.opt.time_weight)
+        )
         cell = max(2.0, max(self.map.width, self.map.height) / 20)
         self.projection = otm.TimedProjection(self.space, cell, 10 * self.t_s)
         self.space.registerDefaultProjection(self.projection)
@@ -135,8 +146,9 @@ class OMPLControlPlanner:
             cspace = osp.make_control_space(self.space, params, otm.reference_bounds(params))
             tracker = otm.ReferenceTracker(params, self.t_s)
         else:
-            cspace = osp.make_control_space(self.space, params,
-                                            tuple(b * self.opt.control_scale for b in params.control_bounds()))
+            cspace = osp.make_control_space(
+                self.space, params, tuple(b * self.opt.control_scale for b in params.control_bounds())
+            )
             tracker = None
         self.ss = oc.SimpleSetup(cspace)
         self.propagator = otm.TimedPropagator(self.world, tracker)
@@ -159,8 +171,15 @@ class OMPLControlPlanner:
         self._calls = 0
         self._failed: set = set()  # tail starts whose connection failed (per call)
         #: goal-region arrivals and what became of their connections (over all calls)
-        self.stats = {"region_arrivals": 0, "maneuvers": 0, "maneuver_failed": 0, "maneuver_time_s": 0.0,
-                      "too_early": 0, "collided": 0, "connected": 0}
+        self.stats = {
+            "region_arrivals": 0,
+            "maneuvers": 0,
+            "maneuver_failed": 0,
+            "maneuver_time_s": 0.0,
+            "too_early": 0,
+            "collided": 0,
+            "connected": 0,
+        }
 
     @property
     def name(self) -> str:
@@ -174,8 +193,9 @@ class OMPLControlPlanner:
         from statespaces import ompl_space as osp
 
         if request.constraints:
-            raise ValueError(f"{self.name} does not support CBS constraints (lattice states and primitives): "
-                             "use it with pbs or lns")
+            raise ValueError(
+                f"{self.name} does not support CBS constraints (lattice states and primitives): use it with pbs or lns"
+            )
         t0 = time.monotonic()
         lat = self.pset.lattice
         start_x, goal_x = lat.state(*request.start), lat.state(*request.goal)
@@ -216,8 +236,15 @@ class OMPLControlPlanner:
             x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s)
             traj = self.connect(start_x, controls, goal_x, free_from * w.fine_dt, request.forward_only, deadline)
             if traj is not None:
-                return PlanResult("solved", [], traj, traj.cost, end_step(traj, self.t_s),
-                                  self.propagator.calls - calls0, time.monotonic() - t0)
+                return PlanResult(
+                    "solved",
+                    [],
+                    traj,
+                    traj.cost,
+                    end_step(traj, self.t_s),
+                    self.propagator.calls - calls0,
+                    time.monotonic() - t0,
+                )
             pdef.clearSolutionPaths()
         return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
 
@@ -229,13 +256,16 @@ class OMPLControlPlanner:
 
         centres, frames = [], []
         for o in obstacles:
-            for out, own, from_moves, parked in ((centres, o.centres, discs.plan_disc_centers, discs.parked_centers),
-                                                 (frames, o.frames, discs.plan_body_frames, discs.parked_frames)):
+            for out, own, from_moves, parked in (
+                (centres, o.centres, discs.plan_disc_centers, discs.parked_centers),
+                (frames, o.frames, discs.plan_body_frames, discs.parked_frames),
+            ):
                 if own is not None:
                     out.append(np.asarray(own, dtype=float))
                 elif o.moves:
-                    out.append(from_moves(list(o.moves), self.pset, int(o.end_step), None, tuple(o.final_state),
-                                          self.params))
+                    out.append(
+                        from_moves(list(o.moves), self.pset, int(o.end_step), None, tuple(o.final_state), self.params)
+                    )
                 else:
                     out.append(parked(tuple(o.final_state), self.pset.lattice, self.params)[None])
         return centres, frames
@@ -251,8 +281,15 @@ class OMPLControlPlanner:
         out[:, IX["theta3"]] = np.unwrap(out[:, IX["theta3"]])
         return out, np.array(us).reshape(-1, 2)
 
-    def connect(self, start_x: np.ndarray, controls: np.ndarray, goal_x: np.ndarray, arrive_after: float,
-                forward_only: bool, deadline: float) -> AgentTrajectory | None:
+    def connect(
+        self,
+        start_x: np.ndarray,
+        controls: np.ndarray,
+        goal_x: np.ndarray,
+        arrive_after: float,
+        forward_only: bool,
+        deadline: float,
+    ) -> AgentTrajectory | None:
         """The OMPL path up to ``tail_lengths`` metres before its end, then a maneuver to the exact
         goal at rest, arriving no earlier than ``arrive_after`` s and clear of the other trucks on the
         fine grid; None when no tail length gives one. A tail start tried before is not tried again."""
@@ -274,7 +311,7 @@ class OMPLControlPlanner:
                 self.stats["maneuver_failed"] += 1
                 continue
             t_all = np.concatenate([np.arange(k0 + 1) * self.t_s, k0 * self.t_s + np.asarray(tail.t[1:], dtype=float)])
-            x = np.vstack([xs[:k0 + 1], np.asarray(tail.x, dtype=float)[1:]])
+            x = np.vstack([xs[: k0 + 1], np.asarray(tail.x, dtype=float)[1:]])
             u = np.vstack([controls[:k0], np.asarray(tail.u, dtype=float).reshape(-1, 2)])
             traj = AgentTrajectory(t_all, x, u, plan_cost(t_all, x, u, self.params))
             if t_all[-1] < arrive_after - 1e-9:
@@ -322,12 +359,26 @@ def seed_once(seed: int) -> None:
         _SEEDED = True
 
 
-def make_ompl_planner(kind: str, scenario_or_map: Any, pset, params: VehicleParams = DEFAULT_PARAMS,
-                      options: OMPLOptions | None = None, exact_bodies: bool = True,
-                      margin: float | None = None) -> OMPLControlPlanner:
+def make_ompl_planner(
+    kind: str,
+    scenario_or_map: Any,
+    pset,
+    params: VehicleParams = DEFAULT_PARAMS,
+    options: OMPLOptions | None = None,
+    exact_bodies: bool = True,
+    margin: float | None = None,
+) -> OMPLControlPlanner:
     """``kind`` is 'ompl:NAME' (NAME in OMPL_CONTROL_PLANNERS)."""
     return OMPLControlPlanner(kind.split(":", 1)[1], scenario_or_map, pset, params, options, exact_bodies, margin)
 
 
-__all__: Sequence[str] = ("GoalConnector", "OMPLControlPlanner", "OMPLOptions", "OMPL_CONTROL_PLANNERS",
-                         "make_ompl_planner", "seed_once", "use_goal_connector", "vehicle_problem")
+__all__: Sequence[str] = (
+    "GoalConnector",
+    "OMPLControlPlanner",
+    "OMPLOptions",
+    "OMPL_CONTROL_PLANNERS",
+    "make_ompl_planner",
+    "seed_once",
+    "use_goal_connector",
+    "vehicle_problem",
+)

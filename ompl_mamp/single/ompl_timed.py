@@ -45,9 +45,13 @@ from statespaces.tractor_trailer import IX, VehicleParams
 SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT = 1.0, 0.3, 0.1
 
 
-def make_timed_space(width: float, height: float, params: VehicleParams, horizon: float,
-                     weights: tuple[float, float, float] = (SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT)
-                     ) -> tuple[ob.CompoundStateSpace, ob.RealVectorStateSpace]:
+def make_timed_space(
+    width: float,
+    height: float,
+    params: VehicleParams,
+    horizon: float,
+    weights: tuple[float, float, float] = (SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT),
+) -> tuple[ob.CompoundStateSpace, ob.RealVectorStateSpace]:
     """(space, its time subspace): SE2 x R^6 as in ``ompl_space.make_state_space``, x time [0, horizon]."""
     base = osp.make_state_space(width, height, params)
     space = ob.CompoundStateSpace()
@@ -121,10 +125,14 @@ class TimedWorld:
             return np.concatenate([a, np.repeat(a[-1:], n - len(a), axis=0)])
 
         D = len(self.radii)
-        self.others = (np.ascontiguousarray(np.concatenate([padded(c) for c in centres], axis=1)) if centres
-                       else np.zeros((1, 0, 2)))
-        self.oframes = (np.ascontiguousarray(np.stack([padded(f) for f in frames], axis=1)) if frames
-                        else np.zeros((1, 0, 3, 4)))
+        self.others = (
+            np.ascontiguousarray(np.concatenate([padded(c) for c in centres], axis=1))
+            if centres
+            else np.zeros((1, 0, 2))
+        )
+        self.oframes = (
+            np.ascontiguousarray(np.stack([padded(f) for f in frames], axis=1)) if frames else np.zeros((1, 0, 3, 4))
+        )
         other_r = np.tile(self.radii, len(centres))
         self.r2 = (self.radii[:, None] + other_r[None, :] + 2 * self.margin) ** 2
         assert self.others.shape[1] == D * self.oframes.shape[1]
@@ -133,8 +141,9 @@ class TimedWorld:
     def in_bounds(self, xs: np.ndarray, tol: float = 0.0) -> bool:
         """Every row of xs (n, 9) finite and within the state bounds (+ tol; v1 >= 0 when forward only)."""
         lo, hi = (self.lo, self.hi) if tol == 0.0 else (self.lo - tol, self.hi + tol)
-        return bool(self.kernels.in_bounds(np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only,
-                                           IX["v1"]))
+        return bool(
+            self.kernels.in_bounds(np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only, IX["v1"])
+        )
 
     def _truck_args(self) -> tuple:
         return self.others, self.r2, self.oframes, self.bodies, self.half, self.half_r
@@ -142,9 +151,17 @@ class TimedWorld:
     def free(self, c: np.ndarray, fr: np.ndarray, f: np.ndarray) -> bool:
         """Discs c (n, D, 2) and body frames fr (n, 3, 4) at fine samples f (n,): clear of the map,
         and (f > 0) of the other trucks."""
-        return bool(self.kernels.free(np.ascontiguousarray(c, dtype=np.float64),
-                                      np.ascontiguousarray(fr, dtype=np.float64), np.asarray(f, dtype=np.int64),
-                                      self.grid, float(self.clearance.h), self.static_r, *self._truck_args()))
+        return bool(
+            self.kernels.free(
+                np.ascontiguousarray(c, dtype=np.float64),
+                np.ascontiguousarray(fr, dtype=np.float64),
+                np.asarray(f, dtype=np.int64),
+                self.grid,
+                float(self.clearance.h),
+                self.static_r,
+                *self._truck_args(),
+            )
+        )
 
     def slow_enough(self, c: np.ndarray) -> bool:
         """Consecutive disc sets c (n, D, 2) within the margin's displacement bound."""
@@ -271,9 +288,20 @@ def _kernels():
                         rr = half_r[b] + half_r[o]
                         if dx * dx + dy * dy >= rr * rr:
                             continue
-                        if boxes_overlap(fr[b, 0], fr[b, 1], fr[b, 2], fr[b, 3], half[b, 0], half[b, 1],
-                                         oframes[fi, a, o, 0], oframes[fi, a, o, 1], oframes[fi, a, o, 2],
-                                         oframes[fi, a, o, 3], half[o, 0], half[o, 1]):
+                        if boxes_overlap(
+                            fr[b, 0],
+                            fr[b, 1],
+                            fr[b, 2],
+                            fr[b, 3],
+                            half[b, 0],
+                            half[b, 1],
+                            oframes[fi, a, o, 0],
+                            oframes[fi, a, o, 1],
+                            oframes[fi, a, o, 2],
+                            oframes[fi, a, o, 3],
+                            half[o, 0],
+                            half[o, 1],
+                        ):
                             return True
             else:
                 for d in range(D):
@@ -343,9 +371,12 @@ class ReferenceTracker:
     def __call__(self, x: np.ndarray, ref: np.ndarray) -> np.ndarray:
         p, h = self.params, self.h
         u = np.empty(2)
-        for i, (pos, vel, r, vel_max, u_max) in enumerate((
+        for i, (pos, vel, r, vel_max, u_max) in enumerate(
+            (
                 (x[IX["alpha"]], x[IX["omega"]], ref[0], p.omega_max, p.u_omega_max),
-                (x[IX["v1"]], x[IX["a1"]], ref[1], p.a_max, p.u_a_max))):
+                (x[IX["v1"]], x[IX["a1"]], ref[1], p.a_max, p.u_a_max),
+            )
+        ):
             c = self.gain * (r - pos - 1.5 * vel * h) / (h * h)
             c = min(max(c, (-vel_max - vel) / h), (vel_max - vel) / h)  # the rate stays within its bound
             u[i] = min(max(c, -u_max), u_max)

@@ -26,8 +26,9 @@ class Query:
     t_cap: int
 
 
-def prepare(request: PlanRequest, tables: MapTables, distances: GoalDistances | None = None,
-            tracks: TrackCache | None = None) -> Query | None:
+def prepare(
+    request: PlanRequest, tables: MapTables, distances: GoalDistances | None = None, tracks: TrackCache | None = None
+) -> Query | None:
     """The request's kernel inputs; None when it is infeasible on its face (a state outside the
     lattice, a goal not at rest, a goal taken for good, a start that breaks a constraint).
     ``distances``: the map's obstacle-aware goal distances, when the planner uses them;
@@ -45,10 +46,19 @@ def prepare(request: PlanRequest, tables: MapTables, distances: GoalDistances | 
         return None
     w_step = float(tb.params.time_weight) * float(tb.pset.t_s)
     use = distances is not None and distances.used_for(start, goal)
-    gq = GoalQuery(tb.state_key(goal), int(ok), int(goal[0]), int(goal[1]), int(goal[2]), w_step,
-                   max(1.0, float(request.suboptimality)), bool(request.forward_only),
-                   distances.field(goal[0], goal[1]) if use else NO_DISTANCE, distances.scale if use else 0.0,
-                   distances is not None and distances.pull_far_goals and distances.beyond(start, goal))
+    gq = GoalQuery(
+        tb.state_key(goal),
+        int(ok),
+        int(goal[0]),
+        int(goal[1]),
+        int(goal[2]),
+        w_step,
+        max(1.0, float(request.suboptimality)),
+        bool(request.forward_only),
+        distances.field(goal[0], goal[1]) if use else NO_DISTANCE,
+        distances.scale if use else 0.0,
+        distances is not None and distances.pull_far_goals and distances.beyond(start, goal),
+    )
     return Query(sk0, obs, obs.arrays(tb.agent_gap), cons, gq, max(obs.end, ctab.last_step + 1, 0))
 
 

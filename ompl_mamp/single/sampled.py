@@ -26,8 +26,9 @@ def end_step(traj, t_s: float) -> int:
     return int(math.ceil(float(traj.t[-1]) / float(t_s) - 1e-9))
 
 
-def fine_states(traj, t_s: float, fine_k: int, params: VehicleParams = DEFAULT_PARAMS,
-                substeps: int = FINE_SUBSTEPS) -> np.ndarray:
+def fine_states(
+    traj, t_s: float, fine_k: int, params: VehicleParams = DEFAULT_PARAMS, substeps: int = FINE_SUBSTEPS
+) -> np.ndarray:
     """(F, nx) states at fine samples 0 .. F-1 = ``end_step`` * fine_k: each from the last sample
     at or before it, ``substeps`` RK4 steps per fine interval of the way (batched by that count; on
     the fine grid this is the OMPL propagator's integration exactly)."""
@@ -45,4 +46,3 @@ def fine_states(traj, t_s: float, fine_k: int, params: VehicleParams = DEFAULT_P
         sel = np.flatnonzero(steps == n)
         out[sel], _ = params.rk4_step(x[k[sel]], u[k[sel]], offset[sel], int(n))
     return out
-

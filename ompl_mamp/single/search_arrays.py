@@ -29,8 +29,9 @@ class Open(NamedTuple):
 
 def new_open(cap: int) -> Open:
     size = 1 << max(4, int(4 * cap - 1).bit_length())
-    return Open(np.zeros(cap), np.zeros(cap), np.zeros(cap, np.int64), np.full(size, -1, np.int64),
-                np.zeros(size, np.int64))
+    return Open(
+        np.zeros(cap), np.zeros(cap), np.zeros(cap, np.int64), np.full(size, -1, np.int64), np.zeros(size, np.int64)
+    )
 
 
 def new_nodes(cls: type[T], cap: int, dtypes: tuple) -> T:

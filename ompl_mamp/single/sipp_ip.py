@@ -43,8 +43,26 @@ EPS = 1e-9
 
 
 @njit(cache=True)
-def _stretch(p, base_lin, b, ts, term_off, term_lin, dyn_off, dyn_lo, dyn_hi,
-             sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, sk2, wait_p, P):
+def _stretch(
+    p,
+    base_lin,
+    b,
+    ts,
+    term_off,
+    term_lin,
+    dyn_off,
+    dyn_lo,
+    dyn_hi,
+    sc_key,
+    sc_lo,
+    sc_hi,
+    pc_key,
+    pc_lo,
+    pc_hi,
+    sk2,
+    wait_p,
+    P,
+):
     """Last step U >= b up to which the vehicle may stay at rest in p's end state after arriving at b."""
     U = INF
     tb = b * ts
@@ -77,8 +95,33 @@ def _stretch(p, base_lin, b, ts, term_off, term_lin, dyn_off, dyn_lo, dyn_hi,
 
 
 @njit(cache=True)
-def _project(p, base_lin, sk, sk2, tl, tu, ts, n, cell_off, cell_lin, cell_t, dyn_off, dyn_lo, dyn_hi,
-             sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, P, f_lo, f_hi, out_lo, out_hi):
+def _project(
+    p,
+    base_lin,
+    sk,
+    sk2,
+    tl,
+    tu,
+    ts,
+    n,
+    cell_off,
+    cell_lin,
+    cell_t,
+    dyn_off,
+    dyn_lo,
+    dyn_hi,
+    sc_key,
+    sc_lo,
+    sc_hi,
+    pc_key,
+    pc_lo,
+    pc_hi,
+    P,
+    f_lo,
+    f_hi,
+    out_lo,
+    out_hi,
+):
     """Departure steps in [tl, tu] at which primitive p is safe; returns the number of intervals."""
     nf = 0
     cap = len(f_lo)
@@ -142,20 +185,83 @@ def _project(p, base_lin, sk, sk2, tl, tu, ts, n, cell_off, cell_lin, cell_t, dy
 
 
 @njit(cache=True)
-def _run(st, budget,
-         nd_state, nd_tl, nd_tu, nd_bhi, nd_g, nd_base, nd_h, nd_par, nd_prim,
-         ex_lo, ex_hi, ex_base, ex_next, hk, hv, hf, hg, hid,
-         nx, ny, nh, nv, zero_v, res, ts, w, start_offsets, dx, dy, end_h, end_v, n_steps, cost,
-         cell_off, cell_lin, cell_t, term_off, term_lin, blocked_static, cache, ncy, pad, wait_id,
-         dyn_off, dyn_lo, dyn_hi, sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi,
-         goal_key, goal_ok, gx, gy, gh, heur,
-         f_lo, f_hi, out_lo, out_hi, max_new):
+def _run(
+    st,
+    budget,
+    nd_state,
+    nd_tl,
+    nd_tu,
+    nd_bhi,
+    nd_g,
+    nd_base,
+    nd_h,
+    nd_par,
+    nd_prim,
+    ex_lo,
+    ex_hi,
+    ex_base,
+    ex_next,
+    hk,
+    hv,
+    hf,
+    hg,
+    hid,
+    nx,
+    ny,
+    nh,
+    nv,
+    zero_v,
+    res,
+    ts,
+    w,
+    start_offsets,
+    dx,
+    dy,
+    end_h,
+    end_v,
+    n_steps,
+    cost,
+    cell_off,
+    cell_lin,
+    cell_t,
+    term_off,
+    term_lin,
+    blocked_static,
+    cache,
+    ncy,
+    pad,
+    wait_id,
+    dyn_off,
+    dyn_lo,
+    dyn_hi,
+    sc_key,
+    sc_lo,
+    sc_hi,
+    pc_key,
+    pc_lo,
+    pc_hi,
+    goal_key,
+    goal_ok,
+    gx,
+    gy,
+    gh,
+    heur,
+    f_lo,
+    f_hi,
+    out_lo,
+    out_hi,
+    max_new,
+):
     P = len(dx)
     while budget > 0:
         if st[1] == 0:
             return 2
-        if (st[0] + max_new > len(nd_state) or st[1] + max_new > len(hf) or st[5] + max_new > len(ex_lo)
-                or 2 * (st[3] + max_new) > len(hk)):
+        if (
+            st[0] + max_new > len(nd_state)
+            or st[1] + max_new > len(hf)
+            or st[5] + max_new > len(ex_lo)
+            or 2 * (st[3] + max_new) > len(hk)
+        ):
             return 3
         u, f, size = K.heap_pop(hf, hg, hid, st[1])
         st[1] = size
@@ -198,8 +304,33 @@ def _run(st, budget,
                 continue
             n = n_steps[p]
             sk2 = ((x2 * ny + y2) * nh + end_h[p]) * nv + end_v[p]
-            m = _project(p, base_lin, sk, sk2, tl, tu, ts, n, cell_off, cell_lin, cell_t, dyn_off, dyn_lo, dyn_hi,
-                         sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, P, f_lo, f_hi, out_lo, out_hi)
+            m = _project(
+                p,
+                base_lin,
+                sk,
+                sk2,
+                tl,
+                tu,
+                ts,
+                n,
+                cell_off,
+                cell_lin,
+                cell_t,
+                dyn_off,
+                dyn_lo,
+                dyn_hi,
+                sc_key,
+                sc_lo,
+                sc_hi,
+                pc_key,
+                pc_lo,
+                pc_hi,
+                P,
+                f_lo,
+                f_hi,
+                out_lo,
+                out_hi,
+            )
             if m < 0:
                 continue  # too many unsafe intervals to list: skip conservatively
             base2 = base0 + cost[p] - w * ts * n
@@ -212,8 +343,26 @@ def _run(st, budget,
                     b = INF
                 hi = b
                 if rest:
-                    hi = _stretch(p, base_lin, b, ts, term_off, term_lin, dyn_off, dyn_lo, dyn_hi,
-                                  sc_key, sc_lo, sc_hi, pc_key, pc_lo, pc_hi, sk2, wait_id[end_h[p]], P)
+                    hi = _stretch(
+                        p,
+                        base_lin,
+                        b,
+                        ts,
+                        term_off,
+                        term_lin,
+                        dyn_off,
+                        dyn_lo,
+                        dyn_hi,
+                        sc_key,
+                        sc_lo,
+                        sc_hi,
+                        pc_key,
+                        pc_lo,
+                        pc_hi,
+                        sk2,
+                        wait_id[end_h[p]],
+                        P,
+                    )
                 # cut [a, hi] by explored intervals of sk2 with base <= base2
                 head = K.hash_get(hk, hv, sk2)
                 lo_c = a
@@ -270,8 +419,12 @@ def _run(st, budget,
                         nd_par[z] = v
                         nd_prim[z] = -2
                         st[1] = K.heap_push(hf, hg, hid, st[1], nd_g[z], nd_g[z], z)
-                    if st[0] + 4 > len(nd_state) or st[5] + 2 > len(ex_lo) or st[1] + 4 > len(hf) \
-                            or 2 * (st[3] + 4) > len(hk):
+                    if (
+                        st[0] + 4 > len(nd_state)
+                        or st[5] + 2 > len(ex_lo)
+                        or st[1] + 4 > len(hf)
+                        or 2 * (st[3] + 4) > len(hk)
+                    ):
                         # rare: one expansion made very many pieces. Expand u again after growing;
                         # what it made so far is explored already, so nothing is duplicated.
                         st[1] = K.heap_push(hf, hg, hid, st[1], nd_g[u] + nd_h[u], nd_g[u], u)
@@ -335,8 +488,9 @@ class SippIP:
 
     kind = "sipp-ip"
 
-    def __init__(self, tables: MapTables, heur: HLUTArrays, map_spec,
-                 policy: ChunkPolicy = ChunkPolicy(first=64, lo=16)):
+    def __init__(
+        self, tables: MapTables, heur: HLUTArrays, map_spec, policy: ChunkPolicy = ChunkPolicy(first=64, lo=16)
+    ):
         self.tables = tables
         self.heur = heur
         self.policy = policy
@@ -375,9 +529,28 @@ class SippIP:
         # root: at rest in the start state over [0, U0]
         wp = int(tb.wait_id[start[2]])
         base_lin0 = int(self.grid.lin(start[0], start[1]))
-        U0 = int(_stretch(wp, base_lin0, 0, ts, pk.terminal_offsets, self.term_lin, dyn_off, dyn_lo, dyn_hi,
-                          cons.sc_key, cons.sc_lo, cons.sc_hi, cons.pc_key, cons.pc_lo, cons.pc_hi, sk0, wp,
-                          tb.n_prims))
+        U0 = int(
+            _stretch(
+                wp,
+                base_lin0,
+                0,
+                ts,
+                pk.terminal_offsets,
+                self.term_lin,
+                dyn_off,
+                dyn_lo,
+                dyn_hi,
+                cons.sc_key,
+                cons.sc_lo,
+                cons.sc_hi,
+                cons.pc_key,
+                cons.pc_lo,
+                cons.pc_hi,
+                sk0,
+                wp,
+                tb.n_prims,
+            )
+        )
         h0 = h_value(self.heur, start, goal)
         for name, val in zip(_Arrays.NODE, (sk0, 0, U0, 0, 0.0, 0.0, h0, -1, -1)):
             getattr(A, name)[0] = val
@@ -399,14 +572,73 @@ class SippIP:
         gkey = tb.state_key(goal)
 
         def kernel(chunk: int) -> int:
-            return _run(A.st, chunk, A.nd_state, A.nd_tl, A.nd_tu, A.nd_bhi, A.nd_g, A.nd_base, A.nd_h,
-                        A.nd_par, A.nd_prim, A.ex_lo, A.ex_hi, A.ex_base, A.ex_next, A.hk, A.hv, A.hf, A.hg, A.hid,
-                        tb.nx, tb.ny, tb.n_h, tb.n_v, z, res, ts, w, tb.start_offsets, tb.dx, tb.dy, tb.end_h,
-                        tb.end_v, tb.n_steps, tb.cost, pk.cell_offsets, self.cell_lin, self.cell_t,
-                        pk.terminal_offsets, self.term_lin, self.grid.blocked, self.cache, self.grid.ncy,
-                        self.grid.pad, tb.wait_id, dyn_off, dyn_lo, dyn_hi, cons.sc_key, cons.sc_lo, cons.sc_hi,
-                        cons.pc_key, cons.pc_lo, cons.pc_hi, gkey, ok, goal[0], goal[1], goal[2],
-                        self.heur, f_lo, f_hi, out_lo, out_hi, max_new)
+            return _run(
+                A.st,
+                chunk,
+                A.nd_state,
+                A.nd_tl,
+                A.nd_tu,
+                A.nd_bhi,
+                A.nd_g,
+                A.nd_base,
+                A.nd_h,
+                A.nd_par,
+                A.nd_prim,
+                A.ex_lo,
+                A.ex_hi,
+                A.ex_base,
+                A.ex_next,
+                A.hk,
+                A.hv,
+                A.hf,
+                A.hg,
+                A.hid,
+                tb.nx,
+                tb.ny,
+                tb.n_h,
+                tb.n_v,
+                z,
+                res,
+                ts,
+                w,
+                tb.start_offsets,
+                tb.dx,
+                tb.dy,
+                tb.end_h,
+                tb.end_v,
+                tb.n_steps,
+                tb.cost,
+                pk.cell_offsets,
+                self.cell_lin,
+                self.cell_t,
+                pk.terminal_offsets,
+                self.term_lin,
+                self.grid.blocked,
+                self.cache,
+                self.grid.ncy,
+                self.grid.pad,
+                tb.wait_id,
+                dyn_off,
+                dyn_lo,
+                dyn_hi,
+                cons.sc_key,
+                cons.sc_lo,
+                cons.sc_hi,
+                cons.pc_key,
+                cons.pc_lo,
+                cons.pc_hi,
+                gkey,
+                ok,
+                goal[0],
+                goal[1],
+                goal[2],
+                self.heur,
+                f_lo,
+                f_hi,
+                out_lo,
+                out_hi,
+                max_new,
+            )
 
         status = drive(request, kernel, lambda: int(A.st[2]), lambda: A.grow(max_new * 16), A.nbytes, self.policy)
         moves = self._moves(A, int(A.st[4]), start) if status == "solved" else None
@@ -417,7 +649,7 @@ class SippIP:
         """First step from which the vehicle may stay parked at the goal forever; -1 never."""
         tb, pk, ts = self.tables, self.pset.packed, float(self.pset.t_s)
         wp = int(tb.wait_id[goal[2]])
-        cells = pk.terminal_cells[pk.terminal_offsets[wp]:pk.terminal_offsets[wp + 1]]
+        cells = pk.terminal_cells[pk.terminal_offsets[wp] : pk.terminal_offsets[wp + 1]]
         lins = self.grid.lin(goal[0] + cells[:, 0], goal[1] + cells[:, 1])
         ok = 0
         for c in lins:

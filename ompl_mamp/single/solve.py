@@ -12,8 +12,16 @@ from ompl_mamp.solution import StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
 
-def solve_single(scenario, single: str = "lattice", time_limit: float = 100.0, *, pset=None, hlut=None,
-                 params: VehicleParams = DEFAULT_PARAMS, collision: str = "bodies") -> StepResult:
+def solve_single(
+    scenario,
+    single: str = "lattice",
+    time_limit: float = 100.0,
+    *,
+    pset=None,
+    hlut=None,
+    params: VehicleParams = DEFAULT_PARAMS,
+    collision: str = "bodies",
+) -> StepResult:
     """Plan the scenario's one agent; the time limit covers building the planner too."""
     if pset is None:
         from primitives.store import load_default

@@ -22,8 +22,14 @@ from ompl_mamp import budget
 from ompl_mamp.collision.clearance import ClearanceGrid
 from ompl_mamp.single.base import Constraint, LatticeState, PrimitiveConstraint, StateConstraint
 from ompl_mamp.single.exact_static import ExactMap, exact_map
-from ompl_mamp.single.kernel_args import (INF_STEP, ConstraintArrays, DynamicArrays, LatticeDims, PrimitiveArrays,
-                                          StaticArrays)
+from ompl_mamp.single.kernel_args import (
+    INF_STEP,
+    ConstraintArrays,
+    DynamicArrays,
+    LatticeDims,
+    PrimitiveArrays,
+    StaticArrays,
+)
 from statespaces.geometry import body_half_extents, grown_rect_excess
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
@@ -69,18 +75,57 @@ class MapTables:
 
     def prims(self) -> PrimitiveArrays:
         f = self.foot
-        return PrimitiveArrays(self.start_offsets, self.dx, self.dy, self.end_h, self.end_v, self.n_steps, self.cost,
-                               self.wait_id, self.reverses, self.k, self.disc_centers, self.disc_radius,
-                               self.step_bc, self.step_br, f.whole_c, f.whole_r, f.body_c, f.body_r, f.body_off,
-                               self.pset.packed.body_frames, f.half, np.hypot(f.half[:, 0], f.half[:, 1]),
-                               bool(self.exact_bodies), f.step_body_c, f.step_body_r)
+        return PrimitiveArrays(
+            self.start_offsets,
+            self.dx,
+            self.dy,
+            self.end_h,
+            self.end_v,
+            self.n_steps,
+            self.cost,
+            self.wait_id,
+            self.reverses,
+            self.k,
+            self.disc_centers,
+            self.disc_radius,
+            self.step_bc,
+            self.step_br,
+            f.whole_c,
+            f.whole_r,
+            f.body_c,
+            f.body_r,
+            f.body_off,
+            self.pset.packed.body_frames,
+            f.half,
+            np.hypot(f.half[:, 0], f.half[:, 1]),
+            bool(self.exact_bodies),
+            f.step_body_c,
+            f.step_body_r,
+        )
 
     def static(self) -> StaticArrays:
         f = self.foot
-        return StaticArrays(self.static_cache, self.scale, self.lat_clear, f.reach, f.step_bgx, f.step_bgy, f.step_br,
-                            f.step_foot_off, f.foot_gx, f.foot_gy, f.foot_r, self.n_steps, float(self.margin),
-                            self.clearance.grid, float(self.pset.lattice.resolution), self.k,
-                            self.pset.packed.body_frames, body_half_extents(self.pset.params), self.exact)
+        return StaticArrays(
+            self.static_cache,
+            self.scale,
+            self.lat_clear,
+            f.reach,
+            f.step_bgx,
+            f.step_bgy,
+            f.step_br,
+            f.step_foot_off,
+            f.foot_gx,
+            f.foot_gy,
+            f.foot_r,
+            self.n_steps,
+            float(self.margin),
+            self.clearance.grid,
+            float(self.pset.lattice.resolution),
+            self.k,
+            self.pset.packed.body_frames,
+            body_half_extents(self.pset.params),
+            self.exact,
+        )
 
     @property
     def agent_gap(self) -> float:
@@ -151,8 +196,9 @@ def primitive_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
     key = (id(pset), pset.key(), float(h), float(margin))
     fp = _FOOTPRINTS.get(key)
     if fp is None:
-        fp = load_or_build(PrimitiveFootprints, pset.key(), float(h), float(margin),
-                           lambda: _build_footprints(pset, h, margin))
+        fp = load_or_build(
+            PrimitiveFootprints, pset.key(), float(h), float(margin), lambda: _build_footprints(pset, h, margin)
+        )
         _FOOTPRINTS.clear()  # one set at a time is the common case; keeps memory bounded
         _FOOTPRINTS[key] = fp
     return fp
@@ -175,7 +221,7 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
     total = 0
     for p in range(P):
         n = int(pk.n_steps[p])
-        c = pk.disc_centers[p, 1: n * k + 1]  # (n k, D, 2); sample 0 = the start state, checked before
+        c = pk.disc_centers[p, 1 : n * k + 1]  # (n k, D, 2); sample 0 = the start state, checked before
         reach[p] = float((np.linalg.norm(pk.disc_centers[p, : n * k + 1], axis=-1) + r).max()) + margin
         whole_c[p], whole_r[p] = bounding_circles(pk.disc_centers[p, : n * k + 1].reshape(-1, 2), np.tile(r, n * k + 1))
         s = c.reshape(n, k * D, 2)
@@ -199,7 +245,7 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
         rs.append(rr[keep])
         st = step[keep]
         off[p, : n + 1] = total + np.searchsorted(st, np.arange(n + 1))
-        off[p, n + 1:] = off[p, n]
+        off[p, n + 1 :] = off[p, n]
         total += len(keep)
     bgx = np.floor(step_bc[..., 0] / h + 1e-9).astype(np.int64)
     bgy = np.floor(step_bc[..., 1] / h + 1e-9).astype(np.int64)
@@ -208,10 +254,27 @@ def _build_footprints(pset, h: float, margin: float) -> PrimitiveFootprints:
     # step j covers fine samples j k + 1 .. (j + 1) k; padded beyond the primitive's own steps
     idx = np.minimum(np.arange(max_steps)[:, None] * k + np.arange(1, k + 1)[None, :], pk.disc_centers.shape[1] - 1)
     sbc, sbr = step_body_circles(pk.disc_centers[:, idx], r, body_off)
-    return PrimitiveFootprints(float(h), float(margin), reach, step_bc, step_br, bgx, bgy, off,
-                               np.concatenate(gxs), np.concatenate(gys), np.concatenate(rs).astype(np.float32),
-                               whole_c, whole_r, body_c, body_r, body_off, body_half_extents(pset.params, margin),
-                               sbc, sbr)
+    return PrimitiveFootprints(
+        float(h),
+        float(margin),
+        reach,
+        step_bc,
+        step_br,
+        bgx,
+        bgy,
+        off,
+        np.concatenate(gxs),
+        np.concatenate(gys),
+        np.concatenate(rs).astype(np.float32),
+        whole_c,
+        whole_r,
+        body_c,
+        body_r,
+        body_off,
+        body_half_extents(pset.params, margin),
+        sbc,
+        sbr,
+    )
 
 
 def disc_body_offsets(body: np.ndarray) -> np.ndarray:
@@ -228,8 +291,7 @@ def body_circles(centres: np.ndarray, radius: np.ndarray, body_off: np.ndarray) 
     return np.stack([c for c, _ in parts], axis=-2), np.stack([r for _, r in parts], axis=-1)
 
 
-def step_body_circles(centres: np.ndarray, radius: np.ndarray, body_off: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def step_body_circles(centres: np.ndarray, radius: np.ndarray, body_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounding circles of each body's discs over the samples of a step: centres (..., S, k, D, 2)
     (k samples of each of S steps) -> (..., S, B, 2), (..., S, B). Why: a long, thin body's circle
     over one step rejects most near misses between trucks that pass or follow each other, before
@@ -243,14 +305,26 @@ def lattice_point_clearance(map_spec, nx: int, ny: int, res: float) -> np.ndarra
     """(nx, ny) exact signed distance of every lattice point to the obstacles and the map border."""
     from ompl_mamp.collision.clearance import distance_field
 
-    d = distance_field(map_spec.width, map_spec.height, map_spec.obstacles, np.arange(nx) * res, np.arange(ny) * res,
-                       "the lattice clearance table")
+    d = distance_field(
+        map_spec.width,
+        map_spec.height,
+        map_spec.obstacles,
+        np.arange(nx) * res,
+        np.arange(ny) * res,
+        "the lattice clearance table",
+    )
     return np.ascontiguousarray(d, dtype=np.float64)
 
 
-def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, clearance_h: float = 0.25,
-                     cache_limit_bytes: int = 400_000_000, exact_bodies: bool = True,
-                     margin: float | None = None) -> MapTables:
+def build_map_tables(
+    map_spec,
+    pset,
+    params: VehicleParams = DEFAULT_PARAMS,
+    clearance_h: float = 0.25,
+    cache_limit_bytes: int = 400_000_000,
+    exact_bodies: bool = True,
+    margin: float | None = None,
+) -> MapTables:
     """``margin``: the collision margin (default the set's own; a mixed fleet's planners share the
     largest of their sets', so that two agents' discs need the same gap from either side)."""
     lat = pset.lattice
@@ -266,8 +340,14 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
     wait_id = np.full(lat.n_headings, -1, dtype=np.int64)
     z = lat.zero_velocity_index
     for p in range(P):
-        if pk.start_v[p] == z and pk.end_v[p] == z and pk.dx[p] == 0 and pk.dy[p] == 0 \
-                and pk.end_heading[p] == pk.start_heading[p] and pk.n_steps[p] == 1:
+        if (
+            pk.start_v[p] == z
+            and pk.end_v[p] == z
+            and pk.dx[p] == 0
+            and pk.dy[p] == 0
+            and pk.end_heading[p] == pk.start_heading[p]
+            and pk.n_steps[p] == 1
+        ):
             wait_id[pk.start_heading[p]] = p
     size = nx * ny * P
     if size <= cache_limit_bytes:
@@ -276,13 +356,34 @@ def build_map_tables(map_spec, pset, params: VehicleParams = DEFAULT_PARAMS, cle
     v1 = pset.params.ix["v1"]
     reverses = np.array([bool((np.asarray(pr.fine_x)[:, v1] < -REVERSING).any()) for pr in pset.primitives])
     return MapTables(
-        pset=pset, params=params, clearance=grid, nx=nx, ny=ny, n_h=lat.n_headings, n_v=len(lat.velocities),
-        scale=scale, margin=margin, start_offsets=pk.start_offsets, dx=pk.dx, dy=pk.dy, end_h=pk.end_heading,
-        end_v=pk.end_v, n_steps=pk.n_steps, cost=pk.cost, foot=fp,
+        pset=pset,
+        params=params,
+        clearance=grid,
+        nx=nx,
+        ny=ny,
+        n_h=lat.n_headings,
+        n_v=len(lat.velocities),
+        scale=scale,
+        margin=margin,
+        start_offsets=pk.start_offsets,
+        dx=pk.dx,
+        dy=pk.dy,
+        end_h=pk.end_heading,
+        end_v=pk.end_v,
+        n_steps=pk.n_steps,
+        cost=pk.cost,
+        foot=fp,
         lat_clear=lattice_point_clearance(map_spec, nx, ny, res),
-        disc_centers=pk.disc_centers, disc_radius=np.asarray(pk.disc_radius, float), step_bc=fp.step_bc,
-        step_br=fp.step_br, wait_id=wait_id, static_cache=cache, reverses=reverses, exact_bodies=exact_bodies,
-        exact=exact_map(map_spec))
+        disc_centers=pk.disc_centers,
+        disc_radius=np.asarray(pk.disc_radius, float),
+        step_bc=fp.step_bc,
+        step_br=fp.step_br,
+        wait_id=wait_id,
+        static_cache=cache,
+        reverses=reverses,
+        exact_bodies=exact_bodies,
+        exact=exact_map(map_spec),
+    )
 
 
 # -- per request -----------------------------------------------------------------
@@ -317,9 +418,24 @@ class Obstacles:
         return len(self.agent_off) - 1
 
     def arrays(self, gap: float) -> DynamicArrays:
-        return DynamicArrays(self.centers, self.radius, self.agent_off, self.step_bc, self.step_br, self.blk_c,
-                             self.blk_r, OBSTACLE_BLOCK, int(self.end), float(gap), self.body_c, self.body_r,
-                             self.agent_end, self.frames, self.step_body_c, self.step_body_r)
+        return DynamicArrays(
+            self.centers,
+            self.radius,
+            self.agent_off,
+            self.step_bc,
+            self.step_br,
+            self.blk_c,
+            self.blk_r,
+            OBSTACLE_BLOCK,
+            int(self.end),
+            float(gap),
+            self.body_c,
+            self.body_r,
+            self.agent_end,
+            self.frames,
+            self.step_body_c,
+            self.step_body_r,
+        )
 
 
 def bounding_circles(pts: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -345,8 +461,9 @@ class ConstraintTables:
         return ConstraintArrays(self.sc_key, self.sc_lo, self.sc_hi, self.pc_key, self.pc_lo, self.pc_hi)
 
 
-def build_constraints(constraints: Sequence[Constraint], tables: MapTables, agent: str | None = None
-                      ) -> ConstraintTables:
+def build_constraints(
+    constraints: Sequence[Constraint], tables: MapTables, agent: str | None = None
+) -> ConstraintTables:
     sc, pc = [], []
     P = tables.n_prims
     last = -1

@@ -17,8 +17,9 @@ def end_state(move: Move, pset) -> LatticeState:
     return (move.state[0] + p.dx, move.state[1] + p.dy, p.end_heading, p.end_v)
 
 
-def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None,
-                        start: LatticeState | None = None) -> AgentTrajectory:
+def moves_to_trajectory(
+    moves: Sequence[Move], pset, end_step: int | None = None, start: LatticeState | None = None
+) -> AgentTrajectory:
     """Concatenate the primitives of contiguous ``moves`` (from step 0) into one trajectory.
 
     Steps after the last move up to ``end_step`` are filled with rest at the final state
@@ -65,8 +66,9 @@ def moves_to_trajectory(moves: Sequence[Move], pset, end_step: int | None = None
     return AgentTrajectory(np.arange(step + 1) * t_s, x, u, cost)
 
 
-def finished(status: str, moves: Sequence[Move] | None, pset, start: LatticeState, end_step: int,
-             expansions: int, t0: float) -> PlanResult:
+def finished(
+    status: str, moves: Sequence[Move] | None, pset, start: LatticeState, end_step: int, expansions: int, t0: float
+) -> PlanResult:
     """A planner's result: the trajectory of ``moves`` when solved, else just the status."""
     if status != "solved":
         return PlanResult(status, expansions=expansions, time_s=time.monotonic() - t0)

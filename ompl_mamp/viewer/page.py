@@ -62,34 +62,65 @@ def page_data(scenario, solution, p: VehicleParams = DEFAULT_PARAMS, reports: di
     times = frame_times(t_end, len(scenario.agents), len(solved))
     reports = dict(reports or {})
     models = {a.name: a.model_for(p) for a in scenario.agents}
-    agents = [{"name": a.name, "color": _hex(c), "vehicle": a.vehicle, "body_names": list(models[a.name].body_names),
-               "start": _r(rectangle_corners(models[a.name].rest_state(*a.start), models[a.name]).reshape(-1, 8)),
-               "goal": _r(rectangle_corners(models[a.name].rest_state(*a.goal), models[a.name]).reshape(-1, 8))}
-              for a, c in zip(scenario.agents, agent_colors(len(scenario.agents)))]
+    agents = [
+        {
+            "name": a.name,
+            "color": _hex(c),
+            "vehicle": a.vehicle,
+            "body_names": list(models[a.name].body_names),
+            "start": _r(rectangle_corners(models[a.name].rest_state(*a.start), models[a.name]).reshape(-1, 8)),
+            "goal": _r(rectangle_corners(models[a.name].rest_state(*a.goal), models[a.name]).reshape(-1, 8)),
+        }
+        for a, c in zip(scenario.agents, agent_colors(len(scenario.agents)))
+    ]
     out_steps = {}
     for name, step in steps.items():
-        entry: dict[str, Any] = {"label": STEP_LABELS[name], "status": step.status, "cost": step.cost,
-                                 "time_s": step.time_s, "message": step.message, "agents": {}}
+        entry: dict[str, Any] = {
+            "label": STEP_LABELS[name],
+            "status": step.status,
+            "cost": step.cost,
+            "time_s": step.time_s,
+            "message": step.message,
+            "agents": {},
+        }
         if name in solved:
             rep = reports.get(name) or validate(scenario, step, p)
-            entry["validation"] = {"ok": rep.ok, "summary": rep.summary(),
-                                   "violations": [str(v) for v in rep.violations]}
+            entry["validation"] = {
+                "ok": rep.ok,
+                "summary": rep.summary(),
+                "violations": [str(v) for v in rep.violations],
+            }
             for a in scenario.agents:
                 tr = step.agents.get(a.name)
                 if tr is None:
                     continue
                 m = models[a.name]
                 s = resample(tr, times, m)
-                entry["agents"][a.name] = {"arrival": tr.arrival_time, "cost": tr.cost,
-                                           "states": _r(_as_page_states(s.x, m)), "controls": _r(s.u),
-                                           "bodies": _r(rectangle_corners(s.x, m).reshape(len(times), -1))}
+                entry["agents"][a.name] = {
+                    "arrival": tr.arrival_time,
+                    "cost": tr.cost,
+                    "states": _r(_as_page_states(s.x, m)),
+                    "controls": _r(s.u),
+                    "bodies": _r(rectangle_corners(s.x, m).reshape(len(times), -1)),
+                }
         out_steps[name] = entry
-    return {"format": "ompl-mamp-view/1", "scenario": scenario.name, "config": solution.config,
-            "status": solution.status,
-            "map": {"width": scenario.map.width, "height": scenario.map.height,
-                    "obstacles": [_obstacle(ob) for ob in scenario.map.obstacles]},
-            "agents": agents, "times": _r(times), "steps": out_steps, "state_names": list(STATE_NAMES),
-            "control_names": list(CONTROL_NAMES), "body_names": list(BODY_NAMES)}
+    return {
+        "format": "ompl-mamp-view/1",
+        "scenario": scenario.name,
+        "config": solution.config,
+        "status": solution.status,
+        "map": {
+            "width": scenario.map.width,
+            "height": scenario.map.height,
+            "obstacles": [_obstacle(ob) for ob in scenario.map.obstacles],
+        },
+        "agents": agents,
+        "times": _r(times),
+        "steps": out_steps,
+        "state_names": list(STATE_NAMES),
+        "control_names": list(CONTROL_NAMES),
+        "body_names": list(BODY_NAMES),
+    }
 
 
 def _as_page_states(x: np.ndarray, m) -> np.ndarray:
@@ -107,18 +138,21 @@ def render(data: dict[str, Any]) -> str:
     """The HTML page with the CSS, the script and the data inlined."""
     blob = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     html = (ASSETS / "page.html").read_text()
-    return (html.replace("/*VIEWER_CSS*/", (ASSETS / "viewer.css").read_text())
-                .replace("/*VIEWER_JS*/", (ASSETS / "viewer.js").read_text())
-                .replace("{{TITLE}}", _escape(f"{data['scenario']}: ompl-mamp plan"))
-                .replace("{{DATA}}", blob))
+    return (
+        html.replace("/*VIEWER_CSS*/", (ASSETS / "viewer.css").read_text())
+        .replace("/*VIEWER_JS*/", (ASSETS / "viewer.js").read_text())
+        .replace("{{TITLE}}", _escape(f"{data['scenario']}: ompl-mamp plan"))
+        .replace("{{DATA}}", blob)
+    )
 
 
 def _escape(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
-def write_page(scenario, solution, out: str | Path, p: VehicleParams = DEFAULT_PARAMS,
-               reports: dict | None = None) -> Path:
+def write_page(
+    scenario, solution, out: str | Path, p: VehicleParams = DEFAULT_PARAMS, reports: dict | None = None
+) -> Path:
     """Write the viewer page of ``solution`` for ``scenario`` to ``out``."""
     out = Path(out)
     out.write_text(render(page_data(scenario, solution, p, reports)), encoding="utf-8")

@@ -40,4 +40,3 @@ def vehicle_from_record(name: str | None, params: dict[str, Any] | None = None) 
     """A model from a file's record: its name (None: the default) and its parameters (None: defaults)."""
     cls = type(vehicle(name or DEFAULT_VEHICLE))
     return cls.from_dict(params) if params else vehicle(cls.name)
-

@@ -34,8 +34,10 @@ from statespaces.model import BodyRectangle, PaperLimits, hitch_speed_ratio, joi
 class TractorSemitrailer(PaperLimits):
     name: ClassVar[str] = "semitrailer"
     description: ClassVar[str] = "4x2 tractor + 13.6 m semitrailer, off-axle fifth wheel (EU, 16.5 m)"
-    source: ClassVar[str] = ("Council Directive 96/53/EC as amended by Directive (EU) 2015/719, Annex I 1.1, "
-                             "1.6 (16.50 m, 12.00 m kingpin to rear, 2.04 m front radius, 2.55 m wide)")
+    source: ClassVar[str] = (
+        "Council Directive 96/53/EC as amended by Directive (EU) 2015/719, Annex I 1.1, "
+        "1.6 (16.50 m, 12.00 m kingpin to rear, 2.04 m front radius, 2.55 m wide)"
+    )
     state_names: ClassVar[tuple[str, ...]] = ("x2", "y2", "theta2", "beta2", "alpha", "omega", "v1", "a1")
     body_names: ClassVar[tuple[str, ...]] = ("trailer", "tractor")
     joint_names: ClassVar[tuple[str, ...]] = ("beta2",)
@@ -57,8 +59,7 @@ class TractorSemitrailer(PaperLimits):
         k = self.M1 / self.L1
         v2 = v1 * m.cos(b2) * (1 + k * m.tan(b2) * tan_al)  # trailer axle speed
         th2_dot = v1 * (m.sin(b2) - k * m.cos(b2) * tan_al) / self.L2
-        return join([v2 * m.cos(th2), v2 * m.sin(th2), th2_dot, v1 * tan_al / self.L1 - th2_dot,
-                     om, u_om, a1, u_a], x)
+        return join([v2 * m.cos(th2), v2 * m.sin(th2), th2_dot, v1 * tan_al / self.L1 - th2_dot, om, u_om, a1, u_a], x)
 
     def body_poses(self, x: Any) -> list[tuple[Any, Any, Any]]:
         """Trailer axle; kingpin = trailer axle + L2 (cos th2, sin th2); tractor rear axle = kingpin +

@@ -35,18 +35,26 @@ def main() -> None:
     write("deep_nesting.json", '{"map": {"size": [100, 100]}, "name": ' + "[" * depth + "]" * depth + "}")
     write("huge_numbers.yaml", "map: {size: [1e400, " + "9" * 5000 + "]}\n" + ok_agents)
     write("huge_int.yaml", "map: {size: [100, " + "9" * 400 + "]}\n" + ok_agents)
-    write("nan_inf.yaml", "map: {size: [.nan, 100]}\nagents:\n"
-          "  - {name: a, start: [.inf, 20, 0], goal: [60, -.inf, .nan]}\n")
-    write("nan_inf.json", '{"map": {"size": [NaN, 100]}, "agents": [{"name": "a", "start": [Infinity, 20, 0],'
-                          ' "goal": [60, 20, -Infinity]}]}')
+    write(
+        "nan_inf.yaml",
+        "map: {size: [.nan, 100]}\nagents:\n  - {name: a, start: [.inf, 20, 0], goal: [60, -.inf, .nan]}\n",
+    )
+    write(
+        "nan_inf.json",
+        '{"map": {"size": [NaN, 100]}, "agents": [{"name": "a", "start": [Infinity, 20, 0],'
+        ' "goal": [60, 20, -Infinity]}]}',
+    )
     # 10^5 small circles on a 400 m map (valid: the agents' poses are clear); stored compressed
-    obs = [f"    - {{circle: {{center: [{100 + (k % 300) * 1.0:g}, {60 + (k // 300) * 1.0:g}]," \
-           f" radius: 0.2}}}}\n" for k in range(100_000)]
-    text = ("map:\n  size: [400, 400]\n  obstacles:\n" + "".join(obs)
-            + "agents:\n" + agent("a", 30, 20, 80))
+    obs = [
+        f"    - {{circle: {{center: [{100 + (k % 300) * 1.0:g}, {60 + (k // 300) * 1.0:g}], radius: 0.2}}}}\n"
+        for k in range(100_000)
+    ]
+    text = "map:\n  size: [400, 400]\n  obstacles:\n" + "".join(obs) + "agents:\n" + agent("a", 30, 20, 80)
     write("obstacles_1e5.yaml.gz", gzip.compress(text.encode(), mtime=0))
-    write("map_10km.yaml", "map: {size: [10000, 10000]}\nagents:\n" + agent("a", 100, 100, 9900)
-          + agent("b", 100, 200, 9900))
+    write(
+        "map_10km.yaml",
+        "map: {size: [10000, 10000]}\nagents:\n" + agent("a", 100, 100, 9900) + agent("b", 100, 200, 9900),
+    )
     rows = [agent(f"t{i}", 30 + 60 * (i % 30), 10 + 15 * (i // 30), 70 + 60 * (i % 30)) for i in range(1000)]
     write("agents_1000.yaml", "map: {size: [1840, 520]}\nagents:\n" + "".join(rows))
     write("non_utf8.yaml", "map: {size: [100, 100]}\nname: caf\xe9\n".encode("latin-1"))
@@ -58,12 +66,25 @@ def main() -> None:
     write("future_format.yaml", "format: ompl-mamp-scenario/9\nmap: {size: [100, 100]}\n" + ok_agents)
     # solutions
     traj = {"t": [0.0, 0.5], "x": [[10, 20, 0, 0, 0, 0, 0, 0, 0]] * 2, "u": [[0, 0]], "cost": 0.5}
-    write("solution_missing_keys.json", json.dumps({"format": "ompl-mamp-solution/1",
-                                                    "initial": {"agents": {"a": {"t": [0.0], "x": [[0] * 9]}}}}))
+    write(
+        "solution_missing_keys.json",
+        json.dumps({"format": "ompl-mamp-solution/1", "initial": {"agents": {"a": {"t": [0.0], "x": [[0] * 9]}}}}),
+    )
     write("solution_future.json", json.dumps({"format": "ompl-mamp-solution/7", "status": "improved"}))
-    write("solution_nan.json", json.dumps({"format": "ompl-mamp-solution/1", "status": "initial",
-                                           "initial": {"status": "solved", "time_s": float("nan"),
-                                                       "agents": {"a": {**traj, "cost": float("inf")}}}}))
+    write(
+        "solution_nan.json",
+        json.dumps(
+            {
+                "format": "ompl-mamp-solution/1",
+                "status": "initial",
+                "initial": {
+                    "status": "solved",
+                    "time_s": float("nan"),
+                    "agents": {"a": {**traj, "cost": float("inf")}},
+                },
+            }
+        ),
+    )
     write("solution_deep.json", '{"format": "ompl-mamp-solution/1", "status": ' + "[" * depth + "]" * depth + "}")
     write("not_npz.npz", "this is not a zip file\n")
     write("not_a_db.db", "SQLite? no.\n")
