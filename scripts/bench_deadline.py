@@ -54,11 +54,14 @@ def planner_rows(limits: list[float], repeats: int) -> list[tuple[str, float, fl
     pset = load_default()
     z = pset.lattice.zero_velocity_index
     start, goal = (10, 10, 2, z), (45, 45, 2, z)
+    reachable = (20, 20, 2, z)  # on the start's side of the wall
     wall = MapSpec(80.0, 60.0, (Rectangle((40.0, 30.0), (3.0, 61.0), 0.0),))
     rows = []
     for kind in PLANNER_KINDS:
         planner = make_planner(kind, wall, pset)
-        planner.plan(PlanRequest("a", start, goal, deadline=time.monotonic() + 600.0))  # compile, build tables
+        # compile the kernels and build the tables on a goal that has a plan: the walled goal has none,
+        # so a warm-up there runs to its deadline (this ran for many minutes with a long one)
+        planner.plan(PlanRequest("a", start, reachable, deadline=time.monotonic() + 20.0))
         for limit in limits:
             walls, statuses = [], set()
             for _ in range(repeats):
