@@ -63,8 +63,10 @@ def distance_field(
     whole-grid evaluation took 53 s."""
     xs, ys = np.asarray(xs, float), np.asarray(ys, float)
     budget.reserve(6 * 8 * len(xs) * len(ys), f"{what} ({len(xs)} x {len(ys)} points)")
-    px, py = np.meshgrid(xs, ys, indexing="ij")
-    d = np.minimum(np.minimum(px, width - px), np.minimum(py, height - py))
+    # broadcast views, not a meshgrid: on an empty 1840 x 520 m map, filling two full coordinate
+    # grids was 2 s of unpolled work (the deadline missed by 17 %)
+    px, py = np.broadcast_arrays(xs[:, None], ys[None, :])
+    d = np.minimum.outer(np.minimum(xs, width - xs), np.minimum(ys, height - ys))  # to the border
     if cap is not None:
         np.minimum(d, cap, out=d)
     for ob in obstacles:
@@ -125,7 +127,8 @@ class ClearanceGrid:
             "the clearance grid",
             cap=CLEARANCE_CAP,
         )
-        return cls((d - h / math.sqrt(2)).astype(np.float32), h, float(width), float(height))
+        d -= h / math.sqrt(2)
+        return cls(d.astype(np.float32), h, float(width), float(height))
 
     @classmethod
     def for_map(cls, map_spec, resolution: float = 1.0, target_h: float = 0.25) -> ClearanceGrid:

@@ -4,7 +4,9 @@ Why chunks: a compiled kernel cannot look at the clock or at the run's memory li
 calling back into Python on every expansion would cost more than the expansion. So the kernel
 expands ``chunk`` nodes and returns a code (``kernel_args.FOUND`` ...); between chunks the
 deadline, the run budget (``ompl_mamp.budget``) and the request's expansion cap are checked, and
-the chunk size adapts so that one chunk takes about ``chunk_seconds``.
+the chunk size adapts so that one chunk takes about ``chunk_seconds``. Close to the deadline the
+chunks are small (``ChunkPolicy.near``), and a deadline under a second away starts at the smallest
+chunk: on a loaded machine a 512-expansion first chunk overran a 50 ms deadline by half.
 """
 
 from __future__ import annotations
@@ -28,6 +30,11 @@ class ChunkPolicy:
     first: int = 256
     lo: int = 32
     hi: int = 1 << 18
+    #: within ``near_seconds`` of the deadline chunks hold at most ``near`` expansions: the cost of an
+    #: expansion varies 15x within one search (cached static checks or exact ones), so the last
+    #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %
+    near_seconds: float = 0.1
+    near: int = 16
 
 
 def drive(
@@ -44,14 +51,20 @@ def drive(
     search arrays after a FULL (``nbytes()`` of them is reserved on the run budget first).
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
-    budget = policy.first
+    budget = policy.first if deadline - time.monotonic() >= 1.0 else policy.lo
+    rate = math.inf  # expansions per second of the last chunk
     while True:
-        if time.monotonic() >= deadline:
+        now = time.monotonic()
+        if now >= deadline:
             return "timeout"
         run_budget.check()
         chunk = expansion_chunk(budget, request.max_expansions, expanded())
         if chunk <= 0:
             return "timeout"
+        left = deadline - now
+        if left < policy.near_seconds:  # the last chunks end near the deadline
+            cap = policy.near if rate == math.inf else min(policy.near, int(rate * left))
+            chunk = max(1, min(chunk, cap))
         c0 = time.monotonic()
         code = kernel(chunk)
         if code == FOUND:
@@ -62,7 +75,9 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        budget = next_budget(budget, time.monotonic() - c0, policy)
+        dt = time.monotonic() - c0
+        rate = chunk / dt if dt > 0 else math.inf
+        budget = next_budget(budget, dt, policy)
 
 
 def next_budget(budget: int, dt: float, policy: ChunkPolicy) -> int:

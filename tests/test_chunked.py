@@ -1,0 +1,78 @@
+"""The chunk loop around the search kernels (single.chunked.drive), on a simulated clock: how far
+past its deadline a search can run when the cost of an expansion changes within the search."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pytest
+
+from ompl_mamp.single import chunked
+from ompl_mamp.single.kernel_args import FOUND
+
+
+@dataclass
+class Clock:
+    now: float = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@dataclass
+class Request:
+    deadline: float | None
+    max_expansions: int | None = None
+
+
+class CostlyKernel:
+    """Expansions that cost ``cheap`` s each for the first ``switch``, then ``dear`` s each (a search
+    leaving its cached region); advances the clock, never finds the goal."""
+
+    def __init__(self, clock: Clock, cheap: float, dear: float, switch: int):
+        self.clock, self.cheap, self.dear, self.switch, self.done = clock, cheap, dear, switch, 0
+
+    def __call__(self, chunk: int) -> int:
+        for _ in range(chunk):
+            self.clock.now += self.cheap if self.done < self.switch else self.dear
+            self.done += 1
+        return 0  # BUDGET: chunk used up
+
+
+@pytest.fixture
+def clock(monkeypatch) -> Clock:
+    c = Clock()
+    monkeypatch.setattr(chunked.time, "monotonic", c)
+    return c
+
+
+def _drive(clock: Clock, kernel: CostlyKernel, request: Request, policy: chunked.ChunkPolicy) -> str:
+    return chunked.drive(request, kernel, lambda: kernel.done, lambda: None, lambda: 0, policy)
+
+
+@pytest.mark.parametrize("limit", [0.05, 0.3, 2.0])
+@pytest.mark.parametrize("switch", [0, 500, 3000])
+def test_a_search_stops_within_a_near_chunk_of_its_deadline(clock, limit, switch):
+    """Expansions 15x dearer after ``switch``: the last chunk is cut near the deadline, so the
+    overrun is at most ``near`` dear expansions (16 x 60 us here), whatever the earlier rate."""
+    policy = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
+    kernel = CostlyKernel(clock, cheap=4e-6, dear=60e-6, switch=switch)
+    deadline = clock.now + limit
+    assert _drive(clock, kernel, Request(deadline), policy) == "timeout"
+    assert clock.now >= deadline
+    assert clock.now - deadline <= policy.near * kernel.dear + 1e-12
+
+
+def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
+    kernel = CostlyKernel(clock, cheap=1e-6, dear=1e-6, switch=0)
+    assert _drive(clock, kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"
+    assert kernel.done == 1234
+
+    calls = []
+
+    def finds_on_third(chunk: int) -> int:
+        calls.append(chunk)
+        return FOUND if len(calls) == 3 else 0
+
+    assert chunked.drive(Request(None), finds_on_third, lambda: 0, lambda: None, lambda: 0) == "solved"
+    assert len(calls) == 3
