@@ -1,6 +1,6 @@
 """The lattice planner as an OMPL planner: ``LatticePlanner`` behaves like oc.RRT & co. in
-oc.SimpleSetup and ompl.tools.Benchmark, on the tractor-trailer space of
-``statespaces.ompl_space``.
+oc.SimpleSetup and ompl.tools.Benchmark, on the state space of ``statespaces.ompl_space`` of its
+vehicle model (``params``: the 2-trailer by default, any registered model).
 
 It reads the start (``getPlannerInputStates().nextStart()``, copied at once) and the goal
 (a ``PoseGoal``, an ``ob.GoalState`` or any goal with a ``pose`` attribute), snaps both to
@@ -27,7 +27,8 @@ from ompl import control as oc
 
 from ompl_mamp.single.base import PlanRequest, PlanResult
 from statespaces import ompl_space as osp
-from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams, rest_state
+from statespaces.model import VehicleModel
+from statespaces.tractor_trailer import DEFAULT_PARAMS, rest_state
 
 #: Largest distance of a start/goal from its lattice pose, and of the start's other components from rest.
 SNAP_TOL = 1e-6
@@ -55,7 +56,7 @@ class LatticePlanner(ob.Planner):
         map_spec: Any = None,
         single: Any = None,
         kind: str = "lattice",
-        params: VehicleParams = DEFAULT_PARAMS,
+        params: VehicleModel = DEFAULT_PARAMS,
         name: str | None = None,
         agent: str = "ompl",
     ):
@@ -97,12 +98,12 @@ class LatticePlanner(ob.Planner):
         t0 = time.perf_counter()
         pdef = self.getProblemDefinition()
         try:
-            starts = osp.planner_start_states(self)
+            starts = osp.planner_start_states(self, self.params)
             if not starts:
                 return self._done("invalid_start", t0, ob.PlannerStatus.INVALID_START)
             start = self.snap(starts[0], at_rest=True)
             goal_obj = pdef.getGoal()
-            goal = self.snap(goal_pose(goal_obj), at_rest=False)
+            goal = self.snap(goal_pose(goal_obj, self.params), at_rest=False)
         except ValueError as err:
             kind = "invalid_goal" if "goal" in str(err) else "invalid_start"
             self.last_error = str(err)
@@ -138,7 +139,8 @@ class LatticePlanner(ob.Planner):
                 f"{lat.nearest_pose(x[0], x[1], x[2])}"
             )
         if len(x) > 3 and at_rest and np.abs(x[3:]).max() > SNAP_TOL:
-            raise ValueError(f"{which} must be at rest and straight (beta, alpha, omega, v1, a1 = 0), got {x[3:]}")
+            names = ", ".join(self.params.state_names[3:])
+            raise ValueError(f"{which} must be at rest and straight ({names} = 0), got {x[3:]}")
         ix, iy, ih = lat.pose_index(x[0], x[1], x[2])
         return (ix, iy, ih, lat.zero_velocity_index)
 
@@ -173,12 +175,13 @@ class LatticePlanner(ob.Planner):
         return ob.PlannerStatus(ompl_status)
 
 
-def goal_pose(goal: Any) -> np.ndarray:
-    """The target of a goal as a 9-vector (or 3-vector pose): PoseGoal-like (``pose``) or GoalState."""
+def goal_pose(goal: Any, p: VehicleModel = DEFAULT_PARAMS) -> np.ndarray:
+    """The target of a goal as a state of model ``p`` (or a 3-vector pose): PoseGoal-like
+    (``pose``) or GoalState."""
     if hasattr(goal, "pose"):
         return np.asarray(goal.pose, dtype=float)
     if hasattr(goal, "getState"):
-        return osp.state_to_array(goal.getState())
+        return osp.state_to_array(goal.getState(), p)
     raise ValueError(f"goal of type {type(goal).__name__} is not supported: use a PoseGoal or an ob.GoalState")
 
 
@@ -187,7 +190,8 @@ def trajectory_to_path(si: oc.SpaceInformation, traj) -> oc.PathControl:
     path = oc.PathControl(si)
     control = si.allocControl()
     for k in range(len(traj.t) - 1):
-        control[0], control[1] = float(traj.u[k, 0]), float(traj.u[k, 1])
+        for i, v in enumerate(np.asarray(traj.u[k], dtype=float).tolist()):
+            control[i] = v
         path.append(osp.alloc_state(si, traj.x[k]), control, float(traj.t[k + 1] - traj.t[k]))
     path.append(osp.alloc_state(si, traj.x[-1]))
     return path

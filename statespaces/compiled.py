@@ -3,8 +3,8 @@ validity checker).
 
 OMPL calls these once per state from C++, so numpy's per-operation overhead dominates
 (~300 us for one numpy RK4 step of a 9-vector here, ~90 us for a CasADi Function call).
-This module generates C from the *same* CasADi expressions (``tractor_trailer``,
-``geometry``), compiles it once with the system C compiler into a cache directory
+This module generates C from the *same* CasADi expressions (any ``VehicleModel``'s
+``dynamics`` and ``body_poses``), compiles it once with the system C compiler into a cache directory
 (``statespaces.cache.cache_dir()``), and calls it through ctypes (a few us).
 Without a compiler it falls back to the CasADi Function: results never depend on the
 toolchain beyond rounding.
@@ -24,7 +24,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from statespaces.tractor_trailer import DEFAULT_PARAMS, NX, VehicleParams, casadi_functions
+from statespaces.model import VehicleModel
+from statespaces.tractor_trailer import DEFAULT_PARAMS, casadi_functions
 
 StepFn = Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]
 
@@ -107,8 +108,8 @@ def _load(F):
 
 
 @lru_cache(maxsize=8)
-def compiled_step(p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10) -> StepFn:
-    """step(x, u, dt) -> (x_next, cost): ``substeps`` RK4 steps of ``tractor_trailer.rk4_step``."""
+def compiled_step(p: VehicleModel = DEFAULT_PARAMS, substeps: int = 10) -> StepFn:
+    """step(x, u, dt) -> (x_next, cost): ``substeps`` RK4 steps of ``p.rk4_step``."""
     _, F = casadi_functions(p, substeps)
     cf = CompiledFunction(F)
 
@@ -122,22 +123,20 @@ def compiled_step(p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10) -> Step
 
 @lru_cache(maxsize=8)
 def compiled_rollout(
-    p: VehicleParams = DEFAULT_PARAMS, substeps: int = 10
+    p: VehicleModel = DEFAULT_PARAMS, substeps: int = 10
 ) -> Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]:
-    """rollout(x, u, dt) -> (states after each of the ``substeps`` RK4 steps (substeps, 9), cost).
+    """rollout(x, u, dt) -> (states after each of the ``substeps`` RK4 steps (substeps, nx), cost).
 
-    The last row equals ``rk4_step(x, u, dt, p, substeps)[0]``; the others let a caller check
+    The last row equals ``p.rk4_step(x, u, dt, substeps)[0]``; the others let a caller check
     bounds inside the interval."""
     import casadi as ca
 
-    from statespaces.tractor_trailer import NU, rk4_step
-
-    x = ca.SX.sym("x", NX)
-    u = ca.SX.sym("u", NU)
+    x = ca.SX.sym("x", p.nx)
+    u = ca.SX.sym("u", p.nu)
     dt = ca.SX.sym("dt")
     xs, cost, xk = [], 0, x
     for _ in range(substeps):
-        xk, c = rk4_step(xk, u, dt / substeps, p, 1)
+        xk, c = p.rk4_step(xk, u, dt / substeps, 1)
         xs.append(xk)
         cost = cost + c
     F = ca.Function("rollout", [x, u, dt], [ca.horzcat(*xs), cost])
@@ -145,20 +144,20 @@ def compiled_rollout(
 
     def rollout(state: np.ndarray, control: np.ndarray, h: float) -> tuple[np.ndarray, float]:
         X, c = cf(state, control, h)
-        return X.reshape(substeps, NX), float(c[0])  # column-major (9, substeps) = row-major (substeps, 9)
+        return X.reshape(substeps, p.nx), float(c[0])  # column-major (nx, substeps) = row-major (substeps, nx)
 
     rollout.compiled = cf.compiled  # type: ignore[attr-defined]
     return rollout
 
 
 @lru_cache(maxsize=8)
-def compiled_body_poses(p: VehicleParams = DEFAULT_PARAMS) -> Callable[[np.ndarray], np.ndarray]:
-    """poses(x) -> (3, 3) array of (x, y, heading) of trailer, dolly, truck (``geometry.body_poses``)."""
+def compiled_body_poses(p: VehicleModel = DEFAULT_PARAMS) -> Callable[[np.ndarray], np.ndarray]:
+    """poses(x) -> (B, 3) array of (x, y, heading) of the model's bodies, rear to front
+    (``VehicleModel.body_poses``; the 2-trailer: trailer, dolly, truck)."""
     import casadi as ca
 
-    from statespaces.geometry import body_poses
-
-    x = ca.SX.sym("x", NX)
-    F = ca.Function("body_poses", [x], [ca.vertcat(*[c for pose in body_poses(x, p) for c in pose])])
+    x = ca.SX.sym("x", p.nx)
+    F = ca.Function("body_poses", [x], [ca.vertcat(*[c for pose in p.body_poses(x) for c in pose])])
     cf = CompiledFunction(F)
-    return lambda state: cf(state)[0].reshape(3, 3)
+    n = len(p.body_names)
+    return lambda state: cf(state)[0].reshape(n, 3)

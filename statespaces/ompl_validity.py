@@ -1,7 +1,8 @@
-"""Static validity of one tractor-trailer state: bounds, map border, static obstacles.
+"""Static validity of one state of a vehicle model: bounds, map border, static obstacles.
 
-Two collision models, chosen per use:
-- ``"fcl"``: the three exact body rectangles against the obstacles' FCL shapes (exact).
+Any ``statespaces.model.VehicleModel`` (default the 2-trailer): its state bounds, its body
+rectangles and their poses. Two collision models, chosen per use:
+- ``"fcl"``: the exact body rectangles against the obstacles' FCL shapes (exact).
 - ``"discs"``: the covering discs (``geometry.disc_cover``) against the exact obstacle
   shapes, with an exact disc-vs-circle/polygon distance in numpy (conservative: the
   discs contain the bodies, so "valid" here implies "valid" exactly).
@@ -30,13 +31,15 @@ import numpy as np
 
 from statespaces.compiled import compiled_body_poses
 from statespaces.geometry import body_rectangles, disc_cover, fcl_box, set_fcl_pose
-from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
+from statespaces.model import VehicleModel
+from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 CHECKERS = ("fcl", "discs")
 
 
-def within_bounds(x: Sequence[float], p: VehicleParams = DEFAULT_PARAMS, tol: float = 1e-9) -> bool:
-    """|beta3|, |beta2|, |alpha|, |omega|, |v1|, |a1| within the vehicle's bounds (and x finite)."""
+def within_bounds(x: Sequence[float], p: VehicleModel = DEFAULT_PARAMS, tol: float = 1e-9) -> bool:
+    """Every component after the pose within the model's bounds (the 2-trailer: |beta3|, |beta2|,
+    |alpha|, |omega|, |v1|, |a1|), and x finite."""
     lo, hi = _bounds(p)
     vals = x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
     if not all(math.isfinite(v) for v in vals):
@@ -45,7 +48,7 @@ def within_bounds(x: Sequence[float], p: VehicleParams = DEFAULT_PARAMS, tol: fl
 
 
 @lru_cache(maxsize=16)
-def _bounds(p: VehicleParams) -> tuple[list[float], list[float]]:
+def _bounds(p: VehicleModel) -> tuple[list[float], list[float]]:
     lo, hi = p.state_bounds()
     return lo.tolist(), hi.tolist()
 
@@ -53,7 +56,7 @@ def _bounds(p: VehicleParams) -> tuple[list[float], list[float]]:
 class BodyFrame:
     """Per-body constants of one vehicle and the body boxes of a state."""
 
-    def __init__(self, p: VehicleParams = DEFAULT_PARAMS):
+    def __init__(self, p: VehicleModel = DEFAULT_PARAMS):
         rects = body_rectangles(p)
         self.mid = [0.5 * (r.rear + r.front) for r in rects]
         self.half_length = [0.5 * r.length for r in rects]
@@ -77,8 +80,8 @@ def _boxes_inside(boxes, width: float, height: float) -> bool:
     )
 
 
-def inside_map(x: np.ndarray, width: float, height: float, p: VehicleParams = DEFAULT_PARAMS) -> bool:
-    """All three body rectangles inside [0, width] x [0, height] (exact)."""
+def inside_map(x: np.ndarray, width: float, height: float, p: VehicleModel = DEFAULT_PARAMS) -> bool:
+    """All body rectangles inside [0, width] x [0, height] (exact)."""
     frame = BodyFrame(p)
     return _boxes_inside(frame.boxes(frame.poses(np.asarray(x, dtype=float))), width, height)
 
@@ -166,14 +169,14 @@ def _disc_kernel():
 
 
 class StaticChecker:
-    """Is one 9-D state valid? Bounds, map border and static obstacles, FCL or discs."""
+    """Is one state of the model valid? Bounds, map border and static obstacles, FCL or discs."""
 
     def __init__(
         self,
         width: float,
         height: float,
         obstacles: Sequence[Any] = (),
-        params: VehicleParams = DEFAULT_PARAMS,
+        params: VehicleModel = DEFAULT_PARAMS,
         checker: str = "fcl",
     ):
         if checker not in CHECKERS:
@@ -197,10 +200,16 @@ class StaticChecker:
             self._kernel = _disc_kernel()
             # compile (or load from numba's cache) now, not inside the first timed query
             self._disc_body = np.ascontiguousarray(self._cover.body, dtype=np.int64)
-            self._kernel(np.zeros((3, 3)), self._disc_body, self._cover.offset, self._cover.radius, *self._packed)
+            self._kernel(
+                np.zeros((len(params.body_names), 3)),
+                self._disc_body,
+                self._cover.offset,
+                self._cover.radius,
+                *self._packed,
+            )
 
     def _candidates(self, boxes) -> np.ndarray:
-        """(3, N) bool: body i's circumcircle meets obstacle j's bounding circle."""
+        """(B, N) bool: body i's circumcircle meets obstacle j's bounding circle."""
         centers = np.array([(b[0], b[1]) for b in boxes])
         d = np.linalg.norm(centers[:, None, :] - self._bound_c[None], axis=-1)
         return d <= self._frame.circumradius[:, None] + self._bound_r[None]

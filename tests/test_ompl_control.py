@@ -37,7 +37,10 @@ LIMIT = 120.0  # generous: a call ends at its first connected plan (seconds, not
 
 
 def _scenario(name: str, size: tuple[float, float], agents) -> Scenario:
-    return Scenario(name, MapSpec(*size, ()), [AgentSpec(n, s, g) for n, s, g in agents])
+    """Agents (name, start, goal) or (name, start, goal, vehicle model)."""
+    return Scenario(
+        name, MapSpec(*size, ()), [AgentSpec(*a[:3], vehicle=a[3]) if len(a) > 3 else AgentSpec(*a) for a in agents]
+    )
 
 
 #: a drives into the spot b starts from: b has to leave first (their solo plans conflict)
@@ -62,6 +65,19 @@ THREE = _scenario(
 )
 #: one truck
 ONE = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
+#: one car (CL-CBS's), one tractor-semitrailer (its trailer reaches 4.3 m behind its axle)
+ONE_CAR = _scenario("one-car", (40.0, 30.0), [("a", (5.0, 15.0, 0.0), (20.0, 15.0, 0.0), "car")])
+ONE_SEMI = _scenario("one-semi", (70.0, 30.0), [("a", (10.0, 15.0, 0.0), (35.0, 15.0, 0.0), "semitrailer")])
+#: a mixed fleet on three lanes: semitrailer, car (the other way), 2-trailer
+MIXED = _scenario(
+    "mixed-lanes",
+    (70.0, 52.0),
+    [
+        ("s", (10.0, 14.0, 0.0), (35.0, 14.0, 0.0), "semitrailer"),
+        ("c", (50.0, 26.0, math.pi), (35.0, 26.0, math.pi), "car"),
+        ("t", (5.0, 38.0, 0.0), (25.0, 38.0, 0.0)),
+    ],
+)
 
 #: case -> (scenario, multi, single, collision model, coordinator options, OMPL seed)
 CASES = {
@@ -72,6 +88,19 @@ CASES = {
     "pbs-kpiece1-one": (ONE, "pbs", "ompl:KPIECE1", "bodies", None, 3),
     "pbs-est-one": (ONE, "pbs", "ompl:EST", "bodies", None, 1),
     "lns-rrt-three-discs": (THREE, "lns", "ompl:RRT", "discs", {"stall": 1}, 1),
+    "pbs-rrt-car": (ONE_CAR, "pbs", "ompl:RRT", "bodies", None, 1),
+    "pbs-rrt-semi": (ONE_SEMI, "pbs", "ompl:RRT", "bodies", None, 1),
+    "pbs-rrt-mixed": (MIXED, "pbs", "ompl:RRT", "discs", None, 1),
+}
+#: cases planned one after another in one process (the first case's seed holds for the others):
+#: fewer processes at once on a small machine
+PROCESSES = {
+    "pbs-rrt-lanes": ("pbs-rrt-lanes",),
+    "pp-rrt-follow": ("pp-rrt-follow",),
+    "pbs-kpiece1-one": ("pbs-kpiece1-one",),
+    "pbs-est-one": ("pbs-est-one",),
+    "lns-rrt-three-discs": ("lns-rrt-three-discs",),
+    "models": ("pbs-rrt-car", "pbs-rrt-semi", "pbs-rrt-mixed"),
 }
 
 
@@ -84,32 +113,40 @@ def _plan_case(name: str) -> StepResult:
     return solve_multi(scenario, multi, single, LIMIT, options, collision=collision)
 
 
+class _Run:
+    """One fresh process planning some cases in turn; its stderr read once."""
+
+    def __init__(self, out: Path, cases: tuple[str, ...]):
+        self.out, self.cases = out, cases
+        self.proc = subprocess.Popen(
+            [sys.executable, __file__, str(out), *cases], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
+        self.err: str | None = None
+
+    def wait(self) -> str:
+        if self.err is None:
+            _, self.err = self.proc.communicate(timeout=len(self.cases) * LIMIT + 120)
+        return self.err
+
+
 @pytest.fixture(scope="module")
-def planned(tmp_path_factory) -> dict[str, subprocess.Popen]:
-    """Every case in its own fresh process, all started at once (they are independent), so the
+def planned(tmp_path_factory) -> dict[str, _Run]:
+    """Every process of ``PROCESSES`` fresh, all started at once (they are independent), so the
     module waits for the slowest, not for their sum."""
     out = tmp_path_factory.mktemp("ompl-cases")
-    procs = {
-        name: subprocess.Popen(
-            [sys.executable, __file__, str(out / f"{name}.json"), name],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for name in CASES
-    }
-    yield {name: (proc, out / f"{name}.json") for name, proc in procs.items()}
-    for proc in procs.values():
-        if proc.poll() is None:
-            proc.kill()
+    runs = {name: _Run(out / f"{name}.json", cases) for name, cases in PROCESSES.items()}
+    yield {case: run for run in runs.values() for case in run.cases}
+    for run in runs.values():
+        if run.proc.poll() is None:
+            run.proc.kill()
 
 
 def _step(planned, name: str) -> StepResult:
     """The case's step from its process, solved and valid by the exact validator of this process."""
-    proc, out = planned[name]
-    _, err = proc.communicate(timeout=LIMIT + 120)
-    assert proc.returncode == 0, err[-3000:]
-    step = StepResult.from_dict(json.loads(out.read_text())[name])
+    run = planned[name]
+    err = run.wait()
+    assert run.proc.returncode == 0, err[-3000:]
+    step = StepResult.from_dict(json.loads(run.out.read_text())[name])
     assert step.status == "solved", f"{name}: {step.message} ({err.strip()})"
     report = validate(CASES[name][0], step)
     assert report.ok, f"{name}: {report.summary()}"
@@ -129,16 +166,28 @@ def test_cbs_refuses_a_planner_without_constraints():
         solve_multi(FOLLOW, "cbs", "ompl:RRT", 10.0)
 
 
-@pytest.mark.parametrize("vehicle", ["semitrailer", "car"])
-def test_other_vehicle_models_are_refused_in_one_line(vehicle: str):
-    from ompl_mamp.api import plan
-    from ompl_mamp.errors import UserError
+def test_every_registered_vehicle_model_is_accepted():
+    from ompl_mamp.single.ompl_control import vehicle_problem
+    from statespaces.vehicles import VEHICLES
 
-    agent = AgentSpec("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0), vehicle=vehicle)
-    scen = Scenario("v", MapSpec(60.0, 30.0, ()), [agent])
-    only = f"agents: ompl:EST plans the two-trailer only so far .this fleet has {vehicle}"
-    with pytest.raises(UserError, match=only):
-        plan(scen, multi="pbs", single="ompl:EST", improve=False, time_limit=10.0)
+    assert set(VEHICLES) == {"two-trailer", "semitrailer", "car"}
+    assert vehicle_problem("ompl:EST", list(VEHICLES)) is None
+    assert "this fleet has bike" in vehicle_problem("ompl:EST", ["car", "bike"])
+
+
+@pytest.mark.parametrize("case", ["pbs-rrt-car", "pbs-rrt-semi"])
+def test_an_ompl_planner_plans_a_car_and_a_semitrailer(planned, case: str):
+    step = _step(planned, case)
+    vehicle = CASES[case][0].agents[0].vehicle
+    traj = step.agents["a"]
+    assert np.asarray(traj.x).shape[1] == {"car": 7, "semitrailer": 8}[vehicle]
+
+
+def test_pbs_over_rrt_plans_a_mixed_fleet(planned):
+    """Each model in its own OMPL space, all in the fleet's disc layout (the discs model)."""
+    step = _step(planned, "pbs-rrt-mixed")
+    assert step.stats["collision"] == "discs" and set(step.agents) == {"s", "c", "t"}
+    assert {n: np.asarray(t.x).shape[1] for n, t in step.agents.items()} == {"s": 8, "c": 7, "t": 9}
 
 
 def test_compiled_geometry_matches_numpy_geometry():

@@ -21,7 +21,7 @@ from ompl_mamp.improve.ocp import OcpConfig
 from ompl_mamp.improve.problem import Candidate, Fail, Problem
 from ompl_mamp.improve.shapes import ObstacleModel
 from ompl_mamp.solution import AgentTrajectory
-from statespaces.tractor_trailer import IX, NU, VehicleParams
+from statespaces.tractor_trailer import VehicleParams
 
 #: OCP settings of a maneuver: a few seconds long, so a finer grid costs nothing.
 MANEUVER_CONFIG = OcpConfig(dt_target=0.25, max_rounds=4, retime_share=0.5, pair_window_s=2.0)
@@ -65,7 +65,7 @@ def warm_start(
     p0, p1 = x0[:2], x1[:2]
     e0 = np.array([math.cos(x0[2]), math.sin(x0[2])])
     e1 = np.array([math.cos(x1[2]), math.sin(x1[2])])
-    v0 = float(x0[IX["v1"]])
+    v0 = float(x0[p.ix["v1"]])
     if reverse is None:
         reverse = v0 < -1e-3 or (abs(v0) <= 1e-3 and float(np.dot(p1 - p0, e0)) < 0)
     sgn = -1.0 if reverse else 1.0
@@ -87,7 +87,7 @@ def warm_start(
     theta = np.unwrap(np.arctan2(sgn * d[:, 1], sgn * d[:, 0]))
     theta += 2 * math.pi * round((x0[2] - theta[0]) / (2 * math.pi))
     xs[:, 2] = theta
-    xs[:, IX["v1"]] = sgn * np.linalg.norm(d, axis=1)
+    xs[:, p.ix["v1"]] = sgn * np.linalg.norm(d, axis=1)
     xs[0], xs[-1] = x0, x1
     xs[-1, 2] = x1[2] + 2 * math.pi * round((theta[-1] - x1[2]) / (2 * math.pi))
-    return AgentTrajectory(t, xs, np.zeros((n, NU)), 0.0)
+    return AgentTrajectory(t, xs, np.zeros((n, p.nu)), 0.0)

@@ -95,12 +95,14 @@ def trajectory_occupancy(
     from statespaces.geometry import body_frames, disc_cover
 
     xs = fine_states(trajectory, float(geometry.pset.t_s), geometry.fine_k, geometry.params)
+    cover = getattr(geometry, "cover", None)  # a mixed fleet's geometry has the fleet's disc layout
+    cover = disc_cover(geometry.params) if cover is None else cover
     occ = Occupancy(
         (),
         final_state,
         (len(xs) - 1) // geometry.fine_k,
         geometry.fine_k,
-        disc_cover(geometry.params).centers(xs, geometry.params),
+        cover.centers(xs, geometry.params),
         np.zeros(0, dtype=np.int64),
     )
     occ.set_radii(np.asarray(geometry.radii, dtype=float))

@@ -114,21 +114,17 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     """A mixed fleet as a MultiProblem: one planner and geometry per vehicle model, all in one disc
     layout with one collision margin (the largest of the sets'), so that "no conflict" means the same
     for every pair of agents from either side. Trucks against cars are checked with the covering
-    discs (the paper's model): the grown-bodies model needs one body layout."""
+    discs (the paper's model): the grown-bodies model needs one body layout. The OMPL planners
+    (``ompl:RRT``, ...) plan each model in its own state space, in the same layout."""
     from ompl_mamp.errors import Problem, UserError
     from ompl_mamp.single import make_planner, moves_to_trajectory
 
     if single.startswith("ompl:"):
         from ompl_mamp.single.ompl_control import vehicle_problem
 
-        raise UserError(
-            Problem(
-                scenario.source,
-                "agents",
-                vehicle_problem(single, scenario.vehicles),
-                "use --single lattice or lattice-sipp",
-            )
-        )
+        why = vehicle_problem(single, scenario.vehicles)
+        if why:
+            raise UserError(Problem(scenario.source, "agents", why, "use --single lattice or lattice-sipp"))
     if single == "sipp-ip":  # its obstacles are other agents' moves, looked up in its own primitive set
         raise UserError(
             Problem(
@@ -157,13 +153,19 @@ def fleet_problem(scenario, single: str = "lattice", pset=None, hlut=None) -> Mu
     tasks = [AgentTask(a.name, (*lat.pose_index(*a.start), z), (*lat.pose_index(*a.goal), z)) for a in scenario.agents]
     kind = {a.name: a.vehicle for a in scenario.agents}
     first = scenario.agents[0].vehicle
+
+    def trajectory(task: AgentTask, res) -> Any:
+        if not res.moves and res.trajectory is not None:
+            return res.trajectory  # a sampled plan (OMPL's): it is its own trajectory
+        return moves_to_trajectory(res.moves, psets[kind[task.name]], start=task.start)
+
     return MultiProblem(
         tasks,
         planners[first],
         geos[first],
         float(lat.t_s),
         None,
-        trajectory=lambda task, res: moves_to_trajectory(res.moves, psets[kind[task.name]], start=task.start),
+        trajectory=trajectory,
         planners={n: planners[v] for n, v in kind.items()},
         geometries={n: geos[v] for n, v in kind.items()},
     )

@@ -35,7 +35,8 @@ import numpy as np
 from ompl_mamp.single.base import DynamicObstacle, PlanRequest, PlanResult
 from ompl_mamp.single.sampled import end_step, fine_states
 from ompl_mamp.solution import AgentTrajectory
-from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
+from statespaces.model import VehicleModel
+from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 #: The control planners of the ompl wheel this planner can run (oc.SST and oc.PDST cannot be
 #: constructed in the ompl 2.0.1 wheel; Syclop needs a decomposition of the workspace).
@@ -50,12 +51,16 @@ _SEEDED = False
 
 
 def vehicle_problem(kind: str, vehicles: Sequence[str]) -> str | None:
-    """Why the OMPL planner ``kind`` cannot plan a fleet of these vehicle models (None when it can):
-    its time-augmented space is the 2-trailer's (SE2 x R^6 x time) so far."""
-    others = sorted(set(vehicles) - {DEFAULT_PARAMS.name})
-    if not others:
+    """Why the OMPL planner ``kind`` cannot plan a fleet of these vehicle models (None when it can).
+
+    Its time-augmented space is built from any registered model (SE2 x R^(nx - 3) x time), so only
+    a name the registry does not know is refused."""
+    from statespaces.vehicles import VEHICLES
+
+    unknown = sorted(set(vehicles) - set(VEHICLES))
+    if not unknown:
         return None
-    return f"{kind} plans the {DEFAULT_PARAMS.name} only so far (this fleet has {', '.join(others)})"
+    return f"{kind} plans registered vehicle models only ({', '.join(VEHICLES)}; this fleet has {', '.join(unknown)})"
 
 
 class GoalConnector(Protocol):
@@ -63,7 +68,7 @@ class GoalConnector(Protocol):
     trucks), found within ``seconds``; None when there is none."""
 
     def __call__(
-        self, x0: np.ndarray, goal: np.ndarray, map_spec: Any, params: VehicleParams, seconds: float, forward_only: bool
+        self, x0: np.ndarray, goal: np.ndarray, map_spec: Any, params: VehicleModel, seconds: float, forward_only: bool
     ) -> AgentTrajectory | None: ...
 
 
@@ -107,7 +112,7 @@ class OMPLControlPlanner:
         planner: str,
         map_spec: Any,
         pset,
-        params: VehicleParams = DEFAULT_PARAMS,
+        params: VehicleModel = DEFAULT_PARAMS,
         options: OMPLOptions | None = None,
         exact_bodies: bool = True,
         margin: float | None = None,
@@ -134,7 +139,14 @@ class OMPLControlPlanner:
         self.exact_bodies = bool(exact_bodies)
         clearance = ClearanceGrid.for_map(self.map, float(pset.lattice.resolution))
         self.world = otm.TimedWorld(
-            clearance, params, self.t_s, self.fine_k, self.margin, float(pset.max_fine_displacement), self.exact_bodies
+            clearance,
+            params,
+            self.t_s,
+            self.fine_k,
+            self.margin,
+            fine_displacement(pset),
+            self.exact_bodies,
+            cover=getattr(pset, "cover", None),  # a mixed fleet's sets carry the fleet's disc layout
         )
         self.space, self.time_space = otm.make_timed_space(
             self.map.width, self.map.height, params, 1.0, (1.0, self.opt.shape_weight, self.opt.time_weight)
@@ -158,7 +170,7 @@ class OMPLControlPlanner:
         si = self.ss.getSpaceInformation()
         si.setPropagationStepSize(self.t_s)
         si.setMinMaxControlDuration(1, int(self.opt.max_control_steps))
-        self.goal = otm.TimedGoal(si, self.opt.pos_tol, self.opt.heading_tol)
+        self.goal = otm.TimedGoal(si, self.opt.pos_tol, self.opt.heading_tol, params)
         self.ss.setGoal(self.goal)
         self.planner = getattr(oc, planner)(si)
         if planner == "RRT":
@@ -233,7 +245,7 @@ class OMPLControlPlanner:
             self.ss.solve(ptc)
             if not self.ss.haveExactSolutionPath():
                 break
-            x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s)
+            x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s, self.params)
             traj = self.connect(start_x, controls, goal_x, free_from * w.fine_dt, request.forward_only, deadline)
             if traj is not None:
                 return PlanResult(
@@ -250,8 +262,10 @@ class OMPLControlPlanner:
 
     # -- pieces -----------------------------------------------------------------------
     def obstacle_samples(self, obstacles: Sequence[DynamicObstacle]) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """The other trucks' disc centres (F, D, 2) and body frames (F, 3, 4) at every fine sample,
-        parked after the last (their own when given, else from their moves)."""
+        """The other agents' disc centres (F, D, 2) and body frames (F, B, 4) at every fine sample,
+        parked after the last (their own when given, else from their moves, which must then be of
+        this planner's primitive set). Without the grown-bodies model the frames are not read
+        (zeros): another agent may be of another model, with other bodies."""
         from ompl_mamp.collision import discs
 
         centres, frames = [], []
@@ -260,7 +274,9 @@ class OMPLControlPlanner:
                 (centres, o.centres, discs.plan_disc_centers, discs.parked_centers),
                 (frames, o.frames, discs.plan_body_frames, discs.parked_frames),
             ):
-                if own is not None:
+                if out is frames and not self.exact_bodies:
+                    out.append(np.zeros((len(centres[-1]), len(self.params.body_names), 4)))
+                elif own is not None:
                     out.append(np.asarray(own, dtype=float))
                 elif o.moves:
                     out.append(
@@ -278,8 +294,8 @@ class OMPLControlPlanner:
             us.append(self.propagator.model_control(xs[-1], c))
             xs.append(self.propagator.step(xs[-1], us[-1], self.t_s, 0.0)[0])
         out = np.array(xs)
-        out[:, IX["theta3"]] = np.unwrap(out[:, IX["theta3"]])
-        return out, np.array(us).reshape(-1, 2)
+        out[:, 2] = np.unwrap(out[:, 2])  # the reference axle's heading
+        return out, np.array(us).reshape(-1, self.params.nu)
 
     def connect(
         self,
@@ -312,7 +328,7 @@ class OMPLControlPlanner:
                 continue
             t_all = np.concatenate([np.arange(k0 + 1) * self.t_s, k0 * self.t_s + np.asarray(tail.t[1:], dtype=float)])
             x = np.vstack([xs[: k0 + 1], np.asarray(tail.x, dtype=float)[1:]])
-            u = np.vstack([controls[:k0], np.asarray(tail.u, dtype=float).reshape(-1, 2)])
+            u = np.vstack([controls[:k0], np.asarray(tail.u, dtype=float).reshape(-1, self.params.nu)])
             traj = AgentTrajectory(t_all, x, u, plan_cost(t_all, x, u, self.params))
             if t_all[-1] < arrive_after - 1e-9:
                 self.stats["too_early"] += 1
@@ -338,7 +354,17 @@ class OMPLControlPlanner:
         return w.free(c, w.frames(xs), np.arange(len(xs)))
 
 
-def plan_cost(t: np.ndarray, x: np.ndarray, u: np.ndarray, params: VehicleParams) -> float:
+def fine_displacement(pset) -> float:
+    """The largest disc displacement between two fine samples that the set's collision margin
+    allows for: the set's own, or (a mixed fleet's set, which has none recorded) the one its
+    margin is computed from (``PrimitiveSet.collision_margin``)."""
+    from primitives.store import MARGIN_EXTRA
+
+    disp = float(pset.max_fine_displacement)
+    return disp if math.isfinite(disp) else 2.0 * (float(pset.collision_margin) - MARGIN_EXTRA)
+
+
+def plan_cost(t: np.ndarray, x: np.ndarray, u: np.ndarray, params: VehicleModel) -> float:
     """The integral of the running cost over the ZOH intervals (RK4, fine steps as validate)."""
     if len(u) == 0:
         return 0.0
@@ -363,7 +389,7 @@ def make_ompl_planner(
     kind: str,
     scenario_or_map: Any,
     pset,
-    params: VehicleParams = DEFAULT_PARAMS,
+    params: VehicleModel = DEFAULT_PARAMS,
     options: OMPLOptions | None = None,
     exact_bodies: bool = True,
     margin: float | None = None,

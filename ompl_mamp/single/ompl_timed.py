@@ -1,11 +1,11 @@
-"""One truck in OMPL's control planners with time as a state component: the space, the
-propagator, the validity checker, a projection and a goal region, all checking the other trucks
-at the instant of each state.
+"""One vehicle in OMPL's control planners with time as a state component: the space, the
+propagator, the validity checker, a projection and a goal region, all checking the other agents
+at the instant of each state. Any vehicle model (``statespaces.model.VehicleModel``).
 
-The state space is ``statespaces.ompl_space``'s (SE2 x R^6) with a third subspace R^1: time t in
-seconds. The propagator integrates the model (``compiled_fine_step``: C generated from the
-CasADi expressions of ``tractor_trailer`` and ``geometry``) over one propagation step t_s and
-advances t. Validity is checked on the common fine time grid of the multi-agent layer (fine
+The state space is ``statespaces.ompl_space``'s (SE2 x R^(nx - 3)) with a third subspace R^1: time
+t in seconds. The propagator integrates the model (``compiled_fine_step``: C generated from the
+CasADi expressions of the model's ``dynamics`` and ``body_poses``) over one propagation step t_s
+and advances t. Validity is checked on the common fine time grid of the multi-agent layer (fine
 sample f at f * t_s / fine_k), with the lattice planners' collision model, so "valid" here means
 "no conflict" there:
 
@@ -37,22 +37,24 @@ from ompl import base as ob
 from ompl_mamp.single.sampled import FINE_SUBSTEPS  # RK4 steps per fine interval: the same states
 from statespaces import ompl_space as osp
 from statespaces.compiled import CompiledFunction
-from statespaces.geometry import body_frames, body_half_extents, body_poses, body_rectangles, disc_cover
-from statespaces.tractor_trailer import IX, VehicleParams
+from statespaces.geometry import DiscCover, body_frames, body_half_extents, body_poses, body_rectangles, disc_cover
+from statespaces.model import VehicleModel
+from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 #: Weights of the subspaces in OMPL's compound distance (nearest neighbours): metres and radians
-#: of the pose count fully, the six shape/speed components and the seconds less.
+#: of the pose count fully, the shape/speed components and the seconds less.
 SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT = 1.0, 0.3, 0.1
 
 
 def make_timed_space(
     width: float,
     height: float,
-    params: VehicleParams,
+    params: VehicleModel,
     horizon: float,
     weights: tuple[float, float, float] = (SE2_WEIGHT, SHAPE_WEIGHT, TIME_WEIGHT),
 ) -> tuple[ob.CompoundStateSpace, ob.RealVectorStateSpace]:
-    """(space, its time subspace): SE2 x R^6 as in ``ompl_space.make_state_space``, x time [0, horizon]."""
+    """(space, its time subspace): SE2 x R^(nx - 3) as in ``ompl_space.make_state_space``, x time
+    [0, horizon]."""
     base = osp.make_state_space(width, height, params)
     space = ob.CompoundStateSpace()
     space.addSubspace(base.getSubspace(0), weights[0])
@@ -60,7 +62,7 @@ def make_timed_space(
     time_space = ob.RealVectorStateSpace(1)
     set_horizon(time_space, horizon)
     space.addSubspace(time_space, weights[2])
-    space.setName("TimedTractorTrailer")
+    space.setName("Timed" + osp.space_name(params))
     osp.keep_alive(base, space, time_space)
     return space, time_space
 
@@ -89,10 +91,14 @@ class TimedWorld:
     ``bodies`` picks the truck-against-truck model of the lattice planners (``make_planner``'s
     ``exact_bodies``): the body rectangles grown by the margin must not overlap (True), or the
     covering discs need a gap of twice the margin (False: the paper's model). Static obstacles are
-    always checked with the discs grown by the margin against the clearance grid."""
+    always checked with the discs grown by the margin against the clearance grid.
+
+    ``cover``: the covering discs (default the model's own; a mixed fleet's layout,
+    ``statespaces.geometry.fleet_covers``, so that the other agents' discs are comparable). The
+    grown-bodies model needs the other agents to be of this model (their frames use its extents)."""
 
     clearance: Any  # ompl_mamp.collision.clearance.ClearanceGrid
-    params: VehicleParams
+    params: VehicleModel
     t_s: float
     fine_k: int
     margin: float
@@ -100,9 +106,12 @@ class TimedWorld:
     bodies: bool = True
     forward_only: bool = False
     horizon: float = math.inf
+    cover: DiscCover | None = None
 
     def __post_init__(self) -> None:
-        self.cover = disc_cover(self.params)
+        if self.cover is None:
+            self.cover = disc_cover(self.params)
+        self.n_bodies = len(self.params.body_names)
         self.radii = np.asarray(self.cover.radius, dtype=float)
         self.static_r = self.radii + self.margin
         self.half = np.ascontiguousarray(body_half_extents(self.params, self.margin))
@@ -111,12 +120,12 @@ class TimedWorld:
         self.grid = np.ascontiguousarray(self.clearance.grid, dtype=np.float64)
         lo, hi = self.params.state_bounds()
         self.lo, self.hi = np.ascontiguousarray(lo[3:] - 1e-9), np.ascontiguousarray(hi[3:] + 1e-9)
-        self._pose = compiled_pose(self.params)
+        self._pose = compiled_pose(self.params, self.cover)
         self.kernels = _kernels()
         self.set_others([], [])
 
     def set_others(self, centres: list[np.ndarray], frames: list[np.ndarray]) -> None:
-        """The other trucks' disc centres (F_i, D, 2) and body frames (F_i, 3, 4) at fine samples
+        """The other agents' disc centres (F_i, D, 2) and body frames (F_i, B, 4) at fine samples
         0.. (parked after their last)."""
         n = max((len(c) for c in centres), default=1)
 
@@ -131,7 +140,9 @@ class TimedWorld:
             else np.zeros((1, 0, 2))
         )
         self.oframes = (
-            np.ascontiguousarray(np.stack([padded(f) for f in frames], axis=1)) if frames else np.zeros((1, 0, 3, 4))
+            np.ascontiguousarray(np.stack([padded(f) for f in frames], axis=1))
+            if frames
+            else np.zeros((1, 0, self.n_bodies, 4))
         )
         other_r = np.tile(self.radii, len(centres))
         self.r2 = (self.radii[:, None] + other_r[None, :] + 2 * self.margin) ** 2
@@ -139,17 +150,19 @@ class TimedWorld:
 
     # -- checks (the kernels' arguments in one place) ---------------------------------
     def in_bounds(self, xs: np.ndarray, tol: float = 0.0) -> bool:
-        """Every row of xs (n, 9) finite and within the state bounds (+ tol; v1 >= 0 when forward only)."""
+        """Every row of xs (n, nx) finite and within the state bounds (+ tol; v1 >= 0 when forward only)."""
         lo, hi = (self.lo, self.hi) if tol == 0.0 else (self.lo - tol, self.hi + tol)
         return bool(
-            self.kernels.in_bounds(np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only, IX["v1"])
+            self.kernels.in_bounds(
+                np.ascontiguousarray(xs, dtype=np.float64), lo, hi, self.forward_only, self.params.ix["v1"]
+            )
         )
 
     def _truck_args(self) -> tuple:
         return self.others, self.r2, self.oframes, self.bodies, self.half, self.half_r
 
     def free(self, c: np.ndarray, fr: np.ndarray, f: np.ndarray) -> bool:
-        """Discs c (n, D, 2) and body frames fr (n, 3, 4) at fine samples f (n,): clear of the map,
+        """Discs c (n, D, 2) and body frames fr (n, B, 4) at fine samples f (n,): clear of the map,
         and (f > 0) of the other trucks."""
         return bool(
             self.kernels.free(
@@ -168,11 +181,11 @@ class TimedWorld:
         return bool(self.kernels.slow_enough(np.ascontiguousarray(c, dtype=np.float64), self.max_disp))
 
     def centres(self, xs: np.ndarray) -> np.ndarray:
-        """(n, D, 2) disc centres of states xs (n, 9) (``geometry.disc_cover``)."""
+        """(n, D, 2) disc centres of states xs (n, nx) (``cover``)."""
         return self.cover.centers(np.asarray(xs, dtype=float), self.params)
 
     def frames(self, xs: np.ndarray) -> np.ndarray:
-        """(n, 3, 4) body frames of states xs (n, 9) (``geometry.body_frames``)."""
+        """(n, B, 4) body frames of states xs (n, nx) (``geometry.body_frames``)."""
         return body_frames(np.asarray(xs, dtype=float), self.params)
 
     def state_free(self, x: np.ndarray, t: float) -> bool:
@@ -196,26 +209,29 @@ class TimedWorld:
         return float(last + 1)
 
 
-def compiled_pose(params: VehicleParams):
-    """pose(x) -> (disc centres (D, 2), body frames (3, 4)) of one state, as compiled C from the
-    CasADi expressions of ``geometry`` (the same geometry, a few us per call)."""
+def compiled_pose(params: VehicleModel, cover: DiscCover | None = None):
+    """pose(x) -> (disc centres (D, 2), body frames (B, 4)) of one state, as compiled C from the
+    CasADi expressions of ``geometry`` (the same geometry, a few us per call). ``cover``: default
+    the model's own discs."""
     import casadi as ca
 
-    x = ca.SX.sym("x", 9)
-    fn = CompiledFunction(ca.Function("pose", [x], [_centre_matrix(x, params), _frame_matrix(x, params)]))
-    return lambda state: (lambda c, f: (c.reshape(-1, 2), f.reshape(3, 4)))(*fn(state))
+    cover = disc_cover(params) if cover is None else cover
+    x = ca.SX.sym("x", params.nx)
+    fn = CompiledFunction(ca.Function("pose", [x], [_centre_matrix(x, params, cover), _frame_matrix(x, params)]))
+    B = len(params.body_names)
+    return lambda state: (lambda c, f: (c.reshape(-1, 2), f.reshape(B, 4)))(*fn(state))
 
 
-def _centre_matrix(x, params: VehicleParams):
+def _centre_matrix(x, params: VehicleModel, cover: DiscCover):
     """(2, D) CasADi matrix of the disc centres of symbolic state x (column-major = (D, 2) rows)."""
     import casadi as ca
 
-    return ca.horzcat(*[ca.vertcat(cx, cy) for cx, cy in disc_cover(params).centers(x, params)])
+    return ca.horzcat(*[ca.vertcat(cx, cy) for cx, cy in cover.centers(x, params)])
 
 
-def _frame_matrix(x, params: VehicleParams):
-    """(4, 3) CasADi matrix of the body frames (centre, cos, sin) of symbolic state x, as
-    ``geometry.body_frames`` (column-major = (3, 4) rows)."""
+def _frame_matrix(x, params: VehicleModel):
+    """(4, B) CasADi matrix of the body frames (centre, cos, sin) of symbolic state x, as
+    ``geometry.body_frames`` (column-major = (B, 4) rows)."""
     import casadi as ca
 
     cols = []
@@ -225,32 +241,48 @@ def _frame_matrix(x, params: VehicleParams):
     return ca.horzcat(*cols)
 
 
-@lru_cache(maxsize=8)
-def compiled_fine_step(params: VehicleParams, n_fine: int, substeps: int = FINE_SUBSTEPS):
-    """step(x, u, dt) -> (states after every RK4 substep (n_fine * substeps, 9), disc centres
-    (n_fine + 1, D, 2) and body frames (n_fine + 1, 3, 4) at x and at each of the n_fine fine
-    samples): one ZOH step of the model (``tractor_trailer.rk4_step``) and its geometry, as one
-    compiled C call."""
+def _cover_key(cover: DiscCover) -> tuple:
+    """A hashable identity of a disc layout (DiscCover holds arrays)."""
+    arrays = (cover.body, cover.offset, cover.radius, cover.pose)
+    return tuple(None if a is None else np.asarray(a).tobytes() for a in arrays)
+
+
+_FINE_STEPS: dict[tuple, Any] = {}
+
+
+def compiled_fine_step(
+    params: VehicleModel, n_fine: int, substeps: int = FINE_SUBSTEPS, cover: DiscCover | None = None
+):
+    """step(x, u, dt) -> (states after every RK4 substep (n_fine * substeps, nx), disc centres
+    (n_fine + 1, D, 2) and body frames (n_fine + 1, B, 4) at x and at each of the n_fine fine
+    samples): one ZOH step of the model (its ``rk4_step``) and its geometry, as one compiled C
+    call. ``cover``: default the model's own discs. Cached per model, grid and disc layout."""
+    cover = disc_cover(params) if cover is None else cover
+    key = (params, int(n_fine), int(substeps), _cover_key(cover))
+    if key not in _FINE_STEPS:
+        _FINE_STEPS[key] = _build_fine_step(params, int(n_fine), int(substeps), cover)
+    return _FINE_STEPS[key]
+
+
+def _build_fine_step(params: VehicleModel, n_fine: int, substeps: int, cover: DiscCover):
     import casadi as ca
 
-    from statespaces.tractor_trailer import NU, rk4_step
-
-    x = ca.SX.sym("x", 9)
-    u = ca.SX.sym("u", NU)
+    x = ca.SX.sym("x", params.nx)
+    u = ca.SX.sym("u", params.nu)
     dt = ca.SX.sym("dt")
-    xs, cs, fs, xk = [], [_centre_matrix(x, params)], [_frame_matrix(x, params)], x
+    xs, cs, fs, xk = [], [_centre_matrix(x, params, cover)], [_frame_matrix(x, params)], x
     for j in range(n_fine * substeps):
-        xk, _ = rk4_step(xk, u, dt / (n_fine * substeps), params, 1)
+        xk, _ = params.rk4_step(xk, u, dt / (n_fine * substeps), 1)
         xs.append(xk)
         if (j + 1) % substeps == 0:
-            cs.append(_centre_matrix(xk, params))
+            cs.append(_centre_matrix(xk, params, cover))
             fs.append(_frame_matrix(xk, params))
     fn = CompiledFunction(ca.Function("fine_step", [x, u, dt], [ca.horzcat(*xs), ca.horzcat(*cs), ca.horzcat(*fs)]))
-    D = disc_cover(params).count
+    D, B, NX = cover.count, len(params.body_names), params.nx
 
     def step(state: np.ndarray, control: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         X, C, F = fn(state, control, h)
-        return X.reshape(-1, 9), C.reshape(n_fine + 1, D, 2), F.reshape(n_fine + 1, 3, 4)
+        return X.reshape(-1, NX), C.reshape(n_fine + 1, D, 2), F.reshape(n_fine + 1, B, 4)
 
     return step
 
@@ -277,12 +309,12 @@ def _kernels():
 
     @numba.njit(cache=True)
     def truck_hit(c, fr, fi, others, r2, oframes, bodies, half, half_r):  # pragma: no cover - compiled
-        """Does the vehicle (discs c (D, 2), frames fr (3, 4)) touch another truck at fine sample fi?"""
+        """Does the vehicle (discs c (D, 2), frames fr (B, 4)) touch another agent at fine sample fi?"""
         D = c.shape[0]
         for a in range(oframes.shape[1]):
             if bodies:
-                for b in range(3):
-                    for o in range(3):
+                for b in range(fr.shape[0]):
+                    for o in range(oframes.shape[2]):
                         dx = fr[b, 0] - oframes[fi, a, o, 0]
                         dy = fr[b, 1] - oframes[fi, a, o, 1]
                         rr = half_r[b] + half_r[o]
@@ -364,17 +396,18 @@ class ReferenceTracker:
     mostly rattles the truck against its bounds; with references it drives smooth arcs at steady
     speeds, which is what reaches a goal region (measured in the module's tests and the bench)."""
 
-    params: VehicleParams
+    params: VehicleModel
     h: float
     gain: float = 0.5  # fraction of the deadbeat control applied (1: reach the reference in two steps)
 
     def __call__(self, x: np.ndarray, ref: np.ndarray) -> np.ndarray:
         p, h = self.params, self.h
+        ix = p.ix
         u = np.empty(2)
         for i, (pos, vel, r, vel_max, u_max) in enumerate(
             (
-                (x[IX["alpha"]], x[IX["omega"]], ref[0], p.omega_max, p.u_omega_max),
-                (x[IX["v1"]], x[IX["a1"]], ref[1], p.a_max, p.u_a_max),
+                (x[ix["alpha"]], x[ix["omega"]], ref[0], p.omega_max, p.u_omega_max),
+                (x[ix["v1"]], x[ix["a1"]], ref[1], p.a_max, p.u_a_max),
             )
         ):
             c = self.gain * (r - pos - 1.5 * vel * h) / (h * h)
@@ -383,7 +416,7 @@ class ReferenceTracker:
         return u
 
 
-def reference_bounds(params: VehicleParams, shrink: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
+def reference_bounds(params: VehicleModel, shrink: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the reference controls (alpha_ref, v_ref): inside the state bounds."""
     hi = np.array([params.alpha_max, params.v_max]) * shrink
     return -hi, hi
@@ -408,7 +441,7 @@ class TimedPropagator:
         up to its end state)."""
         w = self.world
         n = max(1, int(round(duration / w.fine_dt)))
-        xs, c, fr = compiled_fine_step(w.params, n)(x, u, duration)
+        xs, c, fr = compiled_fine_step(w.params, n, cover=w.cover)(x, u, duration)
         ok = w.in_bounds(xs) and w.slow_enough(c)
         if ok and n > 1:
             ok = w.free(c[1:-1], fr[1:-1], w.fine_index(t) + np.arange(1, n))
@@ -416,8 +449,9 @@ class TimedPropagator:
 
     def __call__(self, state: Any, control: Any, duration: float, result: Any) -> None:
         self.calls += 1
-        x, t = osp.state_to_array(state), state_time(state)
-        end, ok = self.step(x, self.model_control(x, osp.control_to_array(control)), duration, t)
+        p = self.world.params
+        x, t = osp.state_to_array(state, p), state_time(state)
+        end, ok = self.step(x, self.model_control(x, osp.control_to_array(control, p)), duration, t)
         if not ok:
             end = end.copy()
             end[3:] = np.nan
@@ -433,11 +467,11 @@ class TimedValidity:
 
     def __call__(self, state: Any) -> bool:
         self.calls += 1
-        return self.world.state_free(osp.state_to_array(state), state_time(state))
+        return self.world.state_free(osp.state_to_array(state, self.world.params), state_time(state))
 
 
 class TimedProjection(ob.ProjectionEvaluator):
-    """(x3, y3, t) for KPIECE1/EST: cells of ``cell`` m and ``time_cell`` s."""
+    """(x, y, t) of the reference axle for KPIECE1/EST: cells of ``cell`` m and ``time_cell`` s."""
 
     def __init__(self, space: ob.StateSpace, cell: float, time_cell: float):
         super().__init__(space)
@@ -459,16 +493,17 @@ class TimedProjection(ob.ProjectionEvaluator):
 
 
 class TimedGoal(ob.GoalSampleableRegion):
-    """Around a goal pose: trailer axle within ``pos_tol`` m, theta3 within ``heading_tol`` rad
+    """Around a goal pose: reference axle within ``pos_tol`` m, its heading within ``heading_tol`` rad
     (distance in metres as ``ompl_space.PoseGoal``), from ``t_free`` on (when the goal is free of
     the other trucks for good; the exact arrival, after the goal connection, is checked by the
     planner). Samples (for goal bias) are the goal at rest at a random time in [t_free, horizon]."""
 
-    def __init__(self, si: Any, pos_tol: float, heading_tol: float):
+    def __init__(self, si: Any, pos_tol: float, heading_tol: float, params: VehicleModel = DEFAULT_PARAMS):
         super().__init__(si)
+        self.params = params
         self.pos_tol, self.heading_tol = float(pos_tol), float(heading_tol)
         self.setThreshold(self.pos_tol)
-        self.target = np.zeros(9)
+        self.target = np.zeros(params.nx)
         self.t_free, self.horizon = 0.0, 1.0
         self._rng = np.random.default_rng(0)
 
@@ -483,7 +518,7 @@ class TimedGoal(ob.GoalSampleableRegion):
         return max(pos, head * self.pos_tol / self.heading_tol)
 
     def distanceGoal(self, state: Any) -> float:
-        d = self.distance_of(osp.state_to_array(state))
+        d = self.distance_of(osp.state_to_array(state, self.params))
         early = self.t_free - state_time(state)
         return d if early <= 0 else max(d, self.pos_tol + early)  # too early: outside, by its lead
 
