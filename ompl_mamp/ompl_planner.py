@@ -86,8 +86,11 @@ class LatticePlanner(ob.Planner):
     def single(self) -> Any:
         if self._single is None:
             from ompl_mamp.single import make_planner
+            from primitives.store import load_default
 
-            self._single = make_planner(self._kind, self._map, params=self.params)
+            # the shipped set of the model (make_planner plans the set's vehicle)
+            pset = load_default(self.params.name)
+            self._single = make_planner(self._kind, self._map, pset, params=self.params)
         return self._single
 
     @property

@@ -160,3 +160,33 @@ def test_static_checker_discs_cover_the_exact_bodies(name: str):
         n_exact += e
         n_discs += d
     assert 0 < n_discs < n_exact < 400  # both outcomes, and the discs are conservative somewhere
+
+
+@pytest.mark.parametrize("name", ["car", "semitrailer"])
+def test_lattice_planner_in_simple_setup_plans_the_models_own_vehicle(name: str):
+    """LatticePlanner on a model's SimpleSetup runs that model's lattice A* (its shipped set): the
+    OMPL path re-simulates to itself, and the independent validator accepts it at the exact goal."""
+    from ompl import base as ob
+
+    from ompl_mamp.ompl_planner import add_lattice_planner
+    from ompl_mamp.scenario import AgentSpec, Scenario
+    from ompl_mamp.solution import AgentTrajectory, StepResult
+    from ompl_mamp.validate import validate
+
+    p = vehicle(name)
+    scen = Scenario(name, MapSpec(60.0, 30.0, ()), [AgentSpec("a", (10.0, 15.0, 0.0), (30.0, 15.0, 0.0), vehicle=name)])
+    setup = osp.make_simple_setup(scen, params=p, propagation_step=0.5, agent=None)
+    setup.set_start(scen.agents[0].start)
+    setup.set_goal_state(scen.agents[0].goal, threshold=1e-3)
+    planner = add_lattice_planner(setup, scen.map)
+    setup.set_planner(planner)
+    assert planner.single.pset.params.name == name
+    assert setup.ss.solve(60.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    path = setup.ss.getSolutionPath()
+    # the primitives' samples are the generator's integration, not 10 RK4 steps per t_s: as the
+    # 2-trailer's (test_ompl_planner), agreement to 1e-6
+    assert osp.path_residual(path, 0.5, p) < 1e-6
+    traj = AgentTrajectory(*(getattr(setup.trajectory(), f) for f in ("t", "x", "u", "cost")))
+    assert traj.x.shape[1] == p.nx
+    rep = validate(scen, StepResult("solved", 0.0, agents={"a": traj}))
+    assert rep.ok, rep.summary() + "\n" + "\n".join(map(str, rep.violations))
