@@ -8,7 +8,8 @@ other code, to measure a low-level technique on and off (same expansions = same 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
 ``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs
 (or all of them in call order, and the totals);
-``spread`` runs LNS on each scenario and prints the distribution of its constrained calls' times
+``spread`` runs LNS (``--multi``: another coordinator) on each scenario and prints the distribution of
+its constrained calls' times
 (``--no-track-cache``: the other agents' tracks rebuilt for every call, as before the cache).
 """
 
@@ -29,8 +30,8 @@ from ompl_mamp.single.obstacle_tracks import TrackCache
 COUNTERS = [n for n in dir(K) if n.startswith("C_")]
 
 
-def logged_run(scenario: str, limit: float, track_cache: bool = True, single: str = "lattice"):
-    """One LNS run with every constrained low-level call logged: (s, expansions, status, request, counters)."""
+def logged_run(scenario: str, limit: float, track_cache: bool = True, single: str = "lattice", multi: str = "lns"):
+    """One coordinator run with every constrained low-level call logged: (s, expansions, status, request, counters)."""
     prob = build_problem(Scenario.load(scenario), single)
     planner, log = prob.planner, []
     plan = planner.plan
@@ -45,7 +46,7 @@ def logged_run(scenario: str, limit: float, track_cache: bool = True, single: st
         return res
 
     planner.plan = logged
-    return run_multi(prob, "lns", limit), log
+    return run_multi(prob, multi, limit), log
 
 
 def capture(scenario: str, out: str, limit: float) -> None:
@@ -94,10 +95,10 @@ def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = T
     )
 
 
-def spread(scenarios: list[str], limit: float, track_cache: bool, single: str) -> None:
+def spread(scenarios: list[str], limit: float, track_cache: bool, single: str, multi: str = "lns") -> None:
     times, expansions = [], []
     for sc in scenarios:
-        res, log = logged_run(sc, limit, track_cache, single)
+        res, log = logged_run(sc, limit, track_cache, single, multi)
         times += [x[0] for x in log]
         expansions += [x[1] for x in log]
         print(f"{sc}: {res.status}, {len(log)} calls, first plan after {res.stats.get('first_solution_s')} s")
@@ -125,9 +126,10 @@ def main() -> None:
     d.add_argument("--time-limit", type=float, default=30.0)
     d.add_argument("--no-track-cache", action="store_true")
     d.add_argument("--single", default="lattice", help="the low level (default: lattice)")
+    d.add_argument("--multi", default="lns", help="the coordinator (default: lns; cbs, pbs, ...)")
     a = ap.parse_args()
     if a.cmd == "spread":
-        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single)
+        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi)
     elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:

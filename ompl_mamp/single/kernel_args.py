@@ -29,6 +29,8 @@ FULL = 3
 
 # -- slots of the search-state array ``st`` (int64) -----------------------------------------
 S_NODES, S_HEAP, S_EXPANDED, S_HASH, S_RESULT = 0, 1, 2, 3, 4
+#: lattice A*: arrivals queued (lattice_astar.Arrivals); SIPP-IP: explored intervals stored
+S_ARRIVALS, S_EXPLORED = 5, 6
 N_SLOTS = 8
 
 #: "forever" in steps (an interval that never closes)

@@ -11,12 +11,14 @@ The heuristic is the HLUT, raised to ``w_step * (goal_ok - t)`` when the goal is
 step ``goal_ok`` (waiting no plan avoids) and inflated by the request's ``suboptimality``;
 ``forward_only`` drops the primitives in which the truck reverses.
 
-Checks against the other agents are lazy where that changes nothing: a node reached by one
-primitive only is queued unchecked and its primitive is checked when it is popped (a blocked one
-is dropped then, and its state is free again for later arrivals); a second arrival first checks
-the node's primitive, and a cheaper arrival is checked before it replaces it. So the node always
-holds the cheapest arrival not known to be blocked, and the search expands what the eager search
-would (up to the order of ties), while nodes that are never popped are never checked.
+Checks against the other agents are lazy: every arrival at a node (its parent, primitive, cost
+and step) is queued unchecked, and only the arrival popped first is checked; a blocked one is
+dropped and the next arrival of the same node is tried, and once an arrival is free the node is
+closed and later arrivals are dropped unchecked (unless cheaper: the node is then reopened). So the
+search expands what the eager search would (up to the order of ties), and only the arrivals it
+pops are checked. The one-arrival-per-node version before it checked a node's arrival whenever a
+second arrival came, to know whether it could drop the second: 8 checks per expansion on 10-truck
+fleets, where a check costs about 10 us, against about 1 now.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from ompl_mamp.single.kernel_args import (
     S_HASH,
     S_HEAP,
     S_NODES,
+    S_ARRIVALS,
     S_RESULT,
     new_parked_memo,
 )
@@ -64,10 +67,23 @@ class Nodes(NamedTuple):
     h: np.ndarray  # inflated heuristic of the node (what f adds to g)
     par: np.ndarray
     prim: np.ndarray
-    checked: np.ndarray  # the arrival primitive is known free of the other agents
+    closed: np.ndarray  # an arrival free of the other agents was expanded (g, par, prim, step are its)
 
 
 _NODE_TYPES = (np.int64, np.int64, np.int64, np.float64, np.float64, np.int64, np.int64, np.bool_)
+
+
+class Arrivals(NamedTuple):
+    """One queued way into a node: the heap holds arrival ids; checked only when popped."""
+
+    node: np.ndarray
+    par: np.ndarray  # parent node (-1: the root)
+    prim: np.ndarray
+    g: np.ndarray
+    step: np.ndarray
+
+
+_ARRIVAL_TYPES = (np.int64, np.int64, np.int64, np.float64, np.int64)
 
 
 @njit(cache=True)
@@ -79,15 +95,13 @@ def _h(heur, goal, ix, iy, ih, iv, t):
 
 
 @njit(cache=True)
-def _arrival_free(nodes, v, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
-    """Is node v's arrival primitive free of the other agents (departing at its step minus the
+def _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
+    """Is arrival a's primitive free of the other agents (departing at its step minus the
     primitive's length from its parent's lattice point)?"""
-    p = nodes.prim[v]
-    ps = nodes.state[nodes.par[v]] // (dims.nv * dims.nh)
+    p = arr.prim[a]
+    ps = nodes.state[arr.par[a]] // (dims.nv * dims.nh)
     ix, iy = ps // dims.ny, ps % dims.ny
-    return _move_free(
-        p, ix, iy, nodes.step[v] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used, nargs, dargs
-    )
+    return _move_free(p, ix, iy, arr.step[a] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used, nargs, dargs)
 
 
 @njit(cache=True)
@@ -100,7 +114,19 @@ def _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs,
 
 
 @njit(cache=True)
-def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt):
+def _push_arrival(arr, op, st, v, par, prim, g, step, f):
+    a = st[S_ARRIVALS]
+    st[S_ARRIVALS] += 1
+    arr.node[a] = v
+    arr.par[a] = par
+    arr.prim[a] = prim
+    arr.g[a] = g
+    arr.step[a] = step
+    st[S_HEAP] = K.heap_push(op.hf, op.hg, op.hid, st[S_HEAP], f, g, a)
+
+
+@njit(cache=True)
+def _run(st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt):
     P = len(pr.dx)
     T1 = t_cap + 1
     n_agents = len(dyn.agent_off) - 1
@@ -111,20 +137,25 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
             return EMPTY_OPEN
         if (
             st[S_NODES] + max_succ > len(nodes.key)
+            or st[S_ARRIVALS] + max_succ > len(arr.node)
             or st[S_HEAP] + max_succ > len(op.hf)
             or 2 * (st[S_HASH] + max_succ) > len(op.hk)
         ):
             return FULL
-        u, f, size = K.heap_pop(op.hf, op.hg, op.hid, st[S_HEAP])
+        a, f, size = K.heap_pop(op.hf, op.hg, op.hid, st[S_HEAP])
         st[S_HEAP] = size
-        if f > nodes.g[u] + nodes.h[u] + 1e-9:
-            continue  # stale entry: the node was reached more cheaply since
-        if not nodes.checked[u]:
+        u = arr.node[a]
+        if nodes.closed[u] and arr.g[a] >= nodes.g[u] - 1e-12:
+            continue  # the node was expanded from an arrival no costlier
+        if arr.par[a] >= 0 and n_agents > 0:
             cnt[K.C_DYN] += 1
-            if not _arrival_free(nodes, u, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
-                nodes.g[u] = np.inf  # blocked: the state is free for later arrivals
-                continue
-            nodes.checked[u] = True
+            if not _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
+                continue  # blocked: the node's other arrivals may still be free
+        nodes.closed[u] = True
+        nodes.g[u] = arr.g[a]
+        nodes.par[u] = arr.par[a]
+        nodes.prim[u] = arr.prim[a]
+        nodes.step[u] = arr.step[a]
         st[S_EXPANDED] += 1
         budget -= 1
         sk = nodes.state[u]
@@ -156,61 +187,50 @@ def _run(st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, ne
             g2 = g0 + pr.cost[p]
             key2 = sk2 * T1 + (t2 if t2 < t_cap else t_cap)
             v = K.hash_get(op.hk, op.hv, key2)
-            if v != K.EMPTY and nodes.g[v] <= g2 + 1e-12 and not nodes.checked[v]:
-                cnt[K.C_DYN] += 1  # a second arrival: is the node's own one free?
-                if _arrival_free(nodes, v, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
-                    nodes.checked[v] = True
-                else:
-                    nodes.g[v] = np.inf
-            if v != K.EMPTY and nodes.g[v] <= g2 + 1e-12:
+            if v != K.EMPTY and nodes.closed[v] and nodes.g[v] <= g2 + 1e-12:
                 continue
             cnt[K.C_SUCC] += 1
             if not K.static_free_cached(p, ix, iy, dims.ny, P, stat, cnt):
                 continue
-            checked = n_agents == 0
-            if v != K.EMPTY and not checked:  # a cheaper arrival replaces the node's: check it first
-                cnt[K.C_DYN] += 1
-                if not _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
-                    continue
-                checked = True
             if v == K.EMPTY:
                 v = st[S_NODES]
                 st[S_NODES] += 1
                 nodes.key[v] = key2
                 nodes.state[v] = sk2
+                nodes.g[v] = np.inf
+                nodes.closed[v] = False
                 nodes.h[v] = _h(heur, goal, x2, y2, pr.end_h[p], pr.end_v[p], t2)
                 st[S_HASH] += K.hash_put(op.hk, op.hv, key2, v)
-            nodes.g[v] = g2
-            nodes.step[v] = t2
-            nodes.par[v] = u
-            nodes.prim[v] = p
-            nodes.checked[v] = checked
-            st[S_HEAP] = K.heap_push(op.hf, op.hg, op.hid, st[S_HEAP], g2 + nodes.h[v], g2, v)
+            _push_arrival(arr, op, st, v, u, p, g2, t2, g2 + nodes.h[v])
     return BUDGET
 
 
 class _Search:
-    """Node and open-list arrays of one search (growable). They start small: most calls expand a
-    few hundred nodes, and zeroing room for 65536 took two thirds of a 16-expansion call."""
+    """Node, arrival and open-list arrays of one search (growable). They start small: most calls
+    expand a few hundred nodes, and zeroing room for 65536 took two thirds of a 16-expansion call."""
 
     def __init__(self, cap: int = 1 << 12):
         self.st = np.zeros(N_SLOTS, dtype=np.int64)
         self.nodes = SA.new_nodes(Nodes, cap, _NODE_TYPES)
+        self.arrivals = Arrivals(*(np.empty(cap, t) for t in _ARRIVAL_TYPES))  # written before read
         self.open = SA.new_open(cap)
 
     def grow(self, need: int) -> None:
         self.nodes, self.open = SA.grow(self.nodes, self.open, self.st, need)
+        used = int(self.st[S_ARRIVALS])
+        if used + need > len(self.arrivals.node):
+            self.arrivals = Arrivals(*(SA.grown(a, used, need) for a in self.arrivals))
 
     def nbytes(self) -> int:
-        return SA.nbytes(self.nodes, self.open)
+        return SA.nbytes(self.nodes, self.arrivals, self.open)
 
     def add_root(self, key: int, state: int, h: float) -> None:
-        for arr, val in zip(self.nodes, (key, state, 0, 0.0, h, -1, -1, True)):
+        for arr, val in zip(self.nodes, (key, state, 0, np.inf, h, -1, -1, False)):
             arr[0] = val
         K.hash_put(self.open.hk, self.open.hv, key, 0)
         self.st[S_NODES] = 1
         self.st[S_HASH] = 1
-        self.st[S_HEAP] = K.heap_push(self.open.hf, self.open.hg, self.open.hid, 0, h, 0.0, 0)
+        _push_arrival(self.arrivals, self.open, self.st, 0, -1, -1, 0.0, 0, h)
 
 
 class LatticeAStar:
@@ -254,6 +274,7 @@ class LatticeAStar:
                 search.st,
                 chunk,
                 search.nodes,
+                search.arrivals,
                 search.open,
                 self.dims,
                 self.prims,

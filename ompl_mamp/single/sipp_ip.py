@@ -32,6 +32,18 @@ from numba import njit
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.heuristic import h_value
+from ompl_mamp.single.kernel_args import (
+    BUDGET,
+    EMPTY_OPEN,
+    FOUND,
+    FULL,
+    S_EXPANDED,
+    S_EXPLORED,
+    S_HASH,
+    S_HEAP,
+    S_NODES,
+    S_RESULT,
+)
 from primitives.hlut import HLUTArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
 from ompl_mamp.single.chunked import ChunkPolicy, arrays_nbytes, drive
@@ -254,23 +266,23 @@ def _run(
 ):
     P = len(dx)
     while budget > 0:
-        if st[1] == 0:
-            return 2
+        if st[S_HEAP] == 0:
+            return EMPTY_OPEN
         if (
-            st[0] + max_new > len(nd_state)
-            or st[1] + max_new > len(hf)
-            or st[5] + max_new > len(ex_lo)
-            or 2 * (st[3] + max_new) > len(hk)
+            st[S_NODES] + max_new > len(nd_state)
+            or st[S_HEAP] + max_new > len(hf)
+            or st[S_EXPLORED] + max_new > len(ex_lo)
+            or 2 * (st[S_HASH] + max_new) > len(hk)
         ):
-            return 3
-        u, f, size = K.heap_pop(hf, hg, hid, st[1])
-        st[1] = size
+            return FULL
+        u, f, size = K.heap_pop(hf, hg, hid, st[S_HEAP])
+        st[S_HEAP] = size
         if nd_prim[u] == -3:
             continue  # superseded
         if nd_prim[u] == -2:
-            st[4] = u  # goal arrival record
-            return 1
-        st[2] += 1
+            st[S_RESULT] = u  # goal arrival record
+            return FOUND
+        st[S_EXPANDED] += 1
         budget -= 1
         sk = nd_state[u]
         iv = sk % nv
@@ -385,8 +397,8 @@ def _run(
                     piece_hi = nxt - 1
                     if hval < 0:
                         hval = K.heuristic(heur, x2, y2, end_h[p], end_v[p], gx, gy, gh)
-                    v = st[0]
-                    st[0] += 1
+                    v = st[S_NODES]
+                    st[S_NODES] += 1
                     nd_state[v] = sk2
                     nd_tl[v] = lo_c
                     nd_tu[v] = piece_hi
@@ -396,19 +408,19 @@ def _run(
                     nd_h[v] = hval
                     nd_par[v] = u
                     nd_prim[v] = p
-                    e = st[5]
-                    st[5] += 1
+                    e = st[S_EXPLORED]
+                    st[S_EXPLORED] += 1
                     ex_lo[e] = lo_c
                     ex_hi[e] = piece_hi
                     ex_base[e] = base2
                     ex_next[e] = head
                     head = e
-                    st[3] += K.hash_put(hk, hv, sk2, e)
-                    st[1] = K.heap_push(hf, hg, hid, st[1], nd_g[v] + hval, nd_g[v], v)
+                    st[S_HASH] += K.hash_put(hk, hv, sk2, e)
+                    st[S_HEAP] = K.heap_push(hf, hg, hid, st[S_HEAP], nd_g[v] + hval, nd_g[v], v)
                     if sk2 == goal_key and piece_hi >= goal_ok:
                         tg = max(lo_c, goal_ok)
-                        z = st[0]
-                        st[0] += 1
+                        z = st[S_NODES]
+                        st[S_NODES] += 1
                         nd_state[z] = sk2
                         nd_tl[z] = tg
                         nd_tu[z] = tg
@@ -418,19 +430,19 @@ def _run(
                         nd_h[z] = 0.0
                         nd_par[z] = v
                         nd_prim[z] = -2
-                        st[1] = K.heap_push(hf, hg, hid, st[1], nd_g[z], nd_g[z], z)
+                        st[S_HEAP] = K.heap_push(hf, hg, hid, st[S_HEAP], nd_g[z], nd_g[z], z)
                     if (
-                        st[0] + 4 > len(nd_state)
-                        or st[5] + 2 > len(ex_lo)
-                        or st[1] + 4 > len(hf)
-                        or 2 * (st[3] + 4) > len(hk)
+                        st[S_NODES] + 4 > len(nd_state)
+                        or st[S_EXPLORED] + 2 > len(ex_lo)
+                        or st[S_HEAP] + 4 > len(hf)
+                        or 2 * (st[S_HASH] + 4) > len(hk)
                     ):
                         # rare: one expansion made very many pieces. Expand u again after growing;
                         # what it made so far is explored already, so nothing is duplicated.
-                        st[1] = K.heap_push(hf, hg, hid, st[1], nd_g[u] + nd_h[u], nd_g[u], u)
-                        return 3
+                        st[S_HEAP] = K.heap_push(hf, hg, hid, st[S_HEAP], nd_g[u] + nd_h[u], nd_g[u], u)
+                        return FULL
                     lo_c = piece_hi + 1
-    return 0
+    return BUDGET
 
 
 class _Arrays:
@@ -464,7 +476,7 @@ class _Arrays:
         return b
 
     def grow(self, need: int) -> None:
-        n, hs, hc, ne = (int(self.st[i]) for i in (0, 1, 3, 5))
+        n, hs, hc, ne = (int(self.st[i]) for i in (S_NODES, S_HEAP, S_HASH, S_EXPLORED))
         if n + need > len(self.nd_state):
             for name in self.NODE:
                 setattr(self, name, self._grown(getattr(self, name), n, need))
@@ -556,14 +568,14 @@ class SippIP:
             getattr(A, name)[0] = val
         A.ex_lo[0], A.ex_hi[0], A.ex_base[0], A.ex_next[0] = 0, U0, 0.0, -1
         K.hash_put(A.hk, A.hv, sk0, 0)
-        A.st[0], A.st[3], A.st[5] = 1, 1, 1
-        A.st[1] = K.heap_push(A.hf, A.hg, A.hid, 0, h0, 0.0, 0)
+        A.st[S_NODES], A.st[S_HASH], A.st[S_EXPLORED] = 1, 1, 1
+        A.st[S_HEAP] = K.heap_push(A.hf, A.hg, A.hid, 0, h0, 0.0, 0)
         if sk0 == tb.state_key(goal) and U0 >= ok:
             A.nd_state[1], A.nd_tl[1], A.nd_tu[1], A.nd_bhi[1] = sk0, ok, ok, ok
             A.nd_g[1] = A.nd_base[1] = w * ts * ok
             A.nd_par[1], A.nd_prim[1] = 0, -2
-            A.st[0] = 2
-            A.st[1] = K.heap_push(A.hf, A.hg, A.hid, A.st[1], A.nd_g[1], A.nd_g[1], 1)
+            A.st[S_NODES] = 2
+            A.st[S_HEAP] = K.heap_push(A.hf, A.hg, A.hid, A.st[S_HEAP], A.nd_g[1], A.nd_g[1], 1)
         f_lo = np.zeros(self.scratch, np.int64)
         f_hi = np.zeros(self.scratch, np.int64)
         out_lo = np.zeros(self.scratch, np.int64)
@@ -640,10 +652,12 @@ class SippIP:
                 max_new,
             )
 
-        status = drive(request, kernel, lambda: int(A.st[2]), lambda: A.grow(max_new * 16), A.nbytes, self.policy)
-        moves = self._moves(A, int(A.st[4]), start) if status == "solved" else None
-        end_step = int(A.nd_tl[int(A.st[4])]) if status == "solved" else 0
-        return finished(status, moves, self.pset, start, end_step, int(A.st[2]), t0)
+        status = drive(
+            request, kernel, lambda: int(A.st[S_EXPANDED]), lambda: A.grow(max_new * 16), A.nbytes, self.policy
+        )
+        moves = self._moves(A, int(A.st[S_RESULT]), start) if status == "solved" else None
+        end_step = int(A.nd_tl[int(A.st[S_RESULT])]) if status == "solved" else 0
+        return finished(status, moves, self.pset, start, end_step, int(A.st[S_EXPANDED]), t0)
 
     def _goal_ok(self, goal, cons, dyn_off, dyn_lo, dyn_hi) -> int:
         """First step from which the vehicle may stay parked at the goal forever; -1 never."""
