@@ -65,7 +65,10 @@ class LNSOptions:
     neighbourhood: int = 6  # trucks replanned per improvement round
     stall: int = 40  # improvement rounds without gain before stopping early (0: no improvement)
     forward_first: bool = True  # plan without reversing first when the solo plan never reverses
-    suboptimality: float = 2.0  # low-level heuristic inflation for the first plan (cost <= w * its optimum)
+    #: low-level heuristic inflation for the first plan (cost <= w * its optimum). 3 against 2: 19/20
+    #: against 18/20 ten-truck and 10/10 against 8/10 twenty-truck fleets planned within 10 / 20 s,
+    #: the same final cost (the improvement rounds close the gap; docs/results/fleet.md)
+    suboptimality: float = 3.0
     improve_suboptimality: float = 1.2  # ... and for the improvement rounds
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
