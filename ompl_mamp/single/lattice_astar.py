@@ -115,6 +115,7 @@ def _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs,
 
 @njit(cache=True)
 def _push_arrival(arr, op, st, v, par, prim, g, step, f):
+    """Queue one way into node v: its record, then its heap entry (f, g, arrival id)."""
     a = st[S_ARRIVALS]
     st[S_ARRIVALS] += 1
     arr.node[a] = v
