@@ -96,17 +96,20 @@ def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = T
 
 
 def spread(scenarios: list[str], limit: float, track_cache: bool, single: str, multi: str = "lns") -> None:
-    times, expansions = [], []
+    calls = []  # (s, expansions, the request's suboptimality w)
     for sc in scenarios:
         res, log = logged_run(sc, limit, track_cache, single, multi)
-        times += [x[0] for x in log]
-        expansions += [x[1] for x in log]
+        calls += [(x[0], x[1], x[3].suboptimality) for x in log]
         print(f"{sc}: {res.status}, {len(log)} calls, first plan after {res.stats.get('first_solution_s')} s")
-    t, e = np.array(times), np.array(expansions)
-    print(f"{len(t)} constrained calls; percentile: time [ms], expansions")
-    for q in (10, 25, 50, 75, 90, 99):
-        print(f"  p{q}: {1000 * np.percentile(t, q):.1f} ms, {np.percentile(e, q):.0f}")
-    print(f"expansions per second over all calls: {e.sum() / t.sum():.0f}")
+    groups = {"all": calls}
+    for w in sorted({c[2] for c in calls}, reverse=True):  # LNS: the first plan's w, then the improvement rounds'
+        groups[f"w = {w:g}"] = [c for c in calls if c[2] == w]
+    for name, group in groups.items():
+        t, e = np.array([c[0] for c in group]), np.array([c[1] for c in group])
+        print(f"{name}: {len(t)} constrained calls; percentile: time [ms], expansions")
+        for q in (10, 25, 50, 75, 90, 99):
+            print(f"  p{q}: {1000 * np.percentile(t, q):.1f} ms, {np.percentile(e, q):.0f}")
+        print(f"  expansions per second over these calls: {e.sum() / t.sum():.0f}")
 
 
 def main() -> None:
