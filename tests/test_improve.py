@@ -283,6 +283,50 @@ def test_two_agents_crossing_improves_and_validates():
     assert out.step.stats["rows"]["pairs"] > 0  # the crossing is constrained
 
 
+def test_close_pass_closer_than_the_discs_improves_and_validates():
+    """Step 1 checks trucks against trucks on the exact bodies, so two trucks may pass closer than
+    their covering discs allow; on this narrow map no plan keeps the discs apart, so disc rows alone
+    make the OCP infeasible. The exact rectangle rows (and the mesh refined where a corner dips
+    between the nodes) improve it, and the independent validator accepts the result."""
+    from statespaces import geometry
+
+    case = synthetic.close_pass()
+    xa, xb = case.initial.agents["a"].x, case.initial.agents["b"].x
+    n = min(len(xa), len(xb))
+    cover = geometry.disc_cover(DEFAULT_PARAMS)
+    ca, cb = cover.centers(xa[:n], DEFAULT_PARAMS), cover.centers(xb[:n], DEFAULT_PARAMS)
+    disc_gap = np.linalg.norm(ca[:, :, None] - cb[:, None], axis=-1) - cover.radius[:, None] - cover.radius[None]
+    assert disc_gap.min() < -0.2  # the discs overlap; the exact bodies are clear (validated in _check_improved)
+    out = _check_improved(case)
+    assert out.step.stats["rows"]["rects"] > 0
+
+
+def test_rect_gap_against_brute_force():
+    from ompl_mamp.improve.shapes import rect_gap
+    from statespaces import geometry
+
+    rng = np.random.default_rng(4)
+    box = np.array([[-2.0, -1.0], [2.0, -1.0], [2.0, 1.0], [-2.0, 1.0]])
+    for _ in range(200):
+        th, off = rng.uniform(-np.pi, np.pi), rng.uniform(-6, 6, 2)
+        rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        a, b = box, box * [0.5, 1.0] @ rot.T + off
+        gap, nrm, c = rect_gap(a[None], b[None])
+        depth = geometry.convex_depth(a, b)
+        if depth > 0:
+            assert gap[0] == pytest.approx(-depth, abs=1e-9)
+            continue
+        # brute force: distance between densely sampled outlines
+        s = np.linspace(0, 1, 400)[:, None]
+        pa = np.concatenate([a[k] + s * (a[(k + 1) % 4] - a[k]) for k in range(4)])
+        pb = np.concatenate([b[k] + s * (b[(k + 1) % 4] - b[k]) for k in range(4)])
+        brute = np.linalg.norm(pa[:, None] - pb[None], axis=-1).min()
+        assert gap[0] == pytest.approx(brute, abs=2e-2)
+        assert np.linalg.norm(nrm[0]) == pytest.approx(1.0)  # a unit line with a on its positive side, b opposite
+        assert (a @ nrm[0] - c[0]).min() == pytest.approx(gap[0] / 2, abs=1e-9)
+        assert (c[0] - b @ nrm[0]).min() == pytest.approx(gap[0] / 2, abs=1e-9)
+
+
 def test_three_agents_with_obstacles_improves_and_validates():
     out = _check_improved(synthetic.parallel(3, obstacles=True, length=10.0, lane_change=False))
     rows = out.step.stats["rows"]

@@ -19,7 +19,7 @@ from ompl_mamp.improve.ocp import BIG, OcpConfig
 from ompl_mamp.improve.phases import PhasePlan, make_phases
 from ompl_mamp.improve.problem import Candidate, Fail, Problem, blend, on_grid, trajectories
 from ompl_mamp.improve.rows import count, counts, merge, select_rows, shape_of
-from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
+from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance, rect_gap
 from statespaces import geometry
 from statespaces.tractor_trailer import VehicleParams
 
@@ -149,11 +149,14 @@ def solve(
         )
         added = merge(rows, more)
         errors, excess = mesh.interval_checks(plan, Xn, Un, Tn, p, cfg.substeps)
+        dips = mesh.rect_dips(plan, Xn, Un, Tn, p, cfg.substeps, ocpmod.rows(shape.rects, 5))
+        excess = np.maximum(excess, dips)
         finer = mesh.refine(plan, Tn, errors, cfg.integration_tol, cfg.max_interval_s, excess=excess)
         log.update(
             added_rows=added,
             max_interval_error=float(errors.max(initial=0.0)),
             max_bound_excess=float(excess.max(initial=0.0)),
+            max_rect_dip=float(dips.max(initial=0.0)),
             refined=finer is not None,
         )
         if not added and finer is None:
@@ -267,11 +270,14 @@ def warm_duals(built, prev: tuple) -> dict:
 
 
 def normal_map(built) -> dict:
-    """(node, agent, disc, piece) -> variable indices of that row's separating normal."""
+    """(node, agent, disc, piece) -> variable indices of that row's separating normal, and
+    ('rect', node, i, j, body a, body b) -> those of a rectangle pair's separating line."""
     out = {}
     for (nv, b), idx in zip(built.shape.polys, built.poly_normal_idx):
         for key, ii in zip(map(tuple, ocpmod.rows(b, 4).tolist()), idx):
             out[key] = ii
+    for key, ii in zip(ocpmod.rows(built.shape.rects, 5).tolist(), built.rect_line_idx):
+        out[("rect", *key)] = ii
     return out
 
 
@@ -319,13 +325,25 @@ def vectors(
     # n . (v - c) >= r for every vertex v, i.e. n pointing from the disc towards the piece
     # (polygon_distance's direction is the opposite one).
     cover = geometry.disc_cover(p)
-    for (n, i, a, k), idx in normal_map(built).items():
-        if normals is not None and (n, i, a, k) in normals:
-            w0[idx] = normals[(n, i, a, k)]
+    fresh = []  # rectangle rows without a line from the last round
+    for key, idx in normal_map(built).items():
+        rect = key[0] == "rect"
+        lbx[idx[:2] if rect else idx], ubx[idx[:2] if rect else idx] = -1.0, 1.0  # a line's c is free
+        if normals is not None and key in normals:
+            w0[idx] = normals[key]
+        elif rect:
+            fresh.append(idx)
         else:
+            n, i, a, k = key
             _, nv = polygon_distance(cover.centers(X[i][n], p)[a], model.polygons[k])
             w0[idx] = -0.99 * np.asarray(nv) / max(np.linalg.norm(nv), 1e-12)
-        lbx[idx], ubx[idx] = -1.0, 1.0
+    if fresh:  # separating lines of the rectangle pairs: halfway between the closest points
+        keys = ocpmod.rows(built.shape.rects, 5)[[int(idx[0] - lay.s0) // 3 for idx in fresh]]
+        QA = np.stack([geometry.rectangle_corners(X[i][n], p)[a] for n, i, _, a, _ in keys])
+        QB = np.stack([geometry.rectangle_corners(X[j][n], p)[b] for n, _, j, _, b in keys])
+        _, nv, c = rect_gap(QA, QB)
+        for idx, nk, ck in zip(fresh, nv, c):
+            w0[idx] = [0.999 * nk[0], 0.999 * nk[1], 0.999 * ck]
     w0 = np.clip(w0, lbx, ubx)
     return w0, lbx, ubx
 

@@ -21,6 +21,8 @@ import math
 import numpy as np
 
 from ompl_mamp.improve.phases import PhasePlan
+from ompl_mamp.improve.shapes import rect_gap
+from statespaces import geometry
 from statespaces.tractor_trailer import VehicleParams, rk4_step, wrap_angle
 
 #: RK4 step (s) of the reference integration: as fine as ``ompl_mamp.validate``'s re-integration.
@@ -94,3 +96,60 @@ def refine(
     if tuple(new) == plan.intervals:
         return None
     return PhasePlan(plan.order, plan.ends, tuple(new))
+
+
+#: Spacing (s) of the between-node collision samples: the validator's collision grid.
+DIP_STEP = 0.05
+
+
+def rect_dips(
+    plan: PhasePlan,
+    X: list[np.ndarray],
+    U: list[np.ndarray],
+    T: np.ndarray,
+    p: VehicleParams,
+    substeps: int,
+    rects: np.ndarray,
+) -> np.ndarray:
+    """Per phase: how far (m) the exact bodies of the rectangle pair rows (``rects`` (R, 5): node,
+    i, j, body a, body b) come closer than 1 mm between the nodes (0 when never). The rows hold
+    at the nodes only and a corner dips between them by about h^2 (more than a covering disc:
+    a rotating body's corner sweeps an arc), so a phase where they collide gets more intervals."""
+    out = np.zeros(plan.n_phases)
+    if not len(rects):
+        return out
+    off = plan.node_offsets
+    for m in range(plan.n_phases):
+        h = float(T[m]) / plan.intervals[m]
+        if h <= 1e-9:
+            continue
+        lo, hi = off[m], off[m + 1]  # the phase's intervals start at nodes lo .. hi - 1
+        sel = rects[(rects[:, 0] >= lo) & (rects[:, 0] <= hi)]
+        if not len(sel):
+            continue
+        # the intervals next to each row's node, inside the phase
+        k = np.concatenate([sel[:, 0] - 1, sel[:, 0]])
+        rr = np.concatenate([sel, sel])
+        keep = (k >= lo) & (k < hi)
+        k, rr = k[keep], rr[keep]
+        rows = np.unique(np.column_stack([k, rr[:, 1:]]), axis=0)  # (interval, i, j, a, b)
+        steps = max(substeps, int(math.ceil(h / FINE_STEP - 1e-9)))
+        stride = max(1, int(DIP_STEP / (h / steps)))
+        agents = np.unique(rows[:, 1:3])
+        xs = {int(i): X[i][rows[:, 0]] if i >= m else X[i][np.minimum(rows[:, 0], plan.last_node(i))] for i in agents}
+        us = {int(i): U[i][np.minimum(rows[:, 0], len(U[i]) - 1)] for i in agents if i >= m}
+        worst = -np.inf
+        for s in range(1, steps):
+            for i in us:
+                xs[i], _ = rk4_step(xs[i], us[i], h / steps, p, 1)
+            if s % stride:
+                continue
+            cor = {i: geometry.rectangle_corners(x, p) for i, x in xs.items()}  # (R, B, 4, 2)
+            ca, cb = np.empty((len(rows), 4, 2)), np.empty((len(rows), 4, 2))
+            for c, col in ((ca, 1), (cb, 2)):
+                for i in agents:
+                    on = rows[:, col] == i
+                    c[on] = cor[int(i)][np.flatnonzero(on), rows[on, col + 2]]
+            worst = max(worst, float(np.max(1e-3 - rect_gap(ca, cb)[0])))
+        out[m] = max(0.0, worst)
+    return out

@@ -11,7 +11,11 @@ one built solver serves every instance of the same shape (``Shape`` is the cache
 
 Constraints, each a small block (``blocks.py``):
 - dynamics: x_{k+1} = RK4(x_k, u_k, T_m / N_m) with ``substeps`` steps; cost = RK4 quadrature of l;
-- agent pairs: |c_a - c_b|^2 >= (r_a + r_b + margin)^2 for covering discs a, b of two agents;
+- agent pairs: |c_a - c_b|^2 >= (r_a + r_b + margin)^2 for covering discs a, b of two agents, or
+  per (node, body pair) the exact body rectangles: a separating line n . x = c (|n| <= 1, three
+  variables per row) with the 4 corners of one body >= rect_margin / 2 on one side and the other's
+  on the other (``pair_rows``: where the warm start violates the disc rows, by default, since step
+  1 checks trucks on the exact bodies); ``mesh.rect_dips`` refines phases where they touch between nodes;
 - circles: |c_a - o|^2 >= (r_a + R + margin)^2;
 - convex polygons: separating unit vector n per (disc, piece, node), see ``shapes.py``;
 - border: every body corner in [margin, W - margin] x [margin, H - margin] (exact for rectangles);
@@ -52,6 +56,13 @@ class OcpConfig:
     min_intervals: int = 2  # per phase
     substeps: int = 1  # RK4 steps per interval (the output is re-simulated with the same)
     pair_margin: float = 0.15  # m added to r_a + r_b: covers the dip between nodes
+    # agent pairs: 'discs' (covering disc pairs), 'bodies' (the exact body rectangles, a separating line
+    # each), 'auto' (rectangles per node and body pair where the warm start violates the disc rows: a
+    # step-1 plan checked on the exact bodies may pass closer than the discs allow)
+    pair_rows: str = "auto"
+    rect_margin: float = (
+        0.3  # m: the gap of two exact bodies at the nodes (a corner dips more between them than a disc)
+    )
     obstacle_margin: float = 0.1
     border_margin: float = 0.02
     prefilter: float = 3.0  # m: disc gap to obstacles / border below which a row is built
@@ -105,6 +116,8 @@ class Shape:
     border: bytes  # (R, 3): node, i, corner q (corner q % 4 of body q // 4)
     n_circles: int
     piece_sizes: tuple[int, ...]
+    rects: bytes = b""  # (R, 5): node, i, j, body a, body b (exact rectangles, a separating line each)
+    rect_margin: float = 0.0
 
 
 def rows(a: bytes, width: int) -> np.ndarray:
@@ -125,11 +138,12 @@ class Layout:
     t0: int
     n0: int  # first separating-normal variable
     nw: int = 0
+    s0: int = 0  # first separating-line variable (nx, ny, c) of the rectangle pair rows
     nx: int = NX  # the vehicle model's state and control sizes
     nu: int = NU
 
     @classmethod
-    def create(cls, plan: PhasePlan, n_normals: int, nx: int = NX, nu: int = NU) -> Layout:
+    def create(cls, plan: PhasePlan, n_normals: int, nx: int = NX, nu: int = NU, n_lines: int = 0) -> Layout:
         last = plan.node_offsets[1:]
         xs, us, off = [], [], 0
         for K in last:
@@ -141,7 +155,8 @@ class Layout:
         t0 = off
         off += plan.n_phases
         lay = cls(plan, np.array(xs), np.array(us), t0, off, nx=nx, nu=nu)
-        lay.nw = off + 2 * n_normals
+        lay.s0 = off + 2 * n_normals
+        lay.nw = lay.s0 + 3 * n_lines
         return lay
 
     def x(self, i: int, node) -> np.ndarray:
@@ -182,6 +197,16 @@ def _onehot_corner(x, d, p: VehicleParams):
     return cx, cy
 
 
+def _onehot_body_corners(x, d, p: VehicleParams) -> list[tuple]:
+    """The 4 corners of the body picked by the one-hot ``d`` (one entry per body)."""
+    out = []
+    for k in range(4):
+        sel = np.zeros(4)
+        sel[k] = 1.0
+        out.append(_onehot_corner(x, [d[b] * sel[q] for b in range(len(p.body_rectangles())) for q in range(4)], p))
+    return out
+
+
 def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
     key = (p, substeps)
     if key in _BLOCKS:
@@ -206,6 +231,14 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
     def border(z, q, d):
         return ca.vertcat(*_onehot_corner(z, d, p)), None
 
+    def rect(z, q, d):  # z: both states, then the line (nx, ny, c); d: one-hot bodies, half the margin
+        B = len(p.body_rectangles())
+        nx_, ny_, c = z[2 * NX], z[2 * NX + 1], z[2 * NX + 2]
+        g = [nx_ * ax + ny_ * ay - c - d[2 * B] for ax, ay in _onehot_body_corners(z[:NX], d[:B], p)]
+        g += [c - nx_ * bx - ny_ * by - d[2 * B] for bx, by in _onehot_body_corners(z[NX : 2 * NX], d[B : 2 * B], p)]
+        g.append(1 - nx_**2 - ny_**2)
+        return ca.vertcat(*g), None
+
     def hull(z, q, d):  # z: alpha, omega, v1, a1 at node k and T of its phase; d: 1 / N_m
         half = 0.5 * z[4] * d[0]
         return ca.vertcat(z[0] + z[1] * half, z[2] + z[3] * half), None
@@ -216,6 +249,7 @@ def block_types(p: VehicleParams, substeps: int) -> dict[str, BlockType]:
         "circle": BlockType.create("circle", NX, 3, D + 1, circle),
         "border": BlockType.create("border", NX, 0, 4 * len(p.body_rectangles()), border),
         "hull": BlockType.create("hull", 5, 0, 1, hull),
+        "rect": BlockType.create("rect", 2 * NX + 3, 0, 2 * len(p.body_rectangles()) + 1, rect),
     }
     _BLOCKS[key] = out
     return out
@@ -349,6 +383,7 @@ class BuiltOcp:
     p_circles: slice = field(default_factory=lambda: slice(0, 0))
     p_polys: list = field(default_factory=list)  # per piece: slice into p
     row_groups: list = field(default_factory=list)  # (kind, rows (R, w), first g row, g rows per row)
+    rect_line_idx: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))  # (R, 3): nx, ny, c
 
     def duals(self, lam_g: np.ndarray) -> dict:
         """Multipliers keyed by row: 'fixed' (dynamics and hull rows, same for the same grid) and
@@ -397,7 +432,8 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
     pair_m, ob_m, bd_m = shape.margins
     polys = [(nv, rows(b, 4)) for nv, b in shape.polys]
     n_normals = sum(len(r) for _, r in polys)
-    lay = Layout.create(plan, n_normals, p.nx, p.nu)
+    rr = rows(shape.rects, 5)
+    lay = Layout.create(plan, n_normals, p.nx, p.nu, len(rr))
     # parameters: circles (3 each), then every polygon piece's vertices
     npar = 3 * shape.n_circles
     p_polys = []
@@ -439,6 +475,19 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
         R = cover.radius[pr[:, 3]] + cover.radius[pr[:, 4]] + pair_m
         s = nlp.add(bt["pair"], z, data=np.concatenate([eye[pr[:, 3]], eye[pr[:, 4]], R[:, None]], axis=1))
         groups.append(("pairs", pr, s.start, 1))
+    # agent pairs on the exact body rectangles: a separating line n . x = c per row, body a of i at
+    # least rect_margin / 2 on its positive side, body b of j on its negative side (|n| <= 1: the
+    # gap is at least rect_margin)
+    line_idx = lay.s0 + 3 * np.arange(len(rr))[:, None] + np.arange(3)
+    if len(rr):
+        z = np.concatenate([_xs(lay, rr[:, 1], rr[:, 0]), _xs(lay, rr[:, 2], rr[:, 0]), line_idx], axis=1)
+        eb = np.eye(len(p.body_rectangles()))
+        s = nlp.add(
+            bt["rect"],
+            z,
+            data=np.concatenate([eb[rr[:, 3]], eb[rr[:, 4]], np.full((len(rr), 1), shape.rect_margin / 2)], axis=1),
+        )
+        groups.append(("rects", rr, s.start, 9))
     # circles
     cr = rows(shape.circles, 4)
     if len(cr):
@@ -499,6 +548,7 @@ def build(shape: Shape, plan: PhasePlan, cfg: OcpConfig) -> BuiltOcp:
         slice(0, 3 * shape.n_circles),
         p_polys,
         groups,
+        line_idx,
     )
     _CACHE[key] = built
     while len(_CACHE) > CACHE_SIZE:

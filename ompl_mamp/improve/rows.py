@@ -2,7 +2,8 @@
 
 Rows are sets of integer tuples keyed by global node index (see ``ocp.Shape``):
 ``pairs`` (node, i, j, disc a, disc b), ``circles`` (node, i, disc a, circle c),
-``polys`` {vertex count: (node, i, disc a, piece k)} and ``border`` (node, i, corner q: corner q % 4
+``polys`` {vertex count: (node, i, disc a, piece k)}, ``rects`` (node, i, j, body a, body b: the
+exact body rectangles with a separating line, ``OcpConfig.pair_rows``) and ``border`` (node, i, corner q: corner q % 4
 of body q // 4, ``geometry.rectangle_corners``; the border is checked on the exact bodies, so a
 vehicle parked flush with it can leave).
 Only rows whose discs come near at the given node states are built; a solve is followed
@@ -15,13 +16,13 @@ import numpy as np
 
 from ompl_mamp.improve.ocp import OcpConfig, Shape, pack
 from ompl_mamp.improve.phases import PhasePlan
-from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance
+from ompl_mamp.improve.shapes import ObstacleModel, polygon_distance, rect_gap
 from statespaces import geometry
 from statespaces.tractor_trailer import VehicleParams
 
 
 def empty() -> dict:
-    return {"pairs": set(), "circles": set(), "polys": {}, "border": set()}
+    return {"pairs": set(), "circles": set(), "polys": {}, "border": set(), "rects": set()}
 
 
 def select_rows(
@@ -48,11 +49,17 @@ def select_rows(
     way along the agent's own path (a plan that gets 15 % faster is 15 s further along at
     100 s). (Windows in seconds, not nodes: tied arrivals give zero-length phases, whose node
     spacing must not blow a node window up to everything.) Nodes where every state involved
-    is fixed (the starts, parked agents) get no rows."""
+    is fixed (the starts, parked agents) get no rows.
+
+    Agent pairs near by their discs get disc rows or, per (node, body pair), exact rectangle rows
+    (``OcpConfig.pair_rows``: 'bodies' always, 'auto' where the given states violate the disc rows,
+    so a plan whose trucks pass closer than the discs allow stays feasible). Without a time
+    window, rectangle rows are kept only where the exact bodies come within the threshold."""
     cover = geometry.disc_cover(p)
-    r = cover.radius
+    r, body = cover.radius, cover.body.tolist()
     M = plan.n_phases
     C = [cover.centers(x, p) for x in X]  # (N, D, 2)
+    Q = [geometry.rectangle_corners(x, p) for x in X]  # (N, B, 4, 2)
     nodes = np.arange(len(X[0]))
     if times is None or window_s <= 0:
         times, window_s = nodes.astype(float), 0.0
@@ -63,9 +70,31 @@ def select_rows(
     for i in range(M):
         for j in range(i + 1, M):
             var = moving[i] | moving[j]
-            for n, a, b in _near_pairs(C[i], C[j], r, pthr + cfg.pair_margin, times, window_s):
-                if var[n]:
-                    out["pairs"].add((int(n), i, j, int(a), int(b)))
+            near = [
+                (int(n), int(a), int(b))
+                for n, a, b in _near_pairs(C[i], C[j], r, pthr + cfg.pair_margin, times, window_s)
+                if var[n]
+            ]
+            if cfg.pair_rows == "discs":
+                out["pairs"].update((n, i, j, a, b) for n, a, b in near)
+                continue
+            if cfg.pair_rows == "bodies":
+                rect = sorted({(n, body[a], body[b]) for n, a, b in near})
+            else:  # 'auto': the body pairs whose disc rows the given states violate
+                rect = sorted(
+                    {
+                        (n, body[a], body[b])
+                        for n, a, b in near
+                        if np.linalg.norm(C[i][n, a] - C[j][n, b]) - r[a] - r[b] < cfg.pair_margin
+                    }
+                )
+            exact = set(rect)
+            out["pairs"].update((n, i, j, a, b) for n, a, b in near if (n, body[a], body[b]) not in exact)
+            if rect and window_s <= 0:  # an exact check: keep the body pairs that are near
+                k = np.array(rect)
+                gap = rect_gap(Q[i][k[:, 0], k[:, 1]], Q[j][k[:, 0], k[:, 2]])[0]
+                rect = [key for key, g in zip(rect, gap) if g < pthr + cfg.rect_margin]
+            out["rects"].update((n, i, j, a, b) for n, a, b in rect)
     along = _PathWindow(times, window_s, retime_share)
     for i in range(M):
         mv = moving[i]
@@ -77,8 +106,8 @@ def select_rows(
             d = along.min(polygon_distance(C[i], verts)[0] - r)
             for n, a in zip(*np.nonzero((d < threshold + cfg.obstacle_margin) & mv[:, None])):
                 out["polys"].setdefault(len(verts), set()).add((int(n), i, int(a), k))
-        Q = geometry.rectangle_corners(X[i], p).reshape(len(X[i]), -1, 2)  # the exact bodies' corners
-        gap = along.min(np.minimum.reduce([Q[..., 0], W - Q[..., 0], Q[..., 1], H - Q[..., 1]]))
+        q = Q[i].reshape(len(X[i]), -1, 2)  # the exact bodies' corners
+        gap = along.min(np.minimum.reduce([q[..., 0], W - q[..., 0], q[..., 1], H - q[..., 1]]))
         for n, a in zip(*np.nonzero((gap < threshold + cfg.border_margin) & mv[:, None])):
             out["border"].add((int(n), i, int(a)))
     return out
@@ -143,8 +172,8 @@ def _near_pairs(
 def merge(rows: dict, more: dict) -> int:
     """Add ``more`` into ``rows``; the number of rows that were new."""
     added = 0
-    for key in ("pairs", "circles", "border"):
-        new = more[key] - rows[key]
+    for key in ("pairs", "circles", "border", "rects"):
+        new = more.get(key, set()) - rows.setdefault(key, set())
         rows[key] |= new
         added += len(new)
     for nv, s in more["polys"].items():
@@ -155,7 +184,9 @@ def merge(rows: dict, more: dict) -> int:
 
 
 def count(rows: dict) -> int:
-    return sum(len(rows[k]) for k in ("pairs", "circles", "border")) + sum(len(s) for s in rows["polys"].values())
+    return sum(len(rows.get(k, ())) for k in ("pairs", "circles", "border", "rects")) + sum(
+        len(s) for s in rows["polys"].values()
+    )
 
 
 def counts(rows: dict) -> dict:
@@ -164,6 +195,7 @@ def counts(rows: dict) -> dict:
         "circles": len(rows["circles"]),
         "polys": sum(len(s) for s in rows["polys"].values()),
         "border": len(rows["border"]),
+        "rects": len(rows.get("rects", ())),
     }
 
 
@@ -174,16 +206,27 @@ def _sorted(s, width: int) -> np.ndarray:
 def shape_of(
     plan: PhasePlan, p: VehicleParams, cfg: OcpConfig, rows: dict, model: ObstacleModel, n_circles: int | None = None
 ) -> Shape:
+    """The NLP's shape for ``rows``; disc pairs whose (node, body pair) has rectangle rows are left
+    out (the exact rows replace them)."""
     polys = tuple((nv, pack(_sorted(rows["polys"][nv], 4))) for nv in sorted(rows["polys"]) if rows["polys"][nv])
+    rects = rows.get("rects", set())
+    body = geometry.disc_cover(p).body
+    pairs = (
+        {r for r in rows["pairs"] if (r[0], r[1], r[2], body[r[3]], body[r[4]]) not in rects}
+        if rects
+        else rows["pairs"]
+    )
     return Shape(
         plan.intervals,
         p,
         cfg.substeps,
         (cfg.pair_margin, cfg.obstacle_margin, cfg.border_margin),
-        pack(_sorted(rows["pairs"], 5)),
+        pack(_sorted(pairs, 5)),
         pack(_sorted(rows["circles"], 4)),
         polys,
         pack(_sorted(rows["border"], 3)),
         len(model.circles) if n_circles is None else n_circles,
         tuple(len(v) for v in model.polygons),
+        pack(_sorted(rects, 5)),
+        cfg.rect_margin if rects else 0.0,
     )

@@ -74,3 +74,52 @@ def polygon_distance(points: np.ndarray, verts: np.ndarray) -> tuple[np.ndarray,
     best_edge = np.argmax(side, axis=-1)
     n = np.where((inside | (dmin <= 1e-12))[..., None], normal_out[best_edge], n)
     return np.where(inside, -dmin, dmin), n
+
+
+def rect_gap(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact distance of convex polygons A, B (R, V, 2) (overlapping: minus the separating axis
+    theorem's penetration depth) and a separating line n . x = c, |n| = 1, with A on its positive
+    side: halfway between the closest points (so both sides clear by gap / 2), or the axis of
+    least penetration when they overlap (the warm start of the OCP's rectangle rows)."""
+    A, B = np.asarray(A, float).reshape(-1, A.shape[-2], 2), np.asarray(B, float).reshape(-1, B.shape[-2], 2)
+    R = len(A)
+    # overlap test and depth: separating axis theorem over both polygons' edge normals
+    axes = []
+    for P in (A, B):
+        e = np.roll(P, -1, axis=1) - P
+        nrm = np.stack([e[..., 1], -e[..., 0]], axis=-1)
+        axes.append(nrm / np.maximum(np.linalg.norm(nrm, axis=-1, keepdims=True), 1e-300))
+    ax = np.concatenate(axes, axis=1)  # (R, K, 2)
+    pa, pb = np.einsum("rvk,rak->rva", A, ax), np.einsum("rvk,rak->rva", B, ax)
+    sep = np.maximum(pa.min(1) - pb.max(1), pb.min(1) - pa.max(1))  # (R, K): > 0 separates
+    k = np.argmax(sep, axis=1)
+    sat = sep[np.arange(R), k]
+    n_sat = ax[np.arange(R), k] * np.where(pa.min(1)[np.arange(R), k] >= pb.max(1)[np.arange(R), k], 1.0, -1.0)[:, None]
+    # closest points: every vertex of one polygon against every edge of the other
+    best = np.full(R, np.inf)
+    pA, pB = np.zeros((R, 2)), np.zeros((R, 2))
+    for P, S, flip in ((A, B, False), (B, A, True)):
+        a, e = S, np.roll(S, -1, axis=1) - S  # (R, V, 2) edges of S
+        rel = P[:, :, None, :] - a[:, None]  # (R, Vp, Vs, 2)
+        t = np.clip(
+            np.einsum("rpsk,rsk->rps", rel, e) / np.maximum(np.einsum("rsk,rsk->rs", e, e), 1e-300)[:, None], 0, 1
+        )
+        foot = a[:, None] + t[..., None] * e[:, None]
+        d = np.linalg.norm(P[:, :, None] - foot, axis=-1).reshape(R, -1)
+        m = np.argmin(d, axis=1)
+        dm = d[np.arange(R), m]
+        better = dm < best
+        vp, vs = np.unravel_index(m, (P.shape[1], S.shape[1]))
+        on_p, on_s = P[np.arange(R), vp], foot[np.arange(R), vp, vs]
+        best = np.where(better, dm, best)
+        pA = np.where(better[:, None], on_s if flip else on_p, pA)
+        pB = np.where(better[:, None], on_p if flip else on_s, pB)
+    apart = (sat > 0) & (best > 1e-9)
+    n = np.where(apart[:, None], (pA - pB) / np.maximum(best, 1e-300)[:, None], n_sat)
+    gap = np.where(sat > 0, best, sat)
+    c = np.where(
+        apart,
+        np.einsum("rk,rk->r", n, (pA + pB) / 2),
+        (np.einsum("rk,rk->r", n_sat, A.mean(1)) + np.einsum("rk,rk->r", n_sat, B.mean(1))) / 2,
+    )
+    return gap, n, c

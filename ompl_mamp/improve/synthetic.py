@@ -104,6 +104,25 @@ def crossing(
     return Case(_scenario("crossing", (c + 70, c + 60), trajs, {"a": sa, "b": sb}), step(trajs))
 
 
+def close_pass(
+    spacing: float = 3.2, room: float = 0.15, run: float = 50.0, v: float = 0.6, p: VehicleParams = DEFAULT_PARAMS
+) -> Case:
+    """Two trucks passing each other in opposite directions on lanes ``spacing`` m apart, slowly, on
+    a map ``room`` m wider than their bodies on either side.
+
+    At 3.2 m the exact bodies (2.5 m wide) keep 0.7 m apart while the covering discs (radius
+    ~1.73 m) overlap, and with 0.15 m of room the discs cannot get clear of each other at all: a
+    plan that step 1 accepts on the exact bodies (``--collision bodies``) and that no plan
+    satisfies on the discs."""
+    half = max(r.width for r in p.body_rectangles()) / 2
+    y0, length = half + room, run + 40.0
+    sa, sb = (5.0, y0, 0.0), (5.0 + length, y0 + spacing, math.pi)
+    u = accelerate(v) + cruise((run - 2 * v) / v) + brake(v)
+    trajs = {"a": drive(sa, u, p), "b": drive(sb, u, p)}
+    size = (length + 10.0, y0 + spacing + half + room)
+    return Case(_scenario("close_pass", size, trajs, {"a": sa, "b": sb}), step(trajs))
+
+
 def parallel(
     n: int = 3,
     obstacles: bool = False,
