@@ -148,6 +148,8 @@ def solve(
             Xn, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg, pair_threshold=cfg.pair_prefilter / 2
         )
         added = merge(rows, more)
+        if added and shape_of(plan, p, c, rows, prob.model) == shape:
+            added = 0  # only disc pairs that rectangle rows replace: the NLP is the same
         errors, excess = mesh.interval_checks(plan, Xn, Un, Tn, p, cfg.substeps)
         dips = mesh.rect_dips(plan, Xn, Un, Tn, p, cfg.substeps, ocpmod.rows(shape.rects, 5))
         excess = np.maximum(excess, dips)

@@ -21,6 +21,11 @@ from statespaces import geometry
 from statespaces.tractor_trailer import VehicleParams
 
 
+#: m: 'auto' swaps a disc pair for rectangle rows when the states violate it by more than this (an
+#: optimum sits on its active disc rows to IPOPT's tolerance: those stay discs, as before)
+VIOLATED = 1e-3
+
+
 def empty() -> dict:
     return {"pairs": set(), "circles": set(), "polys": {}, "border": set(), "rects": set()}
 
@@ -85,7 +90,7 @@ def select_rows(
                     {
                         (n, body[a], body[b])
                         for n, a, b in near
-                        if np.linalg.norm(C[i][n, a] - C[j][n, b]) - r[a] - r[b] < cfg.pair_margin
+                        if np.linalg.norm(C[i][n, a] - C[j][n, b]) - r[a] - r[b] < cfg.pair_margin - VIOLATED
                     }
                 )
             exact = set(rect)
