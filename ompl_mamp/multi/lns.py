@@ -67,7 +67,7 @@ class LNSOptions:
     forward_first: bool = True  # plan without reversing first when the solo plan never reverses
     #: low-level heuristic inflation for the first plan (cost <= w * its optimum). 3 against 2: 19/20
     #: against 18/20 ten-truck and 10/10 against 8/10 twenty-truck fleets planned within 10 / 20 s;
-    #: the final costs are within 0.5 % at 10 trucks, 3.6 % higher at 20 in 30 s (docs/results/fleet.md)
+    #: final costs within 0.5 % at 10 trucks; at 20, 3.6 % higher in 30 s (docs/results/fleet.md)
     suboptimality: float = 3.0
     improve_suboptimality: float = 1.2  # ... and for the improvement rounds
     seed: int = 0
