@@ -164,16 +164,18 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     return _best_valid(scenario, prob, candidates, cfg, stats, failure, deadline)
 
 
-#: 'auto' solves fleets up to this size as one joint NLP, larger ones by sweeps first.
+#: 'auto' solves fleets up to this size as one joint NLP, larger ones by the sweeps.
 AUTO_JOINT_MAX = 5
 
 
 def method_for(cfg: OcpConfig, n_agents: int) -> str:
     """The method a run uses: ``cfg.method``, or for 'auto' the joint NLP up to ``AUTO_JOINT_MAX``
-    agents and the decomposition (sweeps, then the joint NLP from their plan) beyond."""
+    agents and the sweeps beyond. Not 'hybrid' (the joint NLP from the sweeps' plan): at 10 trucks
+    that NLP took 3 rounds of 180-270 IPOPT iterations, 190 s, and still wanted a finer mesh
+    (docs/results/step2.md), so within 120 s it only spent the time the sweeps had left."""
     if cfg.method != "auto":
         return cfg.method
-    return "joint" if n_agents <= AUTO_JOINT_MAX else "hybrid"
+    return "joint" if n_agents <= AUTO_JOINT_MAX else "sweeps"
 
 
 def _checker(scenario, prob: Problem):

@@ -41,10 +41,26 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
+#: id(function) -> (function, cache key): generating the C source to hash it costs ~2 ms per
+#: function, and a decomposed run builds ~100 NLPs from the same dozen block functions.
+_KEYS: dict[int, tuple[ca.Function, str]] = {}
+
+
 def _source(f: ca.Function) -> str:
     cg = ca.CodeGenerator(f.name(), {"with_header": False})
     cg.add(f)
     return cg.dump()
+
+
+def _keyed(f: ca.Function) -> tuple[str, str | None]:
+    """(key, source): the source only when it was generated now (a function seen before: None)."""
+    hit = _KEYS.get(id(f))
+    if hit is not None and hit[0] is f:
+        return hit[1], None
+    src = _source(f)
+    key = hashlib.sha1((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
+    _KEYS[id(f)] = (f, key)
+    return key, src
 
 
 def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
@@ -60,12 +76,12 @@ def compile_all(funcs: list[ca.Function]) -> list[ca.Function]:
     jobs, plan = [], []
     for f in funcs:
         budget.check()
-        src = _source(f)
-        key = hashlib.sha1((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
+        key, src = _keyed(f)
         so = out_dir / f"{f.name()}_{key}.so"
         plan.append((f, key, so))
         if key in _LOADED or so.exists():
             continue
+        src = src or _source(f)
         tmpdir = Path(tempfile.mkdtemp(prefix="jit", dir=out_dir))
         c = tmpdir / f"{f.name()}.c"
         c.write_text(src)

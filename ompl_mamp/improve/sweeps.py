@@ -69,26 +69,35 @@ def solve(
 
     After the first sweep an agent is solved again only if an agent whose path comes near its
     own changed since (nothing else can change its optimum)."""
+    t_start = time.perf_counter()
     plan = dict(plan or prob.trajs)
     order = sorted(prob.names, key=lambda n: (plan[n].t[-1], n))
     log = stats.setdefault("sweep_log", [])
     dirty = set(order)
+    failed: dict[str, set] = {}  # per agent: arrival nodes whose solves failed
+    check_s = 0.0  # wall time of the slowest exact check so far
     reach = {n: vehicle_reach(prob.vehicle(n)) for n in order}
     for sweep in range(cfg.max_sweeps):
         before = _total(plan)
         accepted = solved = 0
         for name in order:
-            if time.perf_counter() >= stop_at:
+            # an accepted solve is checked exactly (as long as the slowest check so far) and the
+            # driver then checks the whole plan (about as long: most agents come near): both fit
+            # before stop_at, so the run ends by its deadline on a loaded machine too
+            agent_stop = stop_at - 2 * check_s
+            if time.perf_counter() >= agent_stop:
                 break
             if name not in dirty:
                 continue
             dirty.discard(name)
             solved += 1
-            trial = improve_agent(prob, name, plan, stop_at, cfg, stats)
+            trial = improve_agent(prob, name, plan, agent_stop, cfg, stats, failed.setdefault(name, set()))
             if trial is None or not trial.cost < plan[name].cost - 1e-6:
                 continue
             new = {**plan, name: trial.traj}
+            t_check = time.perf_counter()
             why = check(new, name)
+            check_s = max(check_s, time.perf_counter() - t_check)
             if why is not None:
                 stats.setdefault("rejected", []).append(f"{name}: {why}")
                 continue
@@ -97,9 +106,18 @@ def solve(
             candidates.append(Candidate(_total(plan), "sweeps", trajs=dict(plan)))
             dirty |= {n for n in order if n != name and paths_near(plan[n], plan[name], reach[n] + reach[name])}
         gain = before - _total(plan)
-        log.append({"sweep": sweep + 1, "cost": round(_total(plan), 3), "solved": solved, "accepted": accepted})
+        log.append(
+            {
+                "sweep": sweep + 1,
+                "cost": round(_total(plan), 3),
+                "solved": solved,
+                "accepted": accepted,
+                "end_s": round(time.perf_counter() - t_start, 2),
+            }
+        )
         stats["sweeps"] = sweep + 1
-        if gain < cfg.sweep_tol * before or not dirty or time.perf_counter() >= stop_at:
+        stats["check_s"] = round(check_s, 3)
+        if gain < cfg.sweep_tol * before or not dirty or time.perf_counter() >= stop_at - 2 * check_s:
             break
     return plan
 
@@ -134,17 +152,26 @@ def paths_near(a: AgentTrajectory, b: AgentTrajectory, margin: float) -> bool:
 
 
 # -- one agent ------------------------------------------------------------------------------
-def improve_agent(prob: Problem, name: str, plan: dict, stop_at: float, cfg: OcpConfig, stats: dict) -> Trial | None:
+def improve_agent(
+    prob: Problem, name: str, plan: dict, stop_at: float, cfg: OcpConfig, stats: dict, failed: set | None = None
+) -> Trial | None:
     """The cheapest fixed-time solve found by a search on the arrival node K (``next_arrival``),
-    from the current arrival; each solve warm-starts from the nearest one solved so far."""
+    from the current arrival; each solve warm-starts from the nearest one solved so far.
+    ``failed``: arrival nodes whose solves failed before (read and extended)."""
     h = cfg.dt_target
     p = prob.vehicle(name)
     cur = plan[name]
     others = {n: tr for n, tr in plan.items() if n != name}
     path = float(np.sum(np.hypot(*np.diff(cur.x[:, :2], axis=0).T)))  # the trailer axle is not faster than v1
-    k_min = max(2, parking_bound(prob, name, others, h, cfg), int(math.ceil(0.9 * path / p.v_max / h)))
+    # the current plan is validated: parking at the goal from its arrival on is clear of everyone, so
+    # the (padded, conservative) parking bound never pushes the arrival later than the current one
+    k_cur = int(math.ceil(cur.t[-1] / h - 1e-9))
+    k_park = min(parking_bound(prob, name, others, h, cfg), k_cur)
+    k_min = max(2, k_park, int(math.ceil(0.9 * path / p.v_max / h)))
     K0 = max(k_min, int(round(cur.t[-1] / h)))
-    seen: dict[int, Trial | None] = {}
+    # arrivals that failed in this agent's earlier solves stay failed (their bracket ends): a retry
+    # of the same too-early arrival costs a full IPOPT solve and almost never succeeds
+    seen: dict[int, Trial | None] = {K: None for K in (failed if failed is not None else set()) if K != K0}
 
     def at(K: int) -> Trial | None:
         K = int(np.clip(K, k_min, 4 * K0))
@@ -160,11 +187,19 @@ def improve_agent(prob: Problem, name: str, plan: dict, stop_at: float, cfg: Ocp
 
     if at(K0) is None:
         return None
+    fails = 0
     for _ in range(cfg.max_agent_solves - 1):
         K = next_arrival(seen, k_min)
-        if K is None or at(K) is None and time.perf_counter() >= stop_at:
+        if K is None:
             break
-    stats["agent_solves"] = stats.get("agent_solves", 0) + len(seen)
+        if at(K) is None:
+            fails += 1  # the bisection towards an infeasible arrival: each failure is a full solve
+            if fails >= cfg.agent_max_fails or time.perf_counter() >= stop_at:
+                break
+    solved = {K: t for K, t in seen.items() if K not in (failed or set()) or t is not None}
+    stats["agent_solves"] = stats.get("agent_solves", 0) + len(solved)
+    if failed is not None:
+        failed.update(K for K, t in seen.items() if t is None)
     return best()
 
 
