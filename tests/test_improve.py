@@ -234,6 +234,12 @@ def test_local_errors_match_a_fine_integration_and_refine_fixes_them():
     capped = mesh.refine(plan, np.array([3.99]), np.zeros(1), 2e-4, 1.0)
     assert capped is not None and capped.intervals[0] > 4
     assert mesh.refine(plan, np.array([2.0]), np.zeros(1), 2e-4, 1.0) is None
+    # ... unless relaxing the cap gains too little (then IPOPT is not restarted for it); a cap
+    # worth relaxing grows by cap_growth
+    at_cap = np.array([3.99])
+    assert mesh.refine(plan, at_cap, np.zeros(1), 2e-4, 1.0, cap_gain=np.array([0.4]), min_cap_gain=0.5) is None
+    grown = mesh.refine(plan, at_cap, np.zeros(1), 2e-4, 1.0, cap_gain=np.array([0.6]), min_cap_gain=0.5, cap_growth=3)
+    assert grown is not None and grown.intervals[0] == 3 * plan.intervals[0]
 
 
 def test_blend_keeps_the_largest_clear_mix():
@@ -411,6 +417,62 @@ def test_auto_decomposes_fleets_beyond_the_joint_limit():
     assert [method_for(auto, n) for n in (1, 2, 5, 6, 10, 20)] == ["joint"] * 3 + ["hybrid"] * 3
     assert method_for(OcpConfig(method="joint"), 20) == "joint"
     assert method_for(OcpConfig(method="sweeps"), 2) == "sweeps"
+
+
+def _parked_beside_a_lane():
+    """t0 arrives early and parks beside t1's lane; t1 passes it much later, its discs 0.9 m from
+    t0's (clear of the 0.15 m pair margin and of the 0.75 m t1 drives in one 0.5 s sample)."""
+    from ompl_mamp.improve.synthetic import Case, _scenario, accelerate, brake, cruise, drive, step, wait
+
+    s0, s1 = (5.0, 10.0, 0.0), (5.0, 14.4, 0.0)
+    trajs = {
+        "t0": drive(s0, accelerate(0.6) + cruise(25.0 / 0.6) + brake(0.6)),
+        "t1": drive(s1, wait(40.0) + accelerate(0.8) + cruise(45.0 / 0.8) + brake(0.8)),
+    }
+    return Case(_scenario("parked", (80.0, 26.0), trajs, {"t0": s0, "t1": s1}), step(trajs))
+
+
+def test_sweeps_do_not_push_an_early_arrival_past_a_later_passer():
+    """t1 passes t0's goal long after t0 parked there, clear of it: the parking bound lets t0
+    arrive before t1 passes (a pad of 2 v_max h did not, so t0 was never improved). t0 improves,
+    arrives no later than in step 1, and the plan is valid and cheaper than step 1."""
+    from ompl_mamp.improve import sweeps
+    from ompl_mamp.improve.problem import Problem
+
+    case = _parked_beside_a_lane()
+    sc = Scenario.from_dict(case.scenario)
+    assert validate(sc, case.initial).ok
+    t0, t1 = case.initial.agents["t0"], case.initial.agents["t1"]
+    prob = Problem.create(sc, case.initial.agents, DEFAULT_PARAMS, case.initial.cost)
+    cfg = OcpConfig(method="sweeps")
+    assert sweeps.parking_bound(prob, "t0", {"t1": t1}, cfg.dt_target, cfg) * cfg.dt_target < t0.t[-1]
+    out = improve(sc, case.initial, time_limit=60.0, config=cfg)
+    assert out.ok, out.step.message
+    assert validate(sc, out.step).ok and out.step.cost < case.initial.cost
+    new0 = out.step.agents["t0"]
+    assert new0.cost < 0.95 * t0.cost and new0.t[-1] <= t0.t[-1] + 1.0
+
+
+def test_failed_arrivals_are_not_solved_again():
+    """An arrival node that failed in an earlier sweep is a bracket end, not a new solve; the
+    arrival search ends after ``agent_max_fails`` failures."""
+    from ompl_mamp.improve import sweeps
+    from ompl_mamp.improve.problem import Problem
+
+    case = synthetic.parallel(2, length=5.0, lane_change=False)
+    sc = Scenario.from_dict(case.scenario)
+    prob = Problem.create(sc, case.initial.agents, DEFAULT_PARAMS, case.initial.cost)
+    cfg = OcpConfig(method="sweeps")
+    K0 = int(round(case.initial.agents["t1"].t[-1] / cfg.dt_target))
+    banned = set(range(2, K0)) | {K0 + 1, K0 + 2}
+    failed = set(banned)
+    stats: dict = {}
+    import time
+
+    trial = sweeps.improve_agent(prob, "t1", dict(prob.trajs), time.perf_counter() + 60, cfg, stats, failed)
+    tried = {K for name, K, *_ in stats["agent_rounds"]}
+    assert trial is not None and trial.K not in banned and not tried & banned
+    assert failed >= banned
 
 
 def test_improve_solution_sets_status():

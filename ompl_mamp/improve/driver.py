@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -153,8 +153,11 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     try:
         if method in ("sweeps", "hybrid"):
             plan = sweeps.solve(prob, stop_at, cfg, stats, candidates, _checker(scenario, prob))
-            if method == "hybrid" and time.perf_counter() < stop_at:
-                joint.solve(prob, stop_at, cfg, stats, candidates, initial=plan)
+            # the sweeps' slowest exact check says how long the final check of a joint candidate
+            # takes on this machine now (under load: seconds), which the static reserve may not cover
+            joint_stop = stop_at - 2 * stats.get("check_s", 0.0)
+            if method == "hybrid" and time.perf_counter() < joint_stop:
+                joint.solve(prob, joint_stop, replace(cfg, **dict(cfg.hybrid_joint)), stats, candidates, initial=plan)
         elif method == "joint":
             joint.solve(prob, stop_at, cfg, stats, candidates)
         else:
@@ -164,24 +167,20 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     return _best_valid(scenario, prob, candidates, cfg, stats, failure, deadline)
 
 
-#: 'auto' solves fleets up to this size as one joint NLP, larger ones by the sweeps.
+#: 'auto' solves fleets up to this size as one joint NLP, larger ones by sweeps first.
 AUTO_JOINT_MAX = 5
 
 
 def method_for(cfg: OcpConfig, n_agents: int) -> str:
     """The method a run uses: ``cfg.method``, or for 'auto' the joint NLP up to ``AUTO_JOINT_MAX``
-    agents and the sweeps beyond. Not 'hybrid' (the joint NLP from the sweeps' plan): at 10 trucks
-    that NLP took 3 rounds of 180-270 IPOPT iterations, 190 s, and still wanted a finer mesh
-    (docs/results/step2.md), so within 120 s it only spent the time the sweeps had left."""
+    agents and the decomposition (sweeps, then the joint NLP from their plan) beyond."""
     if cfg.method != "auto":
         return cfg.method
-    return "joint" if n_agents <= AUTO_JOINT_MAX else "sweeps"
+    return "joint" if n_agents <= AUTO_JOINT_MAX else "hybrid"
 
 
 def _checker(scenario, prob: Problem):
     """Exact check of one changed agent against the map and the agents whose paths come near it."""
-    from dataclasses import replace
-
     reach = {n: sweeps.vehicle_reach(prob.vehicle(n)) for n in prob.names}
 
     def check(plan: dict, changed: str) -> str | None:

@@ -153,13 +153,28 @@ def solve(
         errors, excess = mesh.interval_checks(plan, Xn, Un, Tn, p, cfg.substeps)
         dips = mesh.rect_dips(plan, Xn, Un, Tn, p, cfg.substeps, ocpmod.rows(shape.rects, 5))
         excess = np.maximum(excess, dips)
-        finer = mesh.refine(plan, Tn, errors, cfg.integration_tol, cfg.max_interval_s, excess=excess)
+        lam_T = np.asarray(res["lam_x"], float).ravel()[built.layout.t0 : built.layout.t0 + M]
+        at_cap = Tn >= 0.98 * np.asarray(plan.intervals) * cfg.max_interval_s
+        gain = np.maximum(lam_T, 0.0) * 0.5 * Tn
+        finer = mesh.refine(
+            plan,
+            Tn,
+            errors,
+            cfg.integration_tol,
+            cfg.max_interval_s,
+            excess=excess,
+            cap_gain=gain,  # the growth refine gives a capped phase: 1.5x
+            min_cap_gain=cfg.min_cap_gain,
+            cap_growth=cfg.cap_growth,
+        )
         log.update(
             added_rows=added,
             max_interval_error=float(errors.max(initial=0.0)),
             max_bound_excess=float(excess.max(initial=0.0)),
             max_rect_dip=float(dips.max(initial=0.0)),
             refined=finer is not None,
+            capped=int(np.count_nonzero(at_cap & (gain > cfg.min_cap_gain))),
+            cap_gain=round(float(np.max(gain[at_cap], initial=0.0)), 3),
         )
         if not added and finer is None:
             if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):

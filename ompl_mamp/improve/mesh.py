@@ -81,16 +81,25 @@ def refine(
     max_interval_s: float,
     max_growth: float = 4.0,
     excess: np.ndarray | None = None,
+    cap_gain: np.ndarray | None = None,
+    min_cap_gain: float = 0.0,
+    cap_growth: float = 1.5,
 ) -> PhasePlan | None:
     """A plan with more intervals where ``errors`` exceed ``tol``, a duration sits at its cap
     (N_m * max_interval_s) or a state leaves its bounds between the nodes by more than ``tol``
-    (``excess``); None when every phase is fine. RK4's local error ~ h^5 sizes the growth."""
+    (``excess``); None when every phase is fine. RK4's local error ~ h^5 sizes the growth.
+    ``cap_gain``: per phase, what relaxing its cap would gain at first order (the multiplier of
+    the duration's upper bound times the added duration); a phase at its cap that gains at most
+    ``min_cap_gain`` keeps its intervals (a refinement restarts IPOPT: 60-190 iterations); one that
+    gains more gets ``cap_growth`` times its intervals."""
     new = list(plan.intervals)
     for m, n in enumerate(plan.intervals):
         want = n
         if errors[m] > tol:
             want = math.ceil(n * 1.25 * (errors[m] / tol) ** 0.2)
-        if T[m] >= 0.98 * n * max_interval_s or (excess is not None and excess[m] > tol):
+        if T[m] >= 0.98 * n * max_interval_s and (cap_gain is None or cap_gain[m] > min_cap_gain):
+            want = max(want, math.ceil(n * cap_growth))
+        if excess is not None and excess[m] > tol:
             want = max(want, math.ceil(n * 1.5))
         new[m] = int(min(want, math.ceil(n * max_growth)))
     if tuple(new) == plan.intervals:

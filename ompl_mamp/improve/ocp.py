@@ -72,6 +72,8 @@ class OcpConfig:
     bound_shrink: float = 0.995  # node bounds of the joint angles (nonlinear between nodes; the rest is exact)
     max_interval_s: float = 1.0  # cap on T_m / N_m; a phase at its cap gets more intervals (mesh.py)
     integration_tol: float = 2e-4  # largest gap of an interval to a fine integration (validate allows 1e-3)
+    min_cap_gain: float = 0.0  # a phase at its duration cap is refined only if relaxing it gains more
+    cap_growth: float = 1.5  # ... and then gets this many times its intervals
     max_rounds: int = 6  # solve, add missing rows / refine the mesh, re-solve
     tol: float = 1e-6
     max_iter: int = 1000
@@ -101,6 +103,10 @@ class OcpConfig:
     agent_max_iter: int = 60  # IPOPT iterations of one such solve (more: too fast to be feasible, in practice)
     agent_give_up: tuple = (25, 0.05)  # ... and stop it when after 25 iterations it is still 0.05 infeasible
     warm_repair: str = "blend"  # a solution through a missing row: 'blend' back to the last clear mix, 'restart'
+    # the joint NLP of 'hybrid' (from the sweeps' plan, 10 trucks: 5 rounds, 4 of them refinements that
+    # restart IPOPT): joint angles 2 % inside their bounds at the nodes, so they stay inside between
+    # them without a refinement, and no refinement for a duration cap worth less than 0.5 (cost units)
+    hybrid_joint: tuple = (("bound_shrink", 0.98), ("min_cap_gain", 0.5))
 
 
 @dataclass(frozen=True)

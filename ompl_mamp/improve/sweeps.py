@@ -240,7 +240,11 @@ def next_arrival(seen: dict, k_min: int) -> int | None:
 
 
 def parking_bound(prob: Problem, name: str, others: dict, h: float, cfg: OcpConfig) -> int:
-    """Smallest K such that no other agent touches ``name`` parked at its goal from t = K h on."""
+    """Smallest K such that no other agent's discs come within the pair margin of ``name`` parked
+    at its goal from t = K h on. Between two samples dt apart a disc moves at most ~1.5 v_max dt (a
+    turning tractor's front outruns the trailer axle): that pad covers the others' sampling; the
+    exact check of the result decides (a pad of 2 v_max h pushed goals beside a later passer's lane
+    past its passing, e.g. an arrival at 94 s to 217 s: a solve that failed in every sweep)."""
     p = prob.vehicle(name)
     cover = geometry.disc_cover(p)
     goal = cover.centers(prob.goals[name], p)  # (D, 2)
@@ -250,10 +254,11 @@ def parking_bound(prob: Problem, name: str, others: dict, h: float, cfg: OcpConf
         oc = geometry.disc_cover(q)
         c = oc.centers(tr.x, q)  # (n, D', 2) at the samples
         d = np.linalg.norm(c[:, :, None] - goal[None, None], axis=-1)
-        reach = oc.radius[None, :, None] + cover.radius[None, None, :] + cfg.pair_margin + 2 * max(p.v_max, q.v_max) * h
+        dt = float(np.max(np.diff(tr.t))) if len(tr.t) > 1 else h
+        reach = oc.radius[None, :, None] + cover.radius[None, None, :] + cfg.pair_margin + 1.5 * q.v_max * dt
         hit = np.flatnonzero((d < reach).any(axis=(1, 2)))
         if len(hit):
-            last = max(last, float(tr.t[hit[-1]]) + h)
+            last = max(last, float(tr.t[hit[-1]]) + dt)
     return int(math.floor(last / h)) + 1
 
 
