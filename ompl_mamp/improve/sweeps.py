@@ -187,15 +187,10 @@ def improve_agent(
 
     if at(K0) is None:
         return None
-    fails = 0
     for _ in range(cfg.max_agent_solves - 1):
         K = next_arrival(seen, k_min)
-        if K is None:
+        if K is None or at(K) is None and time.perf_counter() >= stop_at:
             break
-        if at(K) is None:
-            fails += 1  # the bisection towards an infeasible arrival: each failure is a full solve
-            if fails >= cfg.agent_max_fails or time.perf_counter() >= stop_at:
-                break
     solved = {K: t for K, t in seen.items() if K not in (failed or set()) or t is not None}
     stats["agent_solves"] = stats.get("agent_solves", 0) + len(solved)
     if failed is not None:
