@@ -99,6 +99,9 @@ class OcpConfig:
     max_sweeps: int = 4  # Gauss-Seidel sweeps over all agents at most
     sweep_tol: float = 0.002  # stop when a sweep gains less than this share of the cost
     max_agent_solves: int = 8  # fixed-time solves per agent and sweep (the arrival-time search)
+    # an arrival whose solve failed is not solved again in later sweeps: off, since a blocker that moves
+    # makes it feasible (10 trucks, sweeps only: 11.7 % with it, 13.6 % without, docs/results/step2.md)
+    remember_failed: bool = False
     agent_max_iter: int = 60  # IPOPT iterations of one such solve (more: too fast to be feasible, in practice)
     agent_give_up: tuple = (25, 0.05)  # ... and stop it when after 25 iterations it is still 0.05 infeasible
     warm_repair: str = "blend"  # a solution through a missing row: 'blend' back to the last clear mix, 'restart'

@@ -91,7 +91,8 @@ def solve(
                 continue
             dirty.discard(name)
             solved += 1
-            trial = improve_agent(prob, name, plan, agent_stop, cfg, stats, failed.setdefault(name, set()))
+            memo = failed.setdefault(name, set()) if cfg.remember_failed else None
+            trial = improve_agent(prob, name, plan, agent_stop, cfg, stats, memo)
             if trial is None or not trial.cost < plan[name].cost - 1e-6:
                 continue
             new = {**plan, name: trial.traj}
