@@ -454,8 +454,8 @@ def test_sweeps_do_not_push_an_early_arrival_past_a_later_passer():
 
 
 def test_failed_arrivals_are_not_solved_again():
-    """An arrival node that failed in an earlier sweep is a bracket end, not a new solve (on 10
-    trucks 2/3 of the per-agent IPOPT iterations went to failing solves, the same in every sweep)."""
+    """With ``remember_failed`` (off by default), an arrival node that failed in an earlier sweep
+    is a bracket end, not a new solve, and the new failures are added to the set."""
     from ompl_mamp.improve import sweeps
     from ompl_mamp.improve.problem import Problem
 

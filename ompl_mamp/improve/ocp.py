@@ -100,7 +100,8 @@ class OcpConfig:
     sweep_tol: float = 0.002  # stop when a sweep gains less than this share of the cost
     max_agent_solves: int = 8  # fixed-time solves per agent and sweep (the arrival-time search)
     # an arrival whose solve failed is not solved again in later sweeps: off, since a blocker that moves
-    # makes it feasible (10 trucks, sweeps only: 11.7 % with it, 13.6 % without, docs/results/step2.md)
+    # makes it feasible (5 plans of 10 trucks, sweeps only: 11.7 % with it and a cap of 2 failed solves
+    # per search, 13.6 % with neither; docs/results/step2.md)
     remember_failed: bool = False
     agent_max_iter: int = 60  # IPOPT iterations of one such solve (more: too fast to be feasible, in practice)
     agent_give_up: tuple = (25, 0.05)  # ... and stop it when after 25 iterations it is still 0.05 infeasible
