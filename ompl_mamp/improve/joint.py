@@ -163,7 +163,7 @@ def solve(
             cfg.integration_tol,
             cfg.max_interval_s,
             excess=excess,
-            cap_gain=gain,  # the growth refine gives a capped phase: 1.5x
+            cap_gain=gain,  # first order, for the 1.5x duration a capped phase gets
             min_cap_gain=cfg.min_cap_gain,
             cap_growth=cfg.cap_growth,
         )
