@@ -136,7 +136,7 @@ def test_plot_and_demo_write_pictures(tmp_path, capsys):
     code, out, err = run(["plot", sf, pf, "--out", png, "--animate", gif, "--truck"], capsys)
     assert code == 0, err
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and gif.read_bytes()[:6] == b"GIF89a"
-    # the demo's step 2 is exercised by test_solve_two_agents_improves_by_default (it takes ~90 s here)
+    # the demo's step 2: test_the_demos_close_crossing_is_improved_by_step_2
     code, out, err = run(["demo", "--out", tmp_path / "demo", "--no-improve"], capsys)
     assert code == 0 and (tmp_path / "demo" / "plan.png").stat().st_size > 10_000
     page = (tmp_path / "demo" / "plan.html").read_text()
@@ -160,3 +160,20 @@ def test_installed_console_script(tmp_path):
     bad = subprocess.run([exe, "validate", tmp_path / "bad.yaml", pf], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert sorted(line.split(": ")[3] for line in bad.stderr.strip().splitlines()) == ["agents", "map"]
+
+
+def test_the_demos_close_crossing_is_improved_by_step_2(tmp_path, capsys):
+    """The README's demo plans crossing4 with CBS on the exact bodies: its trucks pass closer than
+    the covering discs allow, and step 2 must still improve that plan (it kept step 1 for many
+    stops, "IPOPT: Infeasible_Problem_Detected", while the demo still wrote its pictures)."""
+    from ompl_mamp.commands.demo import example_path
+
+    out = tmp_path / "c4.json"
+    argv = ["solve", example_path(), "--multi", "cbs", "--time-limit", "120", "--improve-time-limit", "120"]
+    code, text, err = run([*argv, "--out", out], capsys)
+    assert code == 0, text + err
+    sol = Solution.load(out)
+    assert sol.status == "improved", text + err
+    assert sol.improved.cost < sol.initial.cost
+    code, text, err = run(["validate", example_path(), out], capsys)
+    assert code == 0, text + err
