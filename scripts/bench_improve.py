@@ -88,10 +88,10 @@ def _number(v: str):
 
 
 def _override(cfg, kv: str):
-    """``key=value`` -> (key, value typed like the OcpConfig field)."""
+    """``key=value`` -> (key, value typed like the field of ``cfg``, an OcpConfig or any dataclass)."""
     key, _, value = kv.partition("=")
     if not hasattr(cfg, key):
-        raise SystemExit(f"--set {kv}: OcpConfig has no field {key!r}")
+        raise SystemExit(f"--set {kv}: {type(cfg).__name__} has no field {key!r}")
     old = getattr(cfg, key)
     if isinstance(old, bool):
         return key, value.lower() in ("1", "true", "yes", "on")

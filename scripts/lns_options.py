@@ -4,8 +4,8 @@ instances every setting solved.
 
     python scripts/lns_options.py --set suboptimality=2 --set suboptimality=3 --time-limit 10 sets/n10-free/*.yaml
 
-A setting is ``FIELD=VALUE[,FIELD=VALUE]`` of ``ompl_mamp.multi.lns.LNSOptions``; ``--set default``
-runs the defaults.
+A setting is space-separated ``FIELD=VALUE`` overrides of ``ompl_mamp.multi.lns.LNSOptions``, in
+``bench_improve.py``'s ``--set`` syntax; ``--set ""`` runs the defaults.
 """
 
 from __future__ import annotations
@@ -14,23 +14,20 @@ import argparse
 import dataclasses
 import json
 import statistics
+import sys
+from pathlib import Path
 
 from ompl_mamp.multi.lns import LNSOptions
 from ompl_mamp.multi.solve import build_problem, run_multi
 from ompl_mamp.scenario import Scenario
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_improve import _override  # noqa: E402  (the same --set syntax)
+
 
 def options(setting: str) -> LNSOptions:
-    if setting == "default":
-        return LNSOptions()
-    fields = {f.name: f.type for f in dataclasses.fields(LNSOptions)}
-    values = {}
-    for item in setting.split(","):
-        name, _, text = item.partition("=")
-        if name not in fields:
-            raise SystemExit(f"--set {setting!r}: LNSOptions has no field {name!r}; fields: {', '.join(fields)}")
-        values[name] = type(getattr(LNSOptions(), name))(text) if text not in ("True", "False") else text == "True"
-    return dataclasses.replace(LNSOptions(), **values)
+    opt = LNSOptions()
+    return dataclasses.replace(opt, **dict(_override(opt, kv) for kv in setting.split()))
 
 
 def main() -> None:
@@ -67,7 +64,7 @@ def main() -> None:
             if common
             else "-"
         )
-        print(f"| {s} | {len(solved)}/{len(runs[s])} | {first} | {costs} |")
+        print(f"| {s or 'defaults'} | {len(solved)}/{len(runs[s])} | {first} | {costs} |")
 
 
 if __name__ == "__main__":
