@@ -18,7 +18,7 @@ closed and later arrivals are dropped unchecked (unless cheaper: the node is the
 search expands what the eager search would (up to the order of ties), and only the arrivals it
 pops are checked. The one-arrival-per-node version before it checked a node's arrival whenever a
 second arrival came, to know whether it could drop the second: 8 checks per expansion on 10-truck
-fleets, where a check costs about 10 us, against about 1 now.
+fleets, where a check costs about 10 us, against about 1.5 now.
 """
 
 from __future__ import annotations
@@ -218,9 +218,7 @@ class _Search:
 
     def grow(self, need: int) -> None:
         self.nodes, self.open = SA.grow(self.nodes, self.open, self.st, need)
-        used = int(self.st[S_ARRIVALS])
-        if used + need > len(self.arrivals.node):
-            self.arrivals = Arrivals(*(SA.grown(a, used, need) for a in self.arrivals))
+        self.arrivals = SA.grow_records(self.arrivals, int(self.st[S_ARRIVALS]), need)
 
     def nbytes(self) -> int:
         return SA.nbytes(self.nodes, self.arrivals, self.open)

@@ -44,11 +44,17 @@ def grown(a: np.ndarray, used: int, need: int) -> np.ndarray:
     return b
 
 
+def grow_records(records: T, used: int, need: int) -> T:
+    """``records`` (equal-length arrays, ``used`` of them filled) with room for ``need`` more."""
+    if used + need > len(records[0]):
+        return type(records)(*(grown(a, used, need) for a in records))
+    return records
+
+
 def grow(nodes: T, op: Open, st: np.ndarray, need: int) -> tuple[T, Open]:
     """Room for ``need`` more nodes, heap entries and hash keys (``st`` holds the counts used)."""
     n, hs, hc = int(st[S_NODES]), int(st[S_HEAP]), int(st[S_HASH])
-    if n + need > len(nodes[0]):
-        nodes = type(nodes)(*(grown(a, n, need) for a in nodes))
+    nodes = grow_records(nodes, n, need)
     if hs + need > len(op.hf):
         op = op._replace(hf=grown(op.hf, hs, need), hg=grown(op.hg, hs, need), hid=grown(op.hid, hs, need))
     if 2 * (hc + need) > len(op.hk):

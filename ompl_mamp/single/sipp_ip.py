@@ -47,6 +47,7 @@ from ompl_mamp.single.kernel_args import (
 from primitives.hlut import HLUTArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
 from ompl_mamp.single.chunked import ChunkPolicy, arrays_nbytes, drive
+from ompl_mamp.single.search_arrays import grown
 from ompl_mamp.single.trajectory import finished
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
 
@@ -469,23 +470,17 @@ class _Arrays:
         """Bytes held by the search arrays (what a doubling adds, roughly)."""
         return arrays_nbytes(self)
 
-    @staticmethod
-    def _grown(a: np.ndarray, used: int, need: int) -> np.ndarray:
-        b = np.zeros(2 * len(a) + need, dtype=a.dtype)
-        b[:used] = a[:used]
-        return b
-
     def grow(self, need: int) -> None:
         n, hs, hc, ne = (int(self.st[i]) for i in (S_NODES, S_HEAP, S_HASH, S_EXPLORED))
         if n + need > len(self.nd_state):
             for name in self.NODE:
-                setattr(self, name, self._grown(getattr(self, name), n, need))
+                setattr(self, name, grown(getattr(self, name), n, need))
         if ne + need > len(self.ex_lo):
             for name in self.EX:
-                setattr(self, name, self._grown(getattr(self, name), ne, need))
+                setattr(self, name, grown(getattr(self, name), ne, need))
         if hs + need > len(self.hf):
             for name in ("hf", "hg", "hid"):
-                setattr(self, name, self._grown(getattr(self, name), hs, need))
+                setattr(self, name, grown(getattr(self, name), hs, need))
         if 2 * (hc + need) > len(self.hk):
             m = len(self.hk)
             while 2 * (hc + need) > m // 2:
