@@ -55,20 +55,7 @@ def solve(
     goals = [prob.goals[n] for n in plan.order]
     X, U = on_grid(plan, [warm_trajs[n] for n in plan.order], plan.durations, starts, goals, p)
     T = np.maximum(plan.durations, 1e-2)
-    rows = select_rows(
-        X,
-        plan,
-        prob.model,
-        prob.W,
-        prob.H,
-        p,
-        cfg.prefilter,
-        cfg,
-        cfg.pair_window_s,
-        plan.node_times(T),
-        cfg.pair_prefilter,
-        cfg.retime_share,
-    )
+    rows = _warm_rows(prob, X, plan, p, cfg, T)
     normals = None
     prev = None  # the duals of the last solve, when its solution (or a blend towards it) is the warm start
     cap = _interval_cap(plan, cfg)
@@ -144,9 +131,7 @@ def solve(
             raise Fail("failed", f"IPOPT: {status} after {iters} iterations")
         w = np.asarray(res["x"], float).ravel()
         Xn, Un, Tn = unpack(built, w)
-        more = select_rows(
-            Xn, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg, pair_threshold=cfg.pair_prefilter / 2
-        )
+        more = _close_rows(prob, Xn, plan, p, cfg)
         added = merge(rows, more)
         if added and shape_of(plan, p, c, rows, prob.model) == shape:
             added = 0  # only disc pairs that rectangle rows replace: the NLP is the same
@@ -202,39 +187,38 @@ def solve(
             plan = finer
             X, U = regrid(old, plan, X, U, T, starts, goals, p, cfg)
             Xs, _ = regrid(old, plan, Xn, Un, Tn, starts, goals, p, cfg)  # where the solution went
-            rows = select_rows(
-                X,
-                plan,
-                prob.model,
-                prob.W,
-                prob.H,
-                p,
-                cfg.prefilter,
-                cfg,
-                cfg.pair_window_s,
-                plan.node_times(T),
-                cfg.pair_prefilter,
-                cfg.retime_share,
-            )
-            merge(
-                rows,
-                select_rows(
-                    Xs,
-                    plan,
-                    prob.model,
-                    prob.W,
-                    prob.H,
-                    p,
-                    cfg.prefilter / 2,
-                    cfg,
-                    pair_threshold=cfg.pair_prefilter / 2,
-                ),
-            )
+            rows = _warm_rows(prob, X, plan, p, cfg, T)
+            merge(rows, _close_rows(prob, Xs, plan, p, cfg))
             normals = prev = None
             cap = _interval_cap(plan, cfg)
             stats["refinements"] = stats.get("refinements", 0) + 1
     raise Fail(
         "failed", f"the OCP solution kept needing new collision rows or a finer mesh after {cfg.max_rounds} rounds"
+    )
+
+
+def _warm_rows(prob: Problem, X: list, plan: PhasePlan, p: VehicleParams, cfg: OcpConfig, T) -> dict:
+    """The collision rows of a warm start: within the prefilters, pairs over the node times of T."""
+    return select_rows(
+        X,
+        plan,
+        prob.model,
+        prob.W,
+        prob.H,
+        p,
+        cfg.prefilter,
+        cfg,
+        cfg.pair_window_s,
+        plan.node_times(T),
+        cfg.pair_prefilter,
+        cfg.retime_share,
+    )
+
+
+def _close_rows(prob: Problem, X: list, plan: PhasePlan, p: VehicleParams, cfg: OcpConfig) -> dict:
+    """The rows a solution comes near (half the prefilters): added before the next round."""
+    return select_rows(
+        X, plan, prob.model, prob.W, prob.H, p, cfg.prefilter / 2, cfg, pair_threshold=cfg.pair_prefilter / 2
     )
 
 
