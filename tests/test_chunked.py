@@ -46,7 +46,7 @@ def clock(monkeypatch) -> Clock:
     return c
 
 
-def _drive(clock: Clock, kernel: CostlyKernel, request: Request, policy: chunked.ChunkPolicy) -> str:
+def _drive(kernel: CostlyKernel, request: Request, policy: chunked.ChunkPolicy) -> str:
     return chunked.drive(request, kernel, lambda: kernel.done, lambda: None, lambda: 0, policy)
 
 
@@ -58,14 +58,14 @@ def test_a_search_stops_within_a_near_chunk_of_its_deadline(clock, limit, switch
     policy = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
     kernel = CostlyKernel(clock, cheap=4e-6, dear=60e-6, switch=switch)
     deadline = clock.now + limit
-    assert _drive(clock, kernel, Request(deadline), policy) == "timeout"
+    assert _drive(kernel, Request(deadline), policy) == "timeout"
     assert clock.now >= deadline
     assert clock.now - deadline <= policy.near * kernel.dear + 1e-12
 
 
 def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
     kernel = CostlyKernel(clock, cheap=1e-6, dear=1e-6, switch=0)
-    assert _drive(clock, kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"
+    assert _drive(kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"
     assert kernel.done == 1234
 
     calls = []
