@@ -140,6 +140,23 @@ def test_dynamic_obstacle_forces_wait_or_detour(kind, planners, pset):
     _check(FREE, pset, {"a": (sa, ga, ra), "b": (sb, gb, rb)})
 
 
+def test_cost_bound_prunes_exactly_at_the_optimum(planners, pset):
+    """a gives way to b: with ``max_cost`` at the optimum the same plan comes back; just below it,
+    none does (and the search that proves it expands fewer nodes than the one that found it)."""
+    P = planners[("lattice", "free")]
+    sa, ga = (10, 10, 2, Z), (40, 40, 2, Z)
+    sb, gb = (45, 12, 6, Z), (15, 42, 6, Z)
+    rb = P.plan(PlanRequest("b", sb, gb))
+    around = [_dyn("b", rb, gb)]
+    free = P.plan(PlanRequest("a", sa, ga, obstacles=around))
+    assert free.status == "solved"
+    at = P.plan(PlanRequest("a", sa, ga, obstacles=around, max_cost=free.cost + 1e-9))
+    assert at.status == "solved" and at.cost == pytest.approx(free.cost, abs=1e-9)
+    below = P.plan(PlanRequest("a", sa, ga, obstacles=around, max_cost=free.cost - 1e-3))
+    assert below.status == "infeasible"
+    assert below.expansions < free.expansions
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_goal_waits_until_parking_is_safe(kind, planners, pset):
     """b drives over a's goal late; a may only arrive (and park) after b has passed."""

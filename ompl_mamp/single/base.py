@@ -97,6 +97,10 @@ class PlanRequest:
     #: plan without any primitive in which the truck reverses (a driver's preference: wait
     #: rather than back up); planners that support it: lattice-sipp.
     forward_only: bool = False
+    #: a plan costing more is of no use to the caller (LNS: it would not lower the sum of costs),
+    #: so the search drops every node whose g + h exceeds it and ends 'infeasible' sooner
+    #: (planners that support it: lattice). inf: no bound.
+    max_cost: float = float("inf")
 
 
 @dataclass

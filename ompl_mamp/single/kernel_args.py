@@ -162,3 +162,4 @@ class GoalQuery(NamedTuple):
     dist: np.ndarray  # (nx, ny) float32 obstacle-aware 2-D distance to the goal in cells (distance2d)
     dist_scale: float  # cost per cell of ``dist``; 0: not used
     far: bool  # the goal lies beyond the table: steer by the pulled-in goal (heuristic.beyond_table)
+    max_cost: float  # drop nodes whose g + (uninflated) h exceeds it (PlanRequest.max_cost)

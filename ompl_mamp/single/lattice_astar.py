@@ -202,6 +202,8 @@ def _run(st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_ca
                 nodes.closed[v] = False
                 nodes.h[v] = _h(heur, goal, x2, y2, pr.end_h[p], pr.end_v[p], t2)
                 st[S_HASH] += K.hash_put(op.hk, op.hv, key2, v)
+            if g2 + nodes.h[v] / goal.h_weight > goal.max_cost:
+                continue  # every plan through it costs more than the caller can use
             _push_arrival(arr, op, st, v, u, p, g2, t2, g2 + nodes.h[v])
     return BUDGET
 

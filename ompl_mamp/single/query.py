@@ -58,6 +58,7 @@ def prepare(
         distances.field(goal[0], goal[1]) if use else NO_DISTANCE,
         distances.scale if use else 0.0,
         distances is not None and distances.pull_far_goals and distances.beyond(start, goal),
+        float(request.max_cost),
     )
     return Query(sk0, obs, obs.arrays(tb.agent_gap), cons, gq, max(obs.end, ctab.last_step + 1, 0))
 
