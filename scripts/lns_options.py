@@ -48,6 +48,9 @@ def main() -> None:
                 "first_s": res.stats.get("first_solution_s"),
                 "first_cost": res.stats.get("first_cost"),
                 "final_cost": sum(p.cost for p in res.plans.values()) if res.status == "solved" else None,
+                **{k: res.stats.get(k) for k in ("restarts", "lns_rounds", "lns_accepted", "low_level_calls")},
+                "last_gain_s": res.stats["anytime"][-1][0] if res.stats.get("anytime") else None,
+                "time_s": res.stats.get("time_s"),
             }
             runs.setdefault(setting, {})[sc] = row
             print(json.dumps(row), flush=True)

@@ -110,3 +110,18 @@ def test_delayed_solo_plan_costs_the_waits_and_validates(pset):
     rep = validate(alone, StepResult("solved", 0.0, None, {name: traj}), pset.params)
     assert rep.ok, rep.summary()
     assert traj.cost == pytest.approx(late.cost)
+
+
+@pytest.mark.parametrize("case", ["crossing", "head-on", "goal-block"])
+def test_budget_escalation_plans_what_the_first_budget_cannot(case, pset):
+    """With a budget of one expansion (the solo search's 4x then rules) and no delayed solo plans,
+    no order lets the trucks get round each other: without escalation PP tries both orders and
+    says it ran out (at once, not at the deadline); doubling the failing truck's budget plans it,
+    and the plan is valid."""
+    sc = CASES[case](pset)
+    planner = _get(sc, "lattice", pset)
+    tight = {"call_expansions": 1, "delay_first": False, "stall": 0}
+    stuck = solve_multi(sc, "lns", "lattice", LIMIT, {**tight, "escalation": 0}, pset=pset, planner=planner)
+    assert stuck.status == "failed" and "ran out of orders" in stuck.message
+    step = solve_multi(sc, "lns", "lattice", LIMIT, {**tight, "escalation": 6}, pset=pset, planner=planner)
+    _check_solved(sc, step, pset)

@@ -12,10 +12,12 @@ truck, memory that does not grow with the fleet. It is incomplete, so the order 
    first.
 2. **Informed restarts.** A truck with no plan (within its expansion budget, so no call can eat
    the deadline) is moved ahead of the earliest truck its solo plan meets, and the pass resumes
-   from there: the trucks before that position keep their plans.
+   from there: the trucks before that position keep their plans. Each failure of a truck doubles
+   its budget (up to ``escalation`` times): some trucks need more than any order leaves them.
 3. **Anytime improvement.** Once every truck has a plan, a neighbourhood of trucks (the most
    delayed one and the trucks near its path, or a random few) is replanned in a random order
-   around all the others; the replan is kept when the sum of costs drops. It runs until the
+   around all the others; the replan is kept when the sum of costs drops, so each search drops
+   the nodes that could not make it drop (``PlanRequest.max_cost``). It runs until the
    deadline, or until ``stall`` rounds in a row bring nothing. Every kept plan is conflict-free,
    so the answer at any moment is valid and never costlier than the one before.
 
@@ -25,6 +27,7 @@ reversing primitives first, and may reverse only when waiting and going around c
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass, field
 from collections.abc import Sequence
@@ -32,28 +35,10 @@ from collections.abc import Sequence
 from ompl_mamp import budget
 from ompl_mamp.metrics import gear_report
 from ompl_mamp.multi.conflicts import last_overlap_at_rest
+from ompl_mamp.multi.delays import delayed_clear
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, NodeLimit, PlanRecord, SearchContext, Timeout
 
 _EPS = 1e-9
-
-
-def _delay_scan(most: int) -> list[int]:
-    """The delays (steps) ``_Fleet.delayed_solo`` tries first: 2, 4, 6, 8, then 1.5 times the last
-    (12, 18, 27, ...), and ``most`` (a dozen conflict checks per truck reach a minute's wait)."""
-    out, d = [], 2
-    while d < most:
-        out.append(d)
-        d = d + 2 if d < 8 else d + d // 2
-    return out + [most] if most >= 1 else out
-
-
-def _between(lo: int, hi: int, at_most: int = 4) -> list[int]:
-    """Up to ``at_most`` evenly spaced delays strictly between lo and hi, smallest first."""
-    gap = hi - lo - 1
-    if gap <= 0:
-        return []
-    n = min(at_most, gap)
-    return sorted({lo + 1 + (gap * i) // n for i in range(n)})
 
 
 @dataclass(frozen=True)
@@ -70,11 +55,16 @@ class LNSOptions:
     #: final costs within 0.5 % at 10 trucks; at 20, 3.6 % higher in 30 s (docs/results/fleet.md)
     suboptimality: float = 3.0
     improve_suboptimality: float = 1.2  # ... and for the improvement rounds
+    #: an improvement round's searches drop what could not lower the sum of costs (PlanRequest.max_cost)
+    bound_replans: bool = True
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
     keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
-    #: before searching, try the solo plan delayed at the start (``_Fleet.delayed_solo``)
+    #: before searching, try the solo plan delayed at the start (``delays.delayed_clear``)
     delay_first: bool = True
+    #: in the first plan, each failure of a truck doubles its call budget, up to 2**escalation times:
+    #: some trucks need more than any order gives them within the budget (n10-free-009: 100k expansions)
+    escalation: int = 4
 
 
 @dataclass
@@ -89,37 +79,45 @@ class _Fleet:
     plans: dict[str, PlanRecord] = field(default_factory=dict)
     history: list[tuple[float, float]] = field(default_factory=list)  # (seconds, sum of costs) of each answer
     history_plans: list[dict[str, PlanRecord]] = field(default_factory=list)
-    _cache: dict[tuple, PlanRecord | None] = field(default_factory=dict)
+    failures: dict[str, int] = field(default_factory=dict)  # first-plan failures of each truck
+    #: (agent, others' plans, w) -> (plan or None, the max_cost and budget it was searched under)
+    _cache: dict[tuple, tuple[PlanRecord | None, float, int]] = field(default_factory=dict)
 
-    def cost(self, plans: dict[str, PlanRecord] | None = None) -> float:
+    def cost(self, plans: dict[str, PlanRecord] | None = None, names: Sequence[str] | None = None) -> float:
         plans = self.plans if plans is None else plans
-        return float(sum(plans[n].cost for n in self.ctx.order))
+        return float(sum(plans[n].cost for n in (self.ctx.order if names is None else names)))
 
-    def plan_around(self, agent: str, others: Sequence[PlanRecord], w: float) -> PlanRecord | None:
+    def plan_around(
+        self, agent: str, others: Sequence[PlanRecord], w: float, max_cost: float = float("inf"), escalate: int = 0
+    ) -> PlanRecord | None:
         """The agent's plan around ``others``: its solo plan or its current one when either is
         already clear of them (no search), else a new one (memoised on their plans), forward-only
-        first when the solo plan never reverses; None when none is found within the call budget."""
+        first when the solo plan never reverses; None when none is found within the call budget
+        (times 2**escalate). The search drops what costs more than ``max_cost``; a plan found
+        without searching may not."""
         for rec in (self.solo[agent], self.plans.get(agent)):
             if rec is not None and not any(self.ctx.conflict(rec, o) for o in others):
                 self.ctx.stats["reused_plans"] = self.ctx.stats.get("reused_plans", 0) + 1
                 return rec
+        # hard trucks (long solo searches) get a budget in proportion
+        limit = max(self.opt.call_expansions, 4 * int(self.solo[agent].result.expansions)) << escalate
         key = (agent, frozenset(o.serial for o in others), w)
         if key in self._cache:
-            self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
-            return self._cache[key]
+            rec, bound, budget_then = self._cache[key]
+            if rec is not None or (max_cost <= bound and limit <= budget_then):  # the failure holds here too
+                self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
+                return rec
         if self.opt.delay_first:
-            rec = self.delayed_solo(agent, others, w)
+            rec = delayed_clear(self.ctx, self.solo[agent], others, w)
             if rec is not None:
                 self.ctx.stats["delayed_plans"] = self.ctx.stats.get("delayed_plans", 0) + 1
-                self._cache[key] = rec
+                self._cache[key] = (rec, max_cost, limit)
                 return rec
         obstacles = [self.ctx.obstacle(o) for o in others]
         rec = None
         tries = (True, False) if self.opt.forward_first and not self.reverses[agent] else (False,)
-        # hard trucks (long solo searches) get a budget in proportion
-        limit = max(self.opt.call_expansions, 4 * int(self.solo[agent].result.expansions))
         for forward in tries:
-            rec = self.ctx.plan(agent, (), obstacles, limit, forward_only=forward, suboptimality=w)
+            rec = self.ctx.plan(agent, (), obstacles, limit, forward, w, max_cost)
             if rec is not None and any(self.ctx.conflict(rec, o) for o in others):
                 self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
                 rec = None
@@ -127,37 +125,8 @@ class _Fleet:
                 if not forward and len(tries) == 2:
                     self.ctx.stats["reversing_needed"] = self.ctx.stats.get("reversing_needed", 0) + 1
                 break
-        self._cache[key] = rec
+        self._cache[key] = (rec, max_cost, limit)
         return rec
-
-    def delayed_solo(self, agent: str, others: Sequence[PlanRecord], w: float) -> PlanRecord | None:
-        """The solo plan started later (waiting at rest at the start), with the smallest delay of a
-        coarse-then-fine scan that clears ``others`` and costs at most w times the solo plan (the
-        bound the weighted low level keeps): often the cheapest way round one or two trucks, and
-        found with conflict checks alone."""
-        solo = self.solo[agent]
-        wait = self.ctx.delayed(solo, 1)
-        if wait is None or not others:
-            return None
-        per_step = wait.cost - solo.cost
-        longest = max(o.result.end_step for o in others) + 1  # later than that, nothing moves any more
-        most = min(longest, int((w - 1.0) * solo.cost / per_step + 1e-9)) if per_step > 0 else longest
-
-        def clear(d: int) -> PlanRecord | None:
-            rec = self.ctx.delayed(solo, d)
-            return rec if rec is not None and not any(self.ctx.conflict(rec, o) for o in others) else None
-
-        prev = 0
-        for d in _delay_scan(most):
-            found = clear(d)
-            if found is not None:
-                for e in _between(prev, d):
-                    earlier = clear(e)
-                    if earlier is not None:
-                        return earlier
-                return found
-            prev = d
-        return None
 
     def record(self) -> None:
         self.history.append((self.ctx.elapsed(), self.cost()))
@@ -242,17 +211,21 @@ def _first_plan(fleet: _Fleet) -> bool:
     ctx = fleet.ctx
     order = initial_order(ctx, fleet.solo)
     seen = {tuple(order)}
+    grown_then = 0  # the budget escalations when ``seen`` was last cleared
     plans: dict[str, PlanRecord] = {}
     i = 0
     while i < len(order):
         ctx.check_time()
         ctx.stats["nodes_expanded"] += 1
         agent = order[i]
-        rec = fleet.plan_around(agent, [plans[n] for n in order[:i]], fleet.opt.suboptimality)
+        tries = fleet.failures.get(agent, 0)
+        escalate = min(tries, fleet.opt.escalation)
+        rec = fleet.plan_around(agent, [plans[n] for n in order[:i]], fleet.opt.suboptimality, escalate=escalate)
         if rec is not None:
             plans[agent] = rec
             i += 1
             continue
+        fleet.failures[agent] = tries + 1
         ctx.stats["restarts"] += 1
         j = _blocker_position(fleet, agent, order[:i])
         new = order[:j] + [agent] + [n for n in order[j:] if n != agent]
@@ -261,8 +234,12 @@ def _first_plan(fleet: _Fleet) -> bool:
             fleet.rng.shuffle(tail)
             new = order[:j] + [agent] + tail
             if tuple(new) in seen:
-                if len(seen) > 50 * len(order):
-                    return False
+                if len(seen) >= min(50 * len(order), math.factorial(len(order))):
+                    grown = sum(min(f, fleet.opt.escalation) for f in fleet.failures.values())
+                    if grown == grown_then:
+                        return False  # every order tried, and no budget grew since
+                    seen.clear()  # the orders tried before failed under smaller budgets
+                    grown_then = grown
                 new = list(order)
                 fleet.rng.shuffle(new)
                 j = 0
@@ -310,13 +287,21 @@ def _improve(fleet: _Fleet) -> None:
         hood = _neighbourhood(fleet, k, ctx.stats["lns_rounds"])
         fleet.rng.shuffle(hood)
         trial = {n: r for n, r in fleet.plans.items() if n not in hood}
+        # the most the rest of the round may cost and still lower the sum; the solo costs of the
+        # trucks still to plan are lower bounds of theirs
+        left = fleet.cost(fleet.plans, hood) - _EPS
+        floors = [fleet.solo[n].cost for n in hood]
         ok = True
-        for agent in hood:
-            rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality)
-            if rec is None:
+        for i, agent in enumerate(hood):
+            bound = left - sum(floors[i + 1 :]) if opt.bound_replans else float("inf")
+            rec = None
+            if bound >= floors[i]:  # else not even its solo plan would do
+                rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
+            if rec is None or rec.cost > bound:
                 ok = False
                 break
             trial[agent] = rec
+            left -= rec.cost
         if ok and fleet.cost(trial) < fleet.cost() - _EPS:
             fleet.plans = trial
             ctx.stats["lns_accepted"] += 1

@@ -176,9 +176,11 @@ class SearchContext:
         max_expansions: int | None = None,
         forward_only: bool = False,
         suboptimality: float = 1.0,
+        max_cost: float = float("inf"),
     ) -> PlanRecord | None:
-        """A new plan for ``agent``; None when infeasible (or over its own expansion budget);
-        Timeout when out of overall time."""
+        """A new plan for ``agent``; None when infeasible (or over its own expansion budget, or
+        costing more than ``max_cost`` where the planner prunes by it); Timeout when out of
+        overall time."""
         self.check_time()
         task = self.tasks[agent]
         req = PlanRequest(
@@ -191,6 +193,7 @@ class SearchContext:
             max_expansions,
             suboptimality,
             forward_only,
+            max_cost,
         )
         t = time.monotonic()
         res = self.problem.planner_of(agent).plan(req)
