@@ -48,7 +48,9 @@ class LNSOptions:
     #: all 6 with a mean first plan of 8.5 s, 30k all 6 in 14.9 s (docs/results/fleet.md).
     call_expansions: int = 8_000
     neighbourhood: int = 6  # trucks replanned per improvement round
-    stall: int = 40  # improvement rounds without gain before stopping early (0: no improvement)
+    #: improvement rounds without gain before stopping early (0: no improvement). 200 against 40: on
+    #: 10 20-truck fleets the final cost 3818.5 against 3978.1 (-4.0 %) in 30 s (docs/results/fleet.md)
+    stall: int = 200
     forward_first: bool = True  # plan without reversing first when the solo plan never reverses
     #: low-level heuristic inflation for the first plan (cost <= w * its optimum). 3 against 2: 19/20
     #: against 18/20 ten-truck and 10/10 against 8/10 twenty-truck fleets planned within 10 / 20 s;
