@@ -6,21 +6,25 @@ plan is found with conflict checks alone, no search. LNS and PBS try it before t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from ompl_mamp.multi.problem import PlanRecord, SearchContext
 
 
-def delayed_clear(ctx: SearchContext, solo: PlanRecord, others: Sequence[PlanRecord], w: float) -> PlanRecord | None:
+def delayed_clear(
+    ctx: SearchContext, solo: PlanRecord, others: Sequence[PlanRecord], w: float, max_cost: float = math.inf
+) -> PlanRecord | None:
     """``solo`` started later, with the smallest delay of a coarse-then-fine scan that clears
-    ``others`` and costs at most w times ``solo`` (the bound the weighted low level keeps); None
-    when no such delay does (or the plan cannot wait at its start)."""
+    ``others`` and costs at most ``max_cost`` or, without one, w times ``solo`` (the bound the
+    weighted low level keeps); None when no such delay does (or the plan cannot wait at its start)."""
     wait = ctx.delayed(solo, 1)
     if wait is None or not others:
         return None
     per_step = wait.cost - solo.cost
     longest = max(o.result.end_step for o in others) + 1  # later than that, nothing moves any more
-    most = min(longest, int((w - 1.0) * solo.cost / per_step + 1e-9)) if per_step > 0 else longest
+    cap = max_cost if math.isfinite(max_cost) else w * solo.cost
+    most = min(longest, int((cap - solo.cost) / per_step + 1e-9)) if per_step > 0 else longest
 
     def clear(d: int) -> PlanRecord | None:
         rec = ctx.delayed(solo, d)

@@ -59,11 +59,16 @@ class LNSOptions:
     improve_suboptimality: float = 1.2  # ... and for the improvement rounds
     #: an improvement round's searches drop what could not lower the sum of costs (PlanRequest.max_cost)
     bound_replans: bool = True
+    #: no search for a truck whose search failed under a bound at least as loose since the last kept
+    #: round (the same 8k-expansion search came back 5 times in a row on n10-free-000)
+    skip_hopeless: bool = True
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
     keep_history: bool = False  # keep the plans of every answer (stats["anytime_plans"]; for checks)
     #: before searching, try the solo plan delayed at the start (``delays.delayed_clear``)
     delay_first: bool = True
+    #: ... waiting as long as the round's bound allows (else at most w times the solo plan)
+    delay_to_bound: bool = True
     #: in the first plan, each failure of a truck doubles its call budget, up to 2**escalation times:
     #: some trucks need more than any order gives them within the budget (n10-free-009: 100k expansions)
     escalation: int = 4
@@ -110,7 +115,8 @@ class _Fleet:
                 self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
                 return rec
         if self.opt.delay_first:
-            rec = delayed_clear(self.ctx, self.solo[agent], others, w)
+            wait_cap = max_cost if self.opt.delay_to_bound else math.inf
+            rec = delayed_clear(self.ctx, self.solo[agent], others, w, wait_cap)
             if rec is not None:
                 self.ctx.stats["delayed_plans"] = self.ctx.stats.get("delayed_plans", 0) + 1
                 self._cache[key] = (rec, max_cost, limit)
@@ -282,6 +288,9 @@ def _improve(fleet: _Fleet) -> None:
         return
     k = max(2, min(opt.neighbourhood, len(names) // 2))
     fruitless = 0
+    #: truck -> the loosest bound its search failed under since the last kept round: the trucks
+    #: around it have mostly the same plans, so a search under a bound no looser fails again
+    hopeless: dict[str, float] = {}
     while fruitless < opt.stall:
         ctx.check_time()
         ctx.stats["nodes_expanded"] += 1
@@ -297,8 +306,14 @@ def _improve(fleet: _Fleet) -> None:
         for i, agent in enumerate(hood):
             bound = left - sum(floors[i + 1 :]) if opt.bound_replans else float("inf")
             rec = None
-            if bound >= floors[i]:  # else not even its solo plan would do
+            if bound < floors[i]:  # not even its solo plan would do
+                pass
+            elif opt.skip_hopeless and bound <= hopeless.get(agent, -1.0):
+                ctx.stats["skipped_replans"] = ctx.stats.get("skipped_replans", 0) + 1
+            else:
                 rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
+                if rec is None:
+                    hopeless[agent] = max(bound, hopeless.get(agent, -1.0))
             if rec is None or rec.cost > bound:
                 ok = False
                 break
@@ -306,6 +321,7 @@ def _improve(fleet: _Fleet) -> None:
             left -= rec.cost
         if ok and fleet.cost(trial) < fleet.cost() - _EPS:
             fleet.plans = trial
+            hopeless.clear()
             ctx.stats["lns_accepted"] += 1
             fleet.record()
             fruitless = 0
