@@ -69,24 +69,19 @@ def plan(
     if step is None and not strict_lattice:
         from primitives.store import load_default
 
-        lat_set = pset if pset is not None else load_default(scenario.vehicles[0])
-        if not connect.on_lattice(scenario, lat_set.lattice):
-            if scenario.vehicles != [DEFAULT_VEHICLE]:  # ompl_mamp.connect's maneuvers are the 2-trailer's
-                raise UserError(
-                    Problem(
-                        scenario.source,
-                        "agents",
-                        "poses off the lattice or moving starts are "
-                        f"joined to it for 2-trailer fleets only so far (this fleet has "
-                        f"{', '.join(scenario.vehicles)})",
-                        "give lattice poses at rest",
-                    )
-                )
+        # each vehicle's own set (as step 1 takes them: ``pset`` for a fleet of one model, else for its own)
+        mixed = len(scenario.vehicles) > 1
+        sets = {
+            v: pset if pset is not None and (not mixed or pset.params.name == v) else load_default(v)
+            for v in scenario.vehicles
+        }
+        lattices = {v: s.lattice for v, s in sets.items()}
+        if not connect.on_lattice(scenario, lattices):
             conn = connect.connect(
                 scenario,
-                lat_set.lattice,
+                lattices,
                 params,
-                lat_set.collision_margin,
+                max(s.collision_margin for s in sets.values()),
                 max(1.0, 0.5 * (t0 + time_limit - time.monotonic())),
             )
     if step is None:

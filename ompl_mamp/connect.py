@@ -1,12 +1,14 @@
 """Exact user poses for a lattice planner: short maneuvers to and from lattice states.
 
-Step 1 plans between lattice states (1 m grid, 16 headings, at rest). A real truck stands
+Step 1 plans between lattice states (1 m grid, 16 headings, at rest). A real vehicle stands
 wherever it stands, and may be moving when the fleet is replanned. For every start that is not
-a lattice state at rest, a short maneuver (``improve.maneuver``, computed now) takes the truck
+a lattice state at rest, a short maneuver (``improve.maneuver``, computed now) takes the vehicle
 from its exact state to a lattice state at rest ahead of it (in its direction of motion); for
 every goal that is not a lattice pose, one takes it from a lattice state behind the goal to the
-goal. Step 1 plans between the lattice states, and ``stitch`` joins the pieces so that the
-coordinator's assumptions hold without it knowing about them:
+goal. Each agent's maneuvers use its own model (``AgentSpec.model_for``: dynamics, bounds, body)
+and its own primitive set's lattice, at distances scaled to the vehicle (``distances``), so a
+mixed fleet is joined agent by agent. Step 1 plans between the lattice states, and ``stitch``
+joins the pieces so that the coordinator's assumptions hold without it knowing about them:
 
 - all start maneuvers run in [0, T_pre]; a truck done earlier (or with none) waits at its
   lattice start; the lattice plans follow shifted by T_pre, so they all start together;
@@ -35,16 +37,17 @@ from ompl_mamp.scenario import AgentSpec, Scenario
 from ompl_mamp.single import ompl_control
 from ompl_mamp.solution import AgentTrajectory, StepResult
 from statespaces import geometry
-from statespaces.tractor_trailer import NU, VehicleParams, rest_state
+from statespaces.model import SPEED, VehicleModel
 
-#: Distances (m) along the heading at which lattice poses are tried, nearest first: a trailer
-#: needs ~10 m of driving to correct a few decimetres or degrees.
-DISTANCES = (10.0, 16.0, 24.0, 32.0, 44.0)
+#: Distances along the heading at which lattice poses are tried, nearest first, as shares of the
+#: vehicle's size (``distances``): 10, 16, 24, 32 and 44 m for the 2-trailer's 21.8 m.
+DISTANCE_SHARES = (0.45, 0.73, 1.09, 1.45, 2.0)
 #: Seconds one maneuver may take to compute.
 MANEUVER_TIME = 8.0
 #: IPOPT iterations of a goal maneuver of the OMPL planners: the ones that succeed need fewer (a
 #: deterministic bound, unlike a time limit, so a seeded run plans the same on a busy machine).
 GOAL_MANEUVER_ITERATIONS = 40
+KEYS = ("start", "goal")
 
 
 @dataclass
@@ -61,52 +64,90 @@ class Connections:
         return bool(self.prefix or self.tail)
 
 
-def on_lattice(scenario: Scenario, lattice) -> bool:
-    """Every start a lattice state at rest and every goal a lattice pose."""
+def on_lattice(scenario: Scenario, lattices: dict) -> bool:
+    """Every start a lattice state at rest and every goal a lattice pose, each on the lattice of
+    its agent's vehicle (``lattices``: vehicle name -> lattice)."""
     return all(
-        not a.moving and lattice.is_lattice_pose(*a.start) and lattice.is_lattice_pose(*a.goal) for a in scenario.agents
+        not a.moving and lattices[a.vehicle].is_lattice_pose(*a.start) and lattices[a.vehicle].is_lattice_pose(*a.goal)
+        for a in scenario.agents
     )
 
 
+@dataclass
+class _Fleet:
+    """Each agent's model, the exact geometry of each model (``validate.World``) and the covering
+    discs step 1 checks parked vehicles with (a mixed fleet: the fleet's one layout,
+    ``geometry.fleet_covers``, as ``multi.solve.fleet_psets`` plans it)."""
+
+    models: dict[str, VehicleModel]
+    worlds: dict[str, object]
+    covers: dict[str, geometry.DiscCover]
+    margin: float
+
+    @classmethod
+    def of(cls, scenario: Scenario, params: VehicleModel, margin: float) -> _Fleet:
+        from ompl_mamp.validate import World
+
+        models = {a.name: a.model_for(params) for a in scenario.agents}
+        kinds = {m.name: m for m in models.values()}
+        worlds = {n: World(scenario.map, m) for n, m in kinds.items()}
+        covers = (
+            geometry.fleet_covers(kinds.values())
+            if len(kinds) > 1
+            else {n: geometry.disc_cover(m) for n, m in kinds.items()}
+        )
+        return cls(models, worlds, covers, margin)
+
+    def free(self, x: np.ndarray, m: VehicleModel, others: list[tuple[np.ndarray, VehicleModel]]) -> bool:
+        """The state x of model m is inside the map, clear of obstacles and of the other vehicles'
+        states: their exact bodies, and their covering discs inflated by the planners' margin."""
+        world = self.worlds[m.name]
+        if world.outside(x[None])[0] > 0 or world.obstacle_hits(x):
+            return False
+        mine, r = self.covers[m.name].centers(x, m), np.asarray(self.covers[m.name].radius) + self.margin
+        for o, mo in others:
+            theirs, ro = self.covers[mo.name].centers(o, mo), np.asarray(self.covers[mo.name].radius) + self.margin
+            gap = np.linalg.norm(mine[:, None] - theirs[None], axis=-1) - r[:, None] - ro[None]
+            if gap.min() < 0 or world.vehicle_overlap(x, o, other=self.worlds[mo.name]) is not None:
+                return False
+        return True
+
+
 def connect(
-    scenario: Scenario, lattice, params: VehicleParams, margin: float = 0.0, time_limit: float = 60.0
+    scenario: Scenario, lattices: dict, params: VehicleModel, margin: float = 0.0, time_limit: float = 60.0
 ) -> Connections:
-    """Maneuvers for every agent off the lattice; UserError with one line per unreachable pose."""
+    """Maneuvers for every agent off the lattice of its vehicle (``lattices``: vehicle name ->
+    lattice), each with its own model (``params`` for the agents of its kind, the registered
+    models for the others); UserError with one line per unreachable pose."""
+    from ompl_mamp.improve.maneuver import maneuver
     from ompl_mamp.improve.shapes import ObstacleModel
-    from ompl_mamp.validate import World
 
     t_end = time.perf_counter() + time_limit
-    world = World(scenario.map, params)
-    model = ObstacleModel.from_obstacles(scenario.map.obstacles)
-    fixed = {"start": [a.start_state for a in scenario.agents], "goal": [a.goal_state for a in scenario.agents]}
-    chosen = {"start": {}, "goal": {}}
+    fleet = _Fleet.of(scenario, params, margin)
+    obstacles = ObstacleModel.from_obstacles(scenario.map.obstacles)
+    fixed = {
+        key: [(_exact(a, key, fleet.models[a.name]), fleet.models[a.name]) for a in scenario.agents] for key in KEYS
+    }
+    chosen = {key: {} for key in KEYS}
     prefix, tail, problems = {}, {}, []
-    for key in ("start", "goal"):
+    for key in KEYS:
         for i, a in enumerate(scenario.agents):
-            exact = a.start_state if key == "start" else a.goal_state
+            m, lattice = fleet.models[a.name], lattices[a.vehicle]
+            exact = _exact(a, key, m)
             if key == "start" and not a.moving and lattice.is_lattice_pose(*a.start):
                 continue
             if key == "goal" and lattice.is_lattice_pose(*a.goal):
                 continue
             others = [x for j, x in enumerate(fixed[key]) if j != i] + list(chosen[key].values())
             found = None
-            for pose in candidates(exact, lattice, params, ahead=key == "start"):
-                x = rest_state(*pose)
-                if time.perf_counter() > t_end or not _free(world, x, others, params, margin):
+            for pose in candidates(exact, lattice, m, ahead=key == "start"):
+                x = m.rest_state(*pose)
+                if time.perf_counter() > t_end or not fleet.free(x, m, others):
                     continue
-                from ompl_mamp.improve.maneuver import maneuver
-
                 x0, x1 = (exact, x) if key == "start" else (x, exact)
-                tr = maneuver(
-                    x0,
-                    x1,
-                    model,
-                    world.map.width,
-                    world.map.height,
-                    params,
-                    min(t_end, time.perf_counter() + MANEUVER_TIME),
-                )
-                if tr is not None and _valid(scenario.map, a.name, x0, x1, tr, params):
+                W, H = scenario.map.width, scenario.map.height
+                tr = maneuver(x0, x1, obstacles, W, H, m, min(t_end, time.perf_counter() + MANEUVER_TIME))
+                if tr is not None and _valid(scenario.map, a, x0, x1, tr, m):
                     found = (pose, tr)
                     break
             if found is None:
@@ -115,18 +156,23 @@ def connect(
                         scenario.source,
                         f"agents[{i}].{key}",
                         f"agent {a.name!r}: no feasible maneuver between the {key} {_fmt(exact)} and a lattice pose "
-                        f"within {DISTANCES[-1]:g} m ahead of or behind it (obstacles, the border or other trucks in "
-                        f"the way)",
+                        f"within {distances(m, lattice)[-1]:g} m ahead of or behind it (obstacles, the border or "
+                        f"other vehicles in the way)",
                         "move the pose into the open, or give a lattice pose",
                     )
                 )
                 continue
-            chosen[key][a.name] = rest_state(*found[0])
+            chosen[key][a.name] = (m.rest_state(*found[0]), m)
             (prefix if key == "start" else tail)[a.name] = found[1]
     if problems:
         raise UserError(problems)
     agents = [
-        AgentSpec(a.name, _pose(chosen["start"].get(a.name), a.start), _pose(chosen["goal"].get(a.name), a.goal))
+        replace(
+            a,
+            start=_pose(chosen["start"].get(a.name), a.start),
+            goal=_pose(chosen["goal"].get(a.name), a.goal),
+            motion=(),  # the lattice start is at rest
+        )
         for a in scenario.agents
     ]
     lattice_sc = replace(scenario, agents=agents, name=scenario.name)
@@ -135,11 +181,36 @@ def connect(
     return conn
 
 
-def candidates(x: np.ndarray, lattice, params: VehicleParams, ahead: bool) -> list[tuple[float, float, float]]:
-    """Lattice poses ``DISTANCES`` along the direction of motion (``ahead``: from a start, the way
+def _exact(a: AgentSpec, key: str, m: VehicleModel) -> np.ndarray:
+    """The agent's exact start (possibly moving) or goal state in model m (its own or the caller's
+    parameters of its kind)."""
+    if key == "goal":
+        return m.rest_state(*a.goal)
+    x = m.rest_state(*a.start)
+    if a.motion:
+        x[3:] = a.motion
+    return x
+
+
+def distances(model: VehicleModel, lattice) -> tuple[float, ...]:
+    """Distances (m) ahead of or behind a pose at which lattice poses are tried, nearest first.
+
+    They scale with the vehicle: an articulated vehicle corrects an offset of a few decimetres or
+    degrees of its reference axle only over about its own length (its trailers settle behind the
+    tractor over that distance: 10-44 m for the 2-trailer's 21.8 m), while a car is bounded by its
+    turning circle instead (an S-bend of half a grid cell at a 3 m radius is ~2.4 m long); so the
+    size is the larger of the overall length and the turning diameter. Rounded to the grid (the
+    2-trailer's stay exactly 10, 16, 24, 32, 44 m), at least one cell."""
+    size = max(model.overall_length, 2.0 * model.min_turning_radius)
+    res = float(lattice.resolution)
+    return tuple(dict.fromkeys(max(res, round(s * size / res) * res) for s in DISTANCE_SHARES))
+
+
+def candidates(x: np.ndarray, lattice, model: VehicleModel, ahead: bool) -> list[tuple[float, float, float]]:
+    """Lattice poses ``distances`` along the direction of motion (``ahead``: from a start, the way
     it moves; at rest, forward first, then in reverse) or against it (a goal: approached forward
     first, then in reverse); the nearest two headings each."""
-    v = float(x[7])
+    v = float(x[SPEED])
     if abs(v) > 1e-3:
         signs = (1.0 if v > 0 else -1.0,) if ahead else (-1.0, 1.0)
     else:
@@ -148,7 +219,7 @@ def candidates(x: np.ndarray, lattice, params: VehicleParams, ahead: bool) -> li
     order = np.argsort(np.abs(np.angle(np.exp(1j * (lattice.headings - x[2])))))
     out = []
     for sgn in signs:
-        for d in DISTANCES:
+        for d in distances(model, lattice):
             q = np.asarray(x[:2]) + sgn * d * e
             for h in order[:2]:
                 pose = (
@@ -161,29 +232,16 @@ def candidates(x: np.ndarray, lattice, params: VehicleParams, ahead: bool) -> li
     return out
 
 
-def _free(world, x: np.ndarray, others: list, params: VehicleParams, margin: float) -> bool:
-    """The lattice state is inside the map, clear of obstacles, of the other trucks' poses (exact
-    bodies) and of their covering discs inflated by the planners' margin."""
-    if world.outside(x[None])[0] > 0 or world.obstacle_hits(x):
-        return False
-    cover = geometry.disc_cover(params)
-    mine = cover.centers(x, params)
-    radii = np.asarray(cover.radius) + margin
-    return not any(
-        geometry.disc_clashes([mine, cover.centers(o, params)], radii) or world.vehicle_overlap(x, o) is not None
-        for o in others
-    )
-
-
-def _valid(map_spec, name: str, x0: np.ndarray, x1: np.ndarray, tr: AgentTrajectory, params: VehicleParams) -> bool:
+def _valid(map_spec, a: AgentSpec, x0: np.ndarray, x1: np.ndarray, tr: AgentTrajectory, m: VehicleModel) -> bool:
+    """The maneuver of agent ``a`` from x0 to x1 passes the validator with the agent's model m."""
     from ompl_mamp.validate import validate
 
     motion = tuple(float(v) for v in x0[3:]) if np.any(x0[3:]) else ()
-    sc = Scenario(name, map_spec, [AgentSpec(name, tuple(map(float, x0[:3])), tuple(map(float, x1[:3])), motion)])
-    return validate(sc, StepResult("solved", 0.0, agents={name: tr}), params).ok
+    spec = replace(a, start=tuple(map(float, x0[:3])), goal=tuple(map(float, x1[:3])), motion=motion)
+    return validate(Scenario(a.name, map_spec, [spec]), StepResult("solved", 0.0, agents={a.name: tr}), m).ok
 
 
-def _check_together(conn: Connections, params: VehicleParams) -> None:
+def _check_together(conn: Connections, params: VehicleModel) -> None:
     """The start maneuvers, run together, are clear of each other and of the trucks standing at
     their starts; the same for the goal maneuvers. UserError naming the pairs that meet."""
     from ompl_mamp.validate import validate
@@ -196,16 +254,17 @@ def _check_together(conn: Connections, params: VehicleParams) -> None:
             continue
         agents, trajs = [], {}
         for a, b in zip(src.agents, dst.agents):
-            x0 = a.start_state if key == "start" else a.goal_state
+            m = a.model_for(params)
+            x0 = _exact(a, key, m)
             agents.append(
-                AgentSpec(
-                    a.name,
-                    a.start if key == "start" else a.goal,
-                    b.start if key == "start" else b.goal,
-                    a.motion if key == "start" else (),
+                replace(
+                    a,
+                    start=a.start if key == "start" else a.goal,
+                    goal=b.start if key == "start" else b.goal,
+                    motion=a.motion if key == "start" else (),
                 )
             )
-            trajs[a.name] = moves.get(a.name) or AgentTrajectory([0.0], x0[None], np.zeros((0, NU)), 0.0)
+            trajs[a.name] = moves.get(a.name) or AgentTrajectory([0.0], x0[None], np.zeros((0, m.nu)), 0.0)
         rep = validate(Scenario(src.name, src.map, agents), StepResult("solved", 0.0, agents=trajs), params)
         clashes = [v for v in rep.violations if v.kind == "collision"]
         if clashes:
@@ -222,24 +281,26 @@ def _check_together(conn: Connections, params: VehicleParams) -> None:
             )
 
 
-def stitch(conn: Connections, step: StepResult, params: VehicleParams) -> StepResult:
-    """The whole plan from the exact starts to the exact goals (see the module docstring)."""
+def stitch(conn: Connections, step: StepResult, params: VehicleModel) -> StepResult:
+    """The whole plan from the exact starts to the exact goals (see the module docstring); each
+    agent waits with its own model's running cost (``params`` for the agents of its kind)."""
     if step.status != "solved":
         return step
     t_pre = max((tr.t[-1] for tr in conn.prefix.values()), default=0.0)
     t_all = t_pre + max(tr.t[-1] for tr in step.agents.values())
     agents = {}
     for a in conn.exact.agents:
+        m = a.model_for(params)
         pieces = []
         lat = step.agents[a.name]
         if a.name in conn.prefix:
             pieces.append(conn.prefix[a.name])
-        pieces.append(_held(lat.x[0], t_pre - (pieces[0].t[-1] if pieces else 0.0)))
+        pieces.append(_held(lat.x[0], t_pre - (pieces[0].t[-1] if pieces else 0.0), m))
         pieces.append(lat)
-        pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1]))
+        pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
         if a.name in conn.tail:
             pieces.append(conn.tail[a.name])
-        agents[a.name] = _join(pieces)
+        agents[a.name] = _join(pieces, m.nu)
     stats = {
         **step.stats,
         "connections": {
@@ -252,17 +313,16 @@ def stitch(conn: Connections, step: StepResult, params: VehicleParams) -> StepRe
     return StepResult("solved", step.time_s, agents=agents, message=step.message, stats=stats)
 
 
-def _held(x: np.ndarray, seconds: float) -> AgentTrajectory | None:
-    """Standing still at x (at rest) for ``seconds``; None when there is nothing to wait."""
+def _held(x: np.ndarray, seconds: float, m: VehicleModel) -> AgentTrajectory | None:
+    """Standing still at x (at rest) for ``seconds`` (model m's cost); None when there is nothing to wait."""
     if seconds <= 1e-9:
         return None
     xs = np.repeat(np.asarray(x, float)[None], 2, axis=0)
-    from statespaces.tractor_trailer import running_cost
+    u = np.zeros((1, m.nu))
+    return AgentTrajectory([0.0, seconds], xs, u, float(m.running_cost(xs[0], u[0])) * seconds)
 
-    return AgentTrajectory([0.0, seconds], xs, np.zeros((1, NU)), float(running_cost(xs[0], np.zeros(NU))) * seconds)
 
-
-def _join(pieces: list) -> AgentTrajectory:
+def _join(pieces: list, nu: int) -> AgentTrajectory:
     """Consecutive trajectories as one: each starts where the last ended (its first sample is
     dropped, theta3 wound to the same multiple of 2 pi)."""
     ts, xs, us, cost = [], [], [], 0.0
@@ -274,22 +334,23 @@ def _join(pieces: list) -> AgentTrajectory:
             t, x = ts[-1][-1] + t[1:], x[1:]
         ts.append(t)
         xs.append(x)
-        us.append(np.asarray(tr.u, float).reshape(-1, NU))
+        us.append(np.asarray(tr.u, float).reshape(-1, nu))
         cost += float(tr.cost)
     return AgentTrajectory(np.concatenate(ts), np.concatenate(xs), np.concatenate(us), cost)
 
 
-def _pose(x, fallback) -> tuple[float, float, float]:
-    return tuple(float(v) for v in x[:3]) if x is not None else tuple(fallback)
+def _pose(chosen, fallback) -> tuple[float, float, float]:
+    """The pose of a chosen (state, model), else ``fallback``."""
+    return tuple(float(v) for v in chosen[0][:3]) if chosen is not None else tuple(fallback)
 
 
 def _fmt(x: np.ndarray) -> str:
     moving = np.any(np.abs(x[3:]) > 0)
-    return f"[{x[0]:g}, {x[1]:g}, {x[2]:g}]" + (f" (moving at v1 = {x[7]:g} m/s)" if moving else "")
+    return f"[{x[0]:g}, {x[1]:g}, {x[2]:g}]" + (f" (moving at v1 = {x[SPEED]:g} m/s)" if moving else "")
 
 
 def goal_maneuver(
-    x0: np.ndarray, goal: np.ndarray, map_spec, params: VehicleParams, seconds: float, forward_only: bool = False
+    x0: np.ndarray, goal: np.ndarray, map_spec, params: VehicleModel, seconds: float, forward_only: bool = False
 ) -> AgentTrajectory | None:
     """A maneuver from x0 (possibly moving) to the exact goal at rest, clear of the map's obstacles
     and border (not of other trucks), found within ``seconds``: the goal connection of the OMPL

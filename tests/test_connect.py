@@ -114,3 +114,108 @@ def test_moving_start_outside_the_bounds_is_one_line(value, where):
     with pytest.raises(UserError) as err:
         Scenario.from_dict(bad)
     assert len(err.value.problems) == 1 and where in str(err.value.problems[0])
+
+
+# -- every vehicle model, and mixed fleets ---------------------------------------------------
+#: Off-lattice starts and goals (a few decimetres and degrees off) for the other models, each
+#: fleet with a moving start: a car's state after the pose is [alpha, omega, v1, a1], a
+#: semitrailer's [beta2, alpha, omega, v1, a1].
+CARS = {
+    "name": "cars-off-lattice",
+    "map": {"size": [50, 30]},
+    "agents": [
+        {"name": "a", "vehicle": "car", "start": [3.3, 7.6, 0.07], "goal": [40.6, 8.3, -0.05]},
+        {"name": "b", "vehicle": "car", "start": [3.8, 21.4, -0.04, 0.05, 0.0, 0.5, 0.0], "goal": [41.2, 20.7, 0.1]},
+    ],
+}
+SEMIS = {
+    "name": "semis-off-lattice",
+    "map": {"size": [100, 40]},
+    "agents": [
+        {"name": "a", "vehicle": "semitrailer", "start": [6.3, 10.6, 0.04], "goal": [70.6, 10.2, -0.02]},
+        {
+            "name": "b",
+            "vehicle": "semitrailer",
+            "start": [6.8, 27.3, -0.03, 0.0, 0.02, 0.0, 0.6, 0.0],
+            "goal": [71.2, 26.7, 0.03],
+        },
+    ],
+}
+MIXED = {
+    "name": "mixed-off-lattice",
+    "map": {"size": [110, 60]},
+    "agents": [
+        {"name": "truck", "start": [4.3, 8.6, 0.04], "goal": [79.6, 8.2, -0.02]},
+        {
+            "name": "semi",
+            "vehicle": "semitrailer",
+            "start": [4.8, 30.3, -0.03, 0.0, 0.02, 0.0, 0.6, 0.0],
+            "goal": [75.2, 30.7, 0.03],
+        },
+        {"name": "car", "vehicle": "car", "start": [10.3, 50.4, 0.06], "goal": [60.7, 49.6, -0.08]},
+    ],
+}
+
+
+def test_lattice_distances_scale_with_the_vehicle():
+    """The 2-trailer's are the ones it always had; a car's are bounded by its 6 m turning diameter,
+    the semitrailer's by its 16.5 m length (hand-computed: round(share * size))."""
+    from primitives.store import load_default
+    from statespaces.vehicles import vehicle
+
+    lat = load_default().lattice
+    assert connect.distances(vehicle("two-trailer"), lat) == (10.0, 16.0, 24.0, 32.0, 44.0)
+    assert connect.distances(vehicle("semitrailer"), lat) == (7.0, 12.0, 18.0, 24.0, 33.0)
+    car = vehicle("car")
+    assert connect.distances(car, lat) == (3.0, 4.0, 7.0, 9.0, 12.0)
+    x = car.rest_state(20.3, 10.4, 0.05)  # a car's candidates: within 12 m, the nearest 3 m ahead
+    near = connect.candidates(x, lat, car, ahead=True)
+    assert all(lat.is_lattice_pose(*c) for c in near)
+    assert max(math.hypot(c[0] - 20.3, c[1] - 10.4) for c in near) < 12.8
+    assert near[0][:2] == (23.0, 11.0)
+
+
+@pytest.mark.parametrize("doc", [CARS, SEMIS, MIXED], ids=["cars", "semitrailers", "mixed"])
+def test_every_model_starts_and_ends_exactly_on_the_given_states(doc):
+    """Off-lattice and moving starts of cars, semitrailers and a mixed fleet with the 2-trailer:
+    each agent joined to its own lattice with its own model; step 1 and step 2 start on the given
+    (moving) states and end on the exact goals at rest, and validate with each agent's model."""
+    sc = Scenario.from_dict(doc)
+    sol = plan(sc, time_limit=60.0, improve_time_limit=60.0)
+    assert sol.initial.status == "solved", sol.initial.message
+    conns = sol.initial.stats["connections"]
+    assert conns["prefix"] == conns["tail"] == sorted(a.name for a in sc.agents)
+    assert any(a.moving for a in sc.agents)
+    for step in (sol.initial, sol.improved):
+        rep = validate(sc, step)
+        assert rep.ok, [str(v) for v in rep.violations]
+        for a in sc.agents:
+            tr = step.agents[a.name]
+            assert tr.x.shape[1] == a.model.nx
+            assert np.abs(tr.x[0] - a.start_state).max() < 1e-6
+            end = tr.x[-1] - a.goal_state
+            end[2] = (end[2] + math.pi) % (2 * math.pi) - math.pi
+            assert np.abs(end).max() < 1e-6, (a.name, end)
+    assert sol.status == "improved" and sol.improved.cost < sol.initial.cost
+
+
+def test_a_boxed_in_car_exits_2_with_one_line(tmp_path, capsys):
+    """A car off the lattice between two thick walls (0.75 m ahead of its front, 0.55 m behind its
+    rear): no lattice pose within its 12 m ahead or behind is clear of them."""
+    boxed = {
+        "name": "boxed-car",
+        "map": {
+            "size": [40, 45],
+            "obstacles": [
+                {"rectangle": {"center": [9.0, 15.0], "size": [18.0, 30.0]}},
+                {"rectangle": {"center": [31.2, 15.0], "size": [17.6, 30.0]}},
+            ],
+        },
+        "agents": [{"name": "c", "vehicle": "car", "start": [19.6, 15.3, 0.05], "goal": [10.0, 40.0, 0.0]}],
+    }
+    f = tmp_path / "boxed.yaml"
+    f.write_text(yaml.safe_dump(boxed))
+    code = main(["solve", str(f), "--out", str(tmp_path / "s.json"), "--time-limit", "20"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert "agents[0].start" in err[0] and "no feasible maneuver" in err[0] and "within 12 m" in err[0]

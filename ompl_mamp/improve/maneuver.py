@@ -4,7 +4,7 @@ What exact user poses need (``ompl_mamp.connect``): from a start anywhere in the
 moving, to a lattice state at rest, and from a lattice state at rest to a goal anywhere. It is
 the step-2 OCP for one agent (``joint.solve``: one free-time phase, the map's obstacles and
 border as rows, mesh refinement), warm-started from a smooth curve between the two poses (a
-cubic Hermite of the trailer axle, driven forward or in reverse), which is not dynamically
+cubic Hermite of the reference axle, driven forward or in reverse), which is not dynamically
 feasible; IPOPT makes it so. The result is exact to the validator's tolerance.
 """
 
@@ -21,7 +21,7 @@ from ompl_mamp.improve.ocp import OcpConfig
 from ompl_mamp.improve.problem import Candidate, Fail, Problem
 from ompl_mamp.improve.shapes import ObstacleModel
 from ompl_mamp.solution import AgentTrajectory
-from statespaces.tractor_trailer import VehicleParams
+from statespaces.model import VehicleModel
 
 #: OCP settings of a maneuver: a few seconds long, so a finer grid costs nothing.
 MANEUVER_CONFIG = OcpConfig(dt_target=0.25, max_rounds=4, retime_share=0.5, pair_window_s=2.0)
@@ -33,13 +33,14 @@ def maneuver(
     model: ObstacleModel,
     W: float,
     H: float,
-    p: VehicleParams,
+    p: VehicleModel,
     deadline: float,
     reverse: bool | None = None,
     cfg: OcpConfig = MANEUVER_CONFIG,
 ) -> AgentTrajectory | None:
-    """The maneuver from x0 to x1 (None when IPOPT finds none before ``deadline``); ``reverse``
-    chooses the direction of the warm start (default: the way x1 lies, or x0 moves)."""
+    """The maneuver of model ``p`` (any registered vehicle: its dynamics, bounds and bodies) from x0
+    to x1 (None when IPOPT finds none before ``deadline``); ``reverse`` chooses the direction of the
+    warm start (default: the way x1 lies, or x0 moves)."""
     guess = warm_start(x0, x1, p, cfg.dt_target, reverse)
     goal = guess.x[-1].copy()  # x1 with theta3 wound the way the curve turns
     prob = Problem(
@@ -57,9 +58,9 @@ def maneuver(
 
 
 def warm_start(
-    x0: np.ndarray, x1: np.ndarray, p: VehicleParams, dt: float, reverse: bool | None = None
+    x0: np.ndarray, x1: np.ndarray, p: VehicleModel, dt: float, reverse: bool | None = None
 ) -> AgentTrajectory:
-    """A smooth drive from x0's pose to x1's along a cubic Hermite curve of the trailer axle
+    """A smooth drive from x0's pose to x1's along a cubic Hermite curve of the reference axle
     (tangents along the headings), speed from a smooth time scaling; joint angles and steering 0."""
     x0, x1 = np.asarray(x0, float), np.asarray(x1, float)
     p0, p1 = x0[:2], x1[:2]
