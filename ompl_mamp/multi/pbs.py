@@ -18,30 +18,12 @@ from collections.abc import Iterator
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.delays import delayed_clear
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 
 
 @dataclass(frozen=True)
 class PBSOptions:
     node_limit: int = 1_000_000
-    #: low-level heuristic inflation of the replans (cost <= w * their optimum); 1: the paper's
-    suboptimality: float = 1.0
-    #: before searching, try the solo plan delayed at the start (``delays.delayed_clear``)
-    delay_first: bool = False
-
-    @classmethod
-    def paper(cls) -> PBSOptions:
-        """As in the paper: optimal replans, always searched."""
-        return cls()
-
-    @classmethod
-    def improved(cls) -> PBSOptions:
-        """Delayed solo plans first, and replans within 1.5 times their optimum (IMPROVED_W)."""
-        return cls(suboptimality=IMPROVED_W, delay_first=True)
-
-
-IMPROVED_W = 1.5
 
 
 class _Pair:
@@ -147,7 +129,7 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
             a, b = conf.agents
             children = []
             for hi, lo in ((a, b), (b, a)):
-                child = _child(ctx, opt, root.plans, node, hi, lo)
+                child = _child(ctx, node, hi, lo)
                 if child is not None:
                     children.append((child.cost, len(child.conflicts), next(counter), child))
                     st["nodes_generated"] += 1
@@ -175,9 +157,7 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(
-    ctx: SearchContext, opt: PBSOptions, solo: dict[str, PlanRecord], node: _Node, hi: str, lo: str
-) -> _Node | None:
+def _child(ctx: SearchContext, node: _Node, hi: str, lo: str) -> _Node | None:
     prio = _Pair(hi, lo, node.prio)
     od = _Order(prio, ctx.order)
     if hi in od.descendants(lo) or hi in od.descendants(hi):
@@ -189,12 +169,7 @@ def _child(
         higher = od.ancestors(agent)
         if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
             continue
-        above = [plans[h] for h in higher]
-        rec = delayed_clear(ctx, solo[agent], above, opt.suboptimality) if opt.delay_first else None
-        if rec is not None:
-            ctx.stats["delayed_plans"] = ctx.stats.get("delayed_plans", 0) + 1
-        else:
-            rec = ctx.plan(agent, (), [ctx.obstacle(p) for p in above], suboptimality=opt.suboptimality)
+        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher])
         if rec is None:
             return None
         if any(ctx.conflict(rec, plans[h]) for h in higher):
