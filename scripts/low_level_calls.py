@@ -4,6 +4,7 @@ other code, to measure a low-level technique on and off (same expansions = same 
     python scripts/low_level_calls.py capture SCENARIO CALLS.pkl [--time-limit S]
     python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N] [--no-track-cache]
     python scripts/low_level_calls.py spread SCENARIO... [--time-limit S] [--no-track-cache] [--single S]
+        [--multi M] [--options improved|paper] (the option sets of CBS)
 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
 ``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs
@@ -30,7 +31,9 @@ from ompl_mamp.single.obstacle_tracks import TrackCache
 COUNTERS = [n for n in dir(K) if n.startswith("C_")]
 
 
-def logged_run(scenario: str, limit: float, track_cache: bool = True, single: str = "lattice", multi: str = "lns"):
+def logged_run(
+    scenario: str, limit: float, track_cache: bool = True, single: str = "lattice", multi: str = "lns", options=None
+):
     """One coordinator run with every constrained low-level call logged: (s, expansions, status, request, counters)."""
     prob = build_problem(Scenario.load(scenario), single)
     planner, log = prob.planner, []
@@ -46,7 +49,7 @@ def logged_run(scenario: str, limit: float, track_cache: bool = True, single: st
         return res
 
     planner.plan = logged
-    return run_multi(prob, multi, limit), log
+    return run_multi(prob, multi, limit, options), log
 
 
 def capture(scenario: str, out: str, limit: float) -> None:
@@ -95,12 +98,18 @@ def replay(scenario: str, calls: str, slowest: int | None, track_cache: bool = T
     )
 
 
-def spread(scenarios: list[str], limit: float, track_cache: bool, single: str, multi: str = "lns") -> None:
+def spread(
+    scenarios: list[str], limit: float, track_cache: bool, single: str, multi: str = "lns", options: str | None = None
+) -> None:
     calls = []  # (s, expansions, the request's suboptimality w)
     for sc in scenarios:
-        res, log = logged_run(sc, limit, track_cache, single, multi)
+        res, log = logged_run(sc, limit, track_cache, single, multi, options)
         calls += [(x[0], x[1], x[3].suboptimality) for x in log]
-        print(f"{sc}: {res.status}, {len(log)} calls, first plan after {res.stats.get('first_solution_s')} s")
+        delayed = res.stats.get("delayed_plans", 0)
+        print(
+            f"{sc}: {res.status} in {res.time_s:.2f} s, {len(log)} calls (and {delayed} replans by a delayed solo "
+            f"plan), first plan after {res.stats.get('first_solution_s')} s"
+        )
     groups = {"all": calls}
     for w in sorted({c[2] for c in calls}, reverse=True):  # LNS: the first plan's w, then the improvement rounds'
         groups[f"w = {w:g}"] = [c for c in calls if c[2] == w]
@@ -130,9 +139,10 @@ def main() -> None:
     d.add_argument("--no-track-cache", action="store_true")
     d.add_argument("--single", default="lattice", help="the low level (default: lattice)")
     d.add_argument("--multi", default="lns", help="the coordinator (default: lns; cbs, pbs, ...)")
+    d.add_argument("--options", help="CBS's option set: improved (default) or paper")
     a = ap.parse_args()
     if a.cmd == "spread":
-        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi)
+        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi, a.options)
     elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:
