@@ -59,8 +59,8 @@ class LNSOptions:
     improve_suboptimality: float = 1.2  # ... and for the improvement rounds
     #: an improvement round's searches drop what could not lower the sum of costs (PlanRequest.max_cost)
     bound_replans: bool = True
-    #: no search for a truck whose search failed under a bound at least as loose since the last kept
-    #: round (the same 8k-expansion search came back 5 times in a row on n10-free-000)
+    #: no search for a truck whose search failed in the same neighbourhood under a bound at least as
+    #: loose since the last kept round (the same 8k-expansion search came back 5 times on n10-free-000)
     skip_hopeless: bool = True
     seed: int = 0
     node_limit: int = 1_000_000  # PP passes + improvement rounds
@@ -288,9 +288,10 @@ def _improve(fleet: _Fleet) -> None:
         return
     k = max(2, min(opt.neighbourhood, len(names) // 2))
     fruitless = 0
-    #: truck -> the loosest bound its search failed under since the last kept round: the trucks
-    #: around it have mostly the same plans, so a search under a bound no looser fails again
-    hopeless: dict[str, float] = {}
+    #: (truck, neighbourhood) -> the loosest bound its search failed under since the last kept
+    #: round: the same trucks are around it with mostly the same plans, so a search under a bound
+    #: no looser fails again
+    hopeless: dict[tuple[str, frozenset[str]], float] = {}
     while fruitless < opt.stall:
         ctx.check_time()
         ctx.stats["nodes_expanded"] += 1
@@ -298,6 +299,7 @@ def _improve(fleet: _Fleet) -> None:
         hood = _neighbourhood(fleet, k, ctx.stats["lns_rounds"])
         fleet.rng.shuffle(hood)
         trial = {n: r for n, r in fleet.plans.items() if n not in hood}
+        removed = frozenset(hood)
         # the most the rest of the round may cost and still lower the sum; the solo costs of the
         # trucks still to plan are lower bounds of theirs
         left = fleet.cost(fleet.plans, hood) - _EPS
@@ -308,12 +310,12 @@ def _improve(fleet: _Fleet) -> None:
             rec = None
             if bound < floors[i]:  # not even its solo plan would do
                 pass
-            elif opt.skip_hopeless and bound <= hopeless.get(agent, -1.0):
+            elif opt.skip_hopeless and bound <= hopeless.get((agent, removed), -1.0):
                 ctx.stats["skipped_replans"] = ctx.stats.get("skipped_replans", 0) + 1
             else:
                 rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
                 if rec is None:
-                    hopeless[agent] = max(bound, hopeless.get(agent, -1.0))
+                    hopeless[agent, removed] = max(bound, hopeless.get((agent, removed), -1.0))
             if rec is None or rec.cost > bound:
                 ok = False
                 break
