@@ -14,6 +14,7 @@ Problem lines.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import stat
@@ -248,6 +249,46 @@ class Schema:
     arrays: dict[str, int] = field(default_factory=dict)  # name -> number of dimensions
 
 
+#: Bytes of an ``.npz`` array inflated between two polls of the run budget: the 46 MB HLUT took
+#: 0.2 s to inflate in one piece, 0.6 s on 2 busy cores, past the deadline of a 5 s run.
+NPZ_CHUNK = 4 << 20
+
+
+def read_npz_array(z, name: str):
+    """Array ``name`` of the open ``numpy.lib.npyio.NpzFile`` ``z``, as ``z[name]`` gives it but
+    inflated NPZ_CHUNK bytes at a time with the run budget (mamp_base.budget) polled in between, so
+    that a deadline or a memory limit stops a big file's load. Formats other than .npy 1.0/2.0 and
+    object arrays: ``z[name]``."""
+    import numpy as np
+    from numpy.lib import format as npf
+
+    from mamp_base import budget
+
+    member = f"{name}.npy"
+    if member not in z.zip.namelist():
+        return z[name]
+    with z.zip.open(member) as f:
+        version = npf.read_magic(f)
+        header = {(1, 0): npf.read_array_header_1_0, (2, 0): npf.read_array_header_2_0}.get(version)
+        if header is None:
+            return z[name]
+        shape, fortran, dtype = header(f)
+        if dtype.hasobject:
+            return z[name]  # refused there (allow_pickle=False)
+        budget.reserve(dtype.itemsize * math.prod(shape), f"array {name!r}")
+        a = np.empty(shape, dtype, order="F" if fortran else "C")
+        buf = memoryview(a.ravel(order="K").view(np.uint8))
+        for i in range(0, len(buf), NPZ_CHUNK):
+            budget.check()
+            part = buf[i : i + NPZ_CHUNK]
+            while len(part):
+                n = f.readinto(part)
+                if not n:
+                    raise EOFError(f"array {name!r} ends early")
+                part = part[n:]
+    return a
+
+
 def load_npz(path: str | Path, what: str, schema: Schema, fix: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """(meta, arrays) of a checked ``.npz`` file; UserError listing every problem of it."""
     import zipfile
@@ -295,7 +336,7 @@ def load_npz(path: str | Path, what: str, schema: Schema, fix: str) -> tuple[dic
                 problems.append(Problem(src, name, f"missing array {name!r}", fix))
                 continue
             try:
-                a = z[name]
+                a = read_npz_array(z, name)
             except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
                 from mamp_base.files import CorruptFile
 

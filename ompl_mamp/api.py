@@ -127,6 +127,13 @@ def plan(
     return sol
 
 
+def start_kernels(single: str) -> bool:
+    """Numba's one-off start paid now, before a run's budget is polled (ompl_mamp.precompile.start_numba)."""
+    from ompl_mamp import precompile
+
+    return precompile.start_numba("lattice" if single in OMPL_KINDS else single)
+
+
 def _compile_kernels(single: str, time_limit: float, t0: float) -> StepResult | None:
     """None once the search kernels are compiled (ompl_mamp.precompile: in a child process, on a
     fresh install); a timeout StepResult saying why when step 1's deadline comes first."""
@@ -214,6 +221,7 @@ def build_hlut(pset, rho: int, out: str | Path | None = None, progress: bool = T
 
 __all__ = [
     "plan",
+    "start_kernels",
     "pair_problem",
     "Solution",
     "StepResult",

@@ -35,6 +35,7 @@ START = _process_start()
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import logging  # noqa: E402
+import os  # noqa: E402
 import pkgutil  # noqa: E402
 import sys  # noqa: E402
 
@@ -103,5 +104,40 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+def console() -> None:
+    """The ``ompl-mamp`` command (and ``python -m ompl_mamp.cli``): main(), then exit_now."""
+    exit_now(main())
+
+
+def exit_now(code: int) -> None:
+    """Exit with ``code`` skipping the interpreter's teardown, once stdout, stderr and the log are
+    flushed. Why: every output file is complete by then (written atomically: flushed, fsynced,
+    renamed), and the teardown only frees memory (the planners' tables, numba's and CasADi's
+    objects): 0.2-1 s on 2 busy cores, past a deadline counted from the process start. While
+    other (non-daemon) threads or multiprocessing children live, or a tracer or profiler runs
+    (coverage, cProfile: they write their data at exit), the ordinary exit does."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`| head`): nothing more can reach it
+            pass
+    logging.shutdown()
+    if _others_alive():
+        sys.exit(code)
+    os._exit(code)
+
+
+def _others_alive() -> bool:
+    """Non-daemon threads, multiprocessing children or a tracer that the ordinary exit would wait for."""
+    import threading
+
+    if sys.gettrace() is not None or sys.getprofile() is not None:
+        return True
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        return True
+    mp = sys.modules.get("multiprocessing")
+    return bool(mp is not None and mp.active_children())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -125,6 +125,23 @@ def ensure_compiled(single: str) -> None:
     _done.add(str(stamp))
 
 
+def start_numba(single: str) -> bool:
+    """Pay numba's one-off start now, if the kernels of ``single`` are compiled (their stamp): the
+    first kernel a process loads from numba's cache costs 0.13 s of its own (0.4-0.6 s on 2 busy
+    cores; later ones a few ms), and no budget can poll inside it. ``solve`` calls this before its
+    first poll, where a deadline cannot fall; without a stamp nothing is loaded (the kernel would
+    compile here, unpolled: ensure_compiled's child does that). True when numba was started."""
+    if os.environ.get(SWITCH) == "0" or not stamp_path(single).exists():
+        return False
+    import numpy as np
+
+    from statespaces.geometry import vehicles_overlap
+
+    frames = np.zeros((3, 4))
+    vehicles_overlap(frames, frames, np.ones((3, 2)))
+    return True
+
+
 def warm_up(single: str) -> None:
     """Plan the shipped examples with ``single`` (under LNS, CBS and PBS), so that every kernel
     they use is compiled into numba's cache; then write the stamp."""

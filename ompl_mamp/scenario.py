@@ -139,9 +139,13 @@ class Scenario:
     def check_lattice(self, lattice) -> None:
         """UserError naming the nearest lattice pose for every start/goal that is not one.
 
-        Planning on the lattice needs lattice poses; ``validate`` accepts any pose."""
+        Planning on the lattice needs lattice poses; ``validate`` accepts any pose. The run budget
+        is polled per agent (1000 agents: 0.07 s, 0.2 s on 2 busy cores)."""
+        from ompl_mamp import budget
+
         problems = []
         for i, a in enumerate(self.agents):
+            budget.check()
             for key in ("start", "goal"):
                 pose = getattr(a, key)
                 if not lattice.is_lattice_pose(*pose):

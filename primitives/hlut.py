@@ -37,6 +37,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
+from mamp_base import budget
 from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice
 from primitives.store import PrimitiveSet
@@ -264,7 +265,14 @@ def encode(table: np.ndarray) -> np.ndarray:
 
 
 def decode(delta: np.ndarray) -> np.ndarray:
-    return np.cumsum(np.asarray(delta, dtype=np.uint16), axis=3, dtype=np.uint16)
+    """The table of its storage form (``encode``), one (start heading, start speed) slice at a
+    time with the run budget polled in between: the 46 MB table took 0.15 s in one piece."""
+    d = np.asarray(delta, dtype=np.uint16)
+    out = np.empty_like(d)
+    for idx in np.ndindex(d.shape[:2]):
+        budget.check()
+        np.cumsum(d[idx], axis=1, dtype=np.uint16, out=out[idx])
+    return out
 
 
 # -- Dijkstra -----------------------------------------------------------------
@@ -483,5 +491,13 @@ def _load_checked(path: Path, key: str, then: str) -> HLUT:
 
 def digest(arr: np.ndarray, full: bool = False) -> str:
     """SHA-256 of the array's bytes: 16 hex digits (a content key), or all 64 (a file checksum)."""
-    h = hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
-    return h if full else h[:16]
+    data = memoryview(np.ascontiguousarray(arr).reshape(-1).view(np.uint8))
+    h = hashlib.sha256()
+    for i in range(0, len(data), DIGEST_CHUNK):  # the run budget polled between chunks
+        budget.check()
+        h.update(data[i : i + DIGEST_CHUNK])
+    return h.hexdigest() if full else h.hexdigest()[:16]
+
+
+#: Bytes hashed by ``digest`` between two polls of the run budget (the 46 MB table: 0.07 s in all).
+DIGEST_CHUNK = 8 << 20

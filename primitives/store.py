@@ -44,6 +44,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from mamp_base import budget
 from mamp_base.errors import Problem, UserError
 from primitives.lattice import Lattice, Symmetry
 from statespaces.geometry import body_frames, disc_cover
@@ -388,6 +389,7 @@ def _expand(lattice: Lattice, p: VehicleModel, recs: Sequence[ClassPrimitive], k
     heads = lattice.headings
     prims: list[Primitive] = []
     for ih in range(lattice.n_headings):
+        budget.check()  # the shipped set: 0.27 s in all (0.75 s on 2 busy cores)
         c, g = sym[ih]
         for iv in range(len(lattice.velocities)):
             for i in by_class.get((c, iv), []):

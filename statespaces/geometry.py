@@ -239,10 +239,13 @@ def disc_clashes(
     return out
 
 
-def _circle_pairs(centres, radii: np.ndarray, rows: int = 512) -> list[tuple[int, int]]:
+def _circle_pairs(centres, radii: np.ndarray, rows: int = 128) -> list[tuple[int, int]]:
     """Pairs i < j whose bounding circles (of each vehicle's discs) meet, in order: only they can
     have overlapping discs. Why: a fleet of 1000 trucks has half a million pairs (rows of the
-    distance matrix are taken ``rows`` at a time, so memory stays bounded)."""
+    distance matrix are taken ``rows`` at a time, so memory stays bounded, and the run budget is
+    polled between them: 1000 trucks took 0.08 s, 0.2 s on 2 busy cores)."""
+    from mamp_base import budget
+
     c = np.asarray(centres, dtype=float).reshape(len(centres), -1, 2)
     if len(c) < 2:
         return []
@@ -250,6 +253,7 @@ def _circle_pairs(centres, radii: np.ndarray, rows: int = 512) -> list[tuple[int
     reach = (np.linalg.norm(c - mid[:, None], axis=-1) + radii[None, :]).max(axis=1)
     out = []
     for lo in range(0, len(c), rows):
+        budget.check()
         d = np.linalg.norm(mid[lo : lo + rows, None] - mid[None], axis=-1)
         for a, j in zip(*np.nonzero(d < reach[lo : lo + rows, None] + reach[None])):
             i = lo + int(a)

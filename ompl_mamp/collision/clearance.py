@@ -66,9 +66,13 @@ def distance_field(
     # broadcast views, not a meshgrid: on an empty 1840 x 520 m map, filling two full coordinate
     # grids was 2 s of unpolled work (the deadline missed by 17 %)
     px, py = np.broadcast_arrays(xs[:, None], ys[None, :])
-    d = np.minimum.outer(np.minimum(xs, width - xs), np.minimum(ys, height - ys))  # to the border
-    if cap is not None:
-        np.minimum(d, cap, out=d)
+    d = np.empty((len(xs), len(ys)))
+    bx, by = np.minimum(xs, width - xs), np.minimum(ys, height - ys)
+    for lo, hi in row_blocks(len(xs), len(ys)):  # to the border
+        budget.check()
+        np.minimum.outer(bx[lo:hi], by, out=d[lo:hi])
+        if cap is not None:
+            np.minimum(d[lo:hi], cap, out=d[lo:hi])
     for ob in obstacles:
         budget.check()
         if cap is None:
@@ -81,6 +85,17 @@ def distance_field(
             w = d[i0:i1, j0:j1]
             np.minimum(w, signed_distance(ob, px[i0:i1, j0:j1], py[i0:i1, j0:j1]), out=w)
     return d
+
+
+#: Grid points a whole-grid numpy operation handles between two polls of the run budget: on a
+#: 1840 x 520 m map (15 million cells of 0.25 m) one such operation took 0.15-0.5 s in one piece.
+BLOCK_POINTS = 1 << 20
+
+
+def row_blocks(rows: int, cols: int) -> list[tuple[int, int]]:
+    """[lo, hi) ranges of rows of a (rows, cols) grid, each of at most about BLOCK_POINTS points."""
+    step = max(1, BLOCK_POINTS // max(cols, 1))
+    return [(lo, min(lo + step, rows)) for lo in range(0, rows, step)]
 
 
 def bounding_box(obstacle: Obstacle) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -127,8 +142,11 @@ class ClearanceGrid:
             "the clearance grid",
             cap=CLEARANCE_CAP,
         )
-        d -= h / math.sqrt(2)
-        return cls(d.astype(np.float32), h, float(width), float(height))
+        grid = np.empty(d.shape, np.float32)
+        for lo, hi in row_blocks(*d.shape):
+            budget.check()
+            np.subtract(d[lo:hi], h / math.sqrt(2), out=grid[lo:hi], casting="same_kind")
+        return cls(grid, h, float(width), float(height))
 
     @classmethod
     def for_map(cls, map_spec, resolution: float = 1.0, target_h: float = 0.25) -> ClearanceGrid:

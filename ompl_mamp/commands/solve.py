@@ -68,6 +68,20 @@ def add_budget_arguments(p) -> None:
     )
 
 
+#: Share of the time limit (at most EXIT_RESERVE_MAX s) the planners leave for what follows them:
+#: building and writing the solution (atomically: fsync and rename) and exiting (cli.exit_now). On
+#: 2 busy cores that took 10-60 ms after a timeout (scripts/bench_deadline.py), and a deadline may
+#: fall inside an unpolled stretch (a numba kernel's first load, up to 0.4 s): the process must end
+#: within 10 % of --time-limit, counted from its start.
+EXIT_RESERVE_SHARE = 0.03
+EXIT_RESERVE_MAX = 1.0
+
+
+def exit_reserve(time_limit: float) -> float:
+    """Seconds of ``time_limit`` kept for writing the solution and exiting (see EXIT_RESERVE_SHARE)."""
+    return min(EXIT_RESERVE_MAX, EXIT_RESERVE_SHARE * time_limit)
+
+
 def memory_limit(args) -> int:
     """Bytes of the --memory-limit flag (default: ompl_mamp.budget.default_memory_limit())."""
     from ompl_mamp import budget
@@ -87,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from ompl_mamp import budget
-    from ompl_mamp.api import plan
+    from ompl_mamp.api import plan, start_kernels
     from ompl_mamp import cli
     from ompl_mamp.commands._progress import StatusLine, fields
     from ompl_mamp.scenario import Scenario
@@ -111,11 +125,13 @@ def run(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr if to_stderr else sys.stdout)
 
     t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
+    total = args.time_limit + t2
+    start_kernels(args.single)  # numba's one-off start: before the first poll, far from the deadline
     status = StatusLine()
     try:
         with (
             budget.address_space_cap(limit),
-            budget.run(time_limit=args.time_limit + t2, memory_limit=limit, on_progress=status, start=cli.START),
+            budget.run(time_limit=total - exit_reserve(total), memory_limit=limit, on_progress=status, start=cli.START),
         ):
             with budget.run(time_limit=args.time_limit, start=cli.START, step="step 1", phase="loading"):
                 try:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ompl_mamp import budget
 from ompl_mamp.single.base import LatticeState, Move
 from statespaces.geometry import body_frames, body_half_extents, disc_clashes, disc_cover, vehicles_overlap
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
@@ -125,11 +126,16 @@ def parked_clashes(geometry: PrimitiveGeometry, states, geometries=None) -> list
     """Pairs (i, j, disc overlap in m) of lattice states whose vehicles, at rest there, clash in the
     planners' collision model (covering discs inflated by the margin; with exact bodies, the grown
     body rectangles too). ``geometries``: one per state (a mixed fleet, discs only), else ``geometry``."""
-    if geometries is not None and any(g is not geometry for g in geometries):
-        return disc_clashes([g.state_centres(s) for g, s in zip(geometries, states)], geometry.radii)
-    centres = [geometry.state_centres(s) for s in states]
-    if getattr(geometry, "exact_bodies", False):
-        return disc_clashes(centres, geometry.radii, [geometry.state_frames(s) for s in states], geometry.half)
+    mixed = geometries is not None and any(g is not geometry for g in geometries)
+    exact = not mixed and getattr(geometry, "exact_bodies", False)
+    centres, frames = [], []
+    for g, s in zip(geometries if mixed else [geometry] * len(states), states):
+        budget.check()  # 1000 trucks' poses took 0.3 s (0.8 s on 2 busy cores)
+        centres.append(g.state_centres(s))
+        if exact:
+            frames.append(g.state_frames(s))
+    if exact:
+        return disc_clashes(centres, geometry.radii, frames, geometry.half)
     return disc_clashes(centres, geometry.radii)
 
 

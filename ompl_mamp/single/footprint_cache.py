@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mamp_base import budget
+from mamp_base.inputs import read_npz_array
+
 FORMAT = "ompl-mamp-footprints/1"
 
 
@@ -31,6 +34,7 @@ def cache_path(key: str, h: float, margin: float) -> Path:
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
     sha = hashlib.sha256()
     for name in sorted(arrays):
+        budget.check()  # 27 MB of footprints (the shipped set): read and hashed with the run budget polled
         a = np.ascontiguousarray(arrays[name])
         sha.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
         sha.update(a.tobytes())
@@ -46,7 +50,7 @@ def load_or_build(cls: type, key: str, h: float, margin: float, build: Callable[
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
-                arrays = {n: z[n] for n in z.files if n != "meta"}
+                arrays = {n: read_npz_array(z, n) for n in z.files if n != "meta"}
             if meta.get("format") == FORMAT and meta.get("sha256") == _checksum(arrays):
                 return cls(**{n: (meta["scalars"][n] if n in meta["scalars"] else arrays[n]) for n in fields})
             logging.getLogger("ompl_mamp.cache").warning("damaged cache file %s: rebuilt", path)
