@@ -198,6 +198,28 @@ def test_the_clearance_grid_polls_every_block(monkeypatch):
     assert np.array_equal(g.grid, (border - 0.25 / math.sqrt(2)).astype(np.float32))
 
 
+def test_the_primitive_set_and_footprint_loads_poll(monkeypatch, tmp_path):
+    """The shipped set's expansion polls per start heading; the footprint cache per array, read
+    in chunks; the cached footprints are the ones built."""
+    from ompl_mamp.single import footprint_cache
+    from ompl_mamp.single.tables import PrimitiveFootprints, _build_footprints
+    from primitives import store
+
+    pset = store.load_default()
+    polls = Polls(monkeypatch)
+    prims = store._expand(pset.lattice, pset.params, pset.class_primitives, pset.fine_k, pset.cover)
+    assert polls.n >= pset.lattice.n_headings and len(prims) == len(pset)
+    monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))
+    built = footprint_cache.load_or_build(
+        PrimitiveFootprints, "k", 0.25, 0.2, lambda: _build_footprints(pset, 0.25, 0.2)
+    )  # built and saved
+    arrays = [n for n in vars(built) if isinstance(getattr(built, n), np.ndarray)]
+    polls = Polls(monkeypatch)
+    loaded = footprint_cache.load_or_build(PrimitiveFootprints, "k", 0.25, 0.2, lambda: pytest.fail("rebuilt"))
+    assert polls.n >= 2 * len(arrays)  # read, and hashed, array by array
+    assert all(np.array_equal(getattr(loaded, n), getattr(built, n)) for n in arrays)
+
+
 # -- per agent -------------------------------------------------------------------------
 def test_the_per_agent_loops_before_the_search_poll(monkeypatch):
     """Lattice checks, lattice tasks and the parked clashes of the starts and goals poll once per
@@ -222,6 +244,12 @@ def test_the_per_agent_loops_before_the_search_poll(monkeypatch):
         run()
         assert polls.n >= n
     assert [t.name for t in tasks] == [a.name for a in sc.agents]
+    from statespaces.geometry import _circle_pairs
+
+    polls = Polls(monkeypatch)
+    centres = np.zeros((300, 2, 2)) + np.arange(300)[:, None, None] * 10.0  # 300 vehicles in a row
+    assert _circle_pairs(centres, np.ones(2), rows=128) == []
+    assert polls.n >= 3  # one poll per block of 128 rows of the distance matrix
 
 
 # -- OMPL --------------------------------------------------------------------------------
