@@ -1,7 +1,7 @@
 """A truck's solo plan started later, waiting at rest at its start, until it clears the others.
 
 Why: the cheapest way round one or two trucks is often to let them pass first, and a delayed solo
-plan is found with conflict checks alone, no search. LNS and PBS try it before their low level.
+plan is found with conflict checks alone, no search. LNS tries it before its low level.
 """
 
 from __future__ import annotations

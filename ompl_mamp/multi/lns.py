@@ -307,15 +307,14 @@ def _improve(fleet: _Fleet) -> None:
         ok = True
         for i, agent in enumerate(hood):
             bound = left - sum(floors[i + 1 :]) if opt.bound_replans else float("inf")
-            rec = None
-            if bound < floors[i]:  # not even its solo plan would do
-                pass
-            elif opt.skip_hopeless and bound <= hopeless.get((agent, removed), -1.0):
-                ctx.stats["skipped_replans"] = ctx.stats.get("skipped_replans", 0) + 1
-            else:
-                rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
-                if rec is None:
-                    hopeless[agent, removed] = max(bound, hopeless.get((agent, removed), -1.0))
+            rec, key = None, (agent, removed)
+            if bound >= floors[i]:  # else not even its solo plan would do
+                if opt.skip_hopeless and bound <= hopeless.get(key, -1.0):
+                    ctx.stats["skipped_replans"] = ctx.stats.get("skipped_replans", 0) + 1
+                else:
+                    rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
+                    if rec is None:
+                        hopeless[key] = max(bound, hopeless.get(key, -1.0))
             if rec is None or rec.cost > bound:
                 ok = False
                 break
