@@ -290,7 +290,8 @@ def _improve(fleet: _Fleet) -> None:
     fruitless = 0
     #: (truck, neighbourhood) -> the loosest bound its search failed under since the last kept
     #: round: the same trucks are around it with mostly the same plans, so a search under a bound
-    #: no looser fails again
+    #: no looser would most likely fail again (a heuristic: the other plans may differ, and a
+    #: tighter bound may reach further within the same budget)
     hopeless: dict[tuple[str, frozenset[str]], float] = {}
     while fruitless < opt.stall:
         ctx.check_time()
