@@ -104,17 +104,17 @@ class _Fleet:
 
     def free(self, x: np.ndarray, m: VehicleModel, others: list[tuple[np.ndarray, VehicleModel]]) -> bool:
         """The state x of model m is inside the map, clear of obstacles and of the other vehicles'
-        states: their exact bodies, and their covering discs inflated by the planners' margin."""
+        states: their exact bodies, and their covering discs inflated by the planners' margin (one
+        layout for the whole fleet, so one radius per disc slot, as ``geometry.disc_clashes`` takes)."""
         world = self.worlds[m.name]
         if world.outside(x[None])[0] > 0 or world.obstacle_hits(x):
             return False
-        mine, r = self.covers[m.name].centers(x, m), np.asarray(self.covers[m.name].radius) + self.margin
-        for o, mo in others:
-            theirs, ro = self.covers[mo.name].centers(o, mo), np.asarray(self.covers[mo.name].radius) + self.margin
-            gap = np.linalg.norm(mine[:, None] - theirs[None], axis=-1) - r[:, None] - ro[None]
-            if gap.min() < 0 or world.vehicle_overlap(x, o, other=self.worlds[mo.name]) is not None:
-                return False
-        return True
+        mine, radii = self.covers[m.name].centers(x, m), np.asarray(self.covers[m.name].radius) + self.margin
+        return not any(
+            geometry.disc_clashes([mine, self.covers[mo.name].centers(o, mo)], radii)
+            or world.vehicle_overlap(x, o, other=self.worlds[mo.name]) is not None
+            for o, mo in others
+        )
 
 
 def connect(
