@@ -489,6 +489,10 @@ def _load_checked(path: Path, key: str, then: str) -> HLUT:
         raise
 
 
+#: Bytes hashed by ``digest`` between two polls of the run budget (the 46 MB table: 0.07 s in all).
+DIGEST_CHUNK = 8 << 20
+
+
 def digest(arr: np.ndarray, full: bool = False) -> str:
     """SHA-256 of the array's bytes: 16 hex digits (a content key), or all 64 (a file checksum)."""
     data = memoryview(np.ascontiguousarray(arr).reshape(-1).view(np.uint8))
@@ -497,7 +501,3 @@ def digest(arr: np.ndarray, full: bool = False) -> str:
         budget.check()
         h.update(data[i : i + DIGEST_CHUNK])
     return h.hexdigest() if full else h.hexdigest()[:16]
-
-
-#: Bytes hashed by ``digest`` between two polls of the run budget (the 46 MB table: 0.07 s in all).
-DIGEST_CHUNK = 8 << 20
