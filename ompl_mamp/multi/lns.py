@@ -125,7 +125,7 @@ class _Fleet:
         rec = None
         tries = (True, False) if self.opt.forward_first and not self.reverses[agent] else (False,)
         for forward in tries:
-            rec = self.ctx.plan(agent, (), obstacles, limit, forward, w, max_cost)
+            rec = self.ctx.plan(agent, (), obstacles, limit, forward_only=forward, suboptimality=w, max_cost=max_cost)
             if rec is not None and any(self.ctx.conflict(rec, o) for o in others):
                 self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
                 rec = None
