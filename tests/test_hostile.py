@@ -231,7 +231,7 @@ def test_10km_map_stops_at_the_memory_limit_with_a_clean_status(tmp_path, capsys
     assert "memory limit 1.0 GiB" in sol.initial.message and "clearance grid" in sol.initial.message
 
 
-def test_memory_limit_keeps_the_best_valid_result(tmp_path, capsys):
+def test_memory_limit_keeps_the_best_valid_result(monkeypatch):
     """Step 2 stopped by the memory limit keeps the valid step-1 plan (status initial)."""
     from ompl_mamp.api import plan
     from ompl_mamp.validate import validate
@@ -239,14 +239,15 @@ def test_memory_limit_keeps_the_best_valid_result(tmp_path, capsys):
     from ompl_mamp.improve import improve_solution
 
     sc = Scenario.load(EXAMPLES / "crossing2.yaml")
-    sol = plan(sc, improve=False, time_limit=30)
+    sol = plan(sc, improve=False, time_limit=120)  # 120: the kernels may still compile here (cold numba cache)
     assert sol.initial.status == "solved"
-    # a limit already exceeded when step 2 starts (64 MiB of fresh pages, over a limit of 8 MiB):
-    # its first budget poll stops it, however much room earlier tests freed in the heap
-    with budget.run(memory_limit=8 << 20):
-        ballast = np.ones(64 << 17)
+    # a limit already exceeded when step 2 starts: the process reads as 64 MiB over the baseline,
+    # over a limit of 8 MiB. Real ballast is not used: a test session's garbage collector or
+    # allocator may hand back more than the ballast's 64 MiB mid-solve (seen on CI), and the
+    # resident-memory reading itself is tested below.
+    with budget.run(memory_limit=8 << 20) as b:
+        monkeypatch.setattr(budget, "resident_bytes", lambda: b.baseline + (64 << 20))
         sol = improve_solution(sol, sc, time_limit=30)
-        del ballast
     assert sol.improved.status == "out_of_memory" and "memory limit" in sol.improved.message
     assert sol.status == "initial" and validate(sc, sol.best()).ok
 
