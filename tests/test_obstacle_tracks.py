@@ -114,13 +114,14 @@ def test_cache_keeps_to_its_byte_bound(planner, others):
 def test_searches_around_cached_tracks_are_the_same(planner, pset, others):
     z = pset.lattice.zero_velocity_index
     req = PlanRequest("d", (80, 110, 12, z), (80, 35, 12, z), obstacles=tuple(others))  # across a's way
+    memo, planner.memo = planner.memo, None  # searched every time (the memo would answer ``again``)
     with_cache = planner.plan(req)
     again = planner.plan(req)  # every track now comes from the cache
     tracks, planner.tracks = planner.tracks, None
     try:
         without = planner.plan(req)
     finally:
-        planner.tracks = tracks
+        planner.tracks, planner.memo = tracks, memo
     assert with_cache.status == without.status == again.status == "solved"
     assert with_cache.moves == without.moves == again.moves
     assert with_cache.expansions == without.expansions == again.expansions

@@ -4,6 +4,7 @@ the exact validator on the joint plan); deadlines hold; infeasible problems end.
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -143,7 +144,8 @@ def test_dynamic_obstacle_forces_wait_or_detour(kind, planners, pset):
 def test_cost_bound_prunes_exactly_at_the_optimum(planners, pset):
     """a gives way to b: with ``max_cost`` at the optimum the same plan comes back; just below it,
     none does (and the search that proves it expands fewer nodes than the one that found it)."""
-    P = planners[("lattice", "free")]
+    P = copy.copy(planners[("lattice", "free")])
+    P.memo = None  # the searches themselves, not the memo's answers (tests/test_search_memo.py)
     sa, ga = (10, 10, 2, Z), (40, 40, 2, Z)
     sb, gb = (45, 12, 6, Z), (15, 42, 6, Z)
     rb = P.plan(PlanRequest("b", sb, gb))

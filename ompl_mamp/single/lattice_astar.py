@@ -24,6 +24,7 @@ fleets, where a check costs about 10 us, against about 1.5 now.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -52,6 +53,7 @@ from ompl_mamp.single.kernel_args import (
     new_parked_memo,
 )
 from ompl_mamp.single.query import prepare
+from ompl_mamp.single.search_memo import Checked, SearchMemo
 from ompl_mamp.single.tables import MapTables
 from ompl_mamp.single.trajectory import finished
 from primitives.hlut import HLUTArrays
@@ -81,9 +83,10 @@ class Arrivals(NamedTuple):
     prim: np.ndarray
     g: np.ndarray
     step: np.ndarray
+    checked: np.ndarray  # popped and checked against the other agents (search_memo records these)
 
 
-_ARRIVAL_TYPES = (np.int64, np.int64, np.int64, np.float64, np.int64)
+_ARRIVAL_TYPES = (np.int64, np.int64, np.int64, np.float64, np.int64, np.bool_)
 
 
 @njit(cache=True)
@@ -123,11 +126,14 @@ def _push_arrival(arr, op, st, v, par, prim, g, step, f):
     arr.prim[a] = prim
     arr.g[a] = g
     arr.step[a] = step
+    arr.checked[a] = False
     st[S_HEAP] = K.heap_push(op.hf, op.hg, op.hid, st[S_HEAP], f, g, a)
 
 
 @njit(cache=True)
-def _run(st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt):
+def _run(
+    st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt, bound, flagged
+):
     P = len(pr.dx)
     T1 = t_cap + 1
     n_agents = len(dyn.agent_off) - 1
@@ -150,7 +156,12 @@ def _run(st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_ca
             continue  # the node was expanded from an arrival no costlier
         if arr.par[a] >= 0 and n_agents > 0:
             cnt[K.C_DYN] += 1
-            if not _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
+            arr.checked[a] = True
+            free = _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs)
+            for i in range(n_agents):
+                if near[i] != 0:
+                    flagged[i] = True  # near_steps left its masks in ``near``
+            if not free:
                 continue  # blocked: the node's other arrivals may still be free
         nodes.closed[u] = True
         nodes.g[u] = arr.g[a]
@@ -202,8 +213,13 @@ def _run(st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_ca
                 nodes.closed[v] = False
                 nodes.h[v] = _h(heur, goal, x2, y2, pr.end_h[p], pr.end_v[p], t2)
                 st[S_HASH] += K.hash_put(op.hk, op.hv, key2, v)
-            if g2 + nodes.h[v] / goal.h_weight > goal.max_cost:
+            f_bound = g2 + nodes.h[v] / goal.h_weight
+            if f_bound > goal.max_cost:
+                if f_bound < bound[1]:
+                    bound[1] = f_bound  # the cheapest pruned: any cost bound below it prunes as this one
                 continue  # every plan through it costs more than the caller can use
+            if f_bound > bound[0]:
+                bound[0] = f_bound  # the costliest kept
             _push_arrival(arr, op, st, v, u, p, g2, t2, g2 + nodes.h[v])
     return BUDGET
 
@@ -249,6 +265,9 @@ class LatticeAStar:
         self.max_succ = int(np.diff(tables.start_offsets).max())
         self.distances = goal_distances(tables, heur)
         self.tracks = TrackCache()  # other agents' plans come back call after call
+        self.max_prim_steps = int(np.max(tables.n_steps))
+        #: searches already run, recognised when asked again (None: off)
+        self.memo: SearchMemo | None = SearchMemo(tables, self.tracks)
         #: Instrumentation, summed over plan() calls (slots: _kernels.C_*).
         self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
 
@@ -261,6 +280,10 @@ class LatticeAStar:
 
     def plan(self, request: PlanRequest) -> PlanResult:
         t0 = time.monotonic()
+        if self.memo is not None and request.obstacles:
+            known = self.memo.lookup(request)
+            if known is not None:
+                return replace(known, time_s=time.monotonic() - t0)
         q = prepare(request, self.tables, self.distances, self.tracks)
         if q is None:
             return PlanResult("infeasible", time_s=time.monotonic() - t0)
@@ -269,6 +292,8 @@ class LatticeAStar:
         search.add_root(q.start_key * (q.t_cap + 1), q.start_key, float(_h(self.heur, q.goal, *start, 0)))
         near = np.zeros(max(q.obstacles.count, 1), dtype=np.int64)
         memo = new_parked_memo()
+        bound = np.array([-np.inf, np.inf])  # the cost bounds that prune as request.max_cost does
+        flagged = np.zeros(max(q.obstacles.count, 1), dtype=np.bool_)  # near_steps flagged it for a check
 
         def kernel(chunk: int) -> int:
             return _run(
@@ -289,6 +314,8 @@ class LatticeAStar:
                 memo,
                 self.max_succ,
                 self.counters,
+                bound,
+                flagged,
             )
 
         status = drive(
@@ -301,7 +328,35 @@ class LatticeAStar:
         )
         moves = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else None
         end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves) if moves else 0
-        return finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)
+        result = finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)
+        if self.memo is not None and request.obstacles and self._ended_by_itself(request, result):
+            self.memo.record(request, result, self._checked(search), flagged, (bound[0], bound[1]), q.goal.ok)
+        return result
+
+    def _checked(self, search: _Search) -> Checked:
+        """The arrivals the search checked against the other agents, and its last step."""
+        arr, nodes = search.arrivals, search.nodes
+        n = int(search.st[S_ARRIVALS])
+        a = np.flatnonzero(arr.checked[:n])
+        prim = arr.prim[a]
+        ps = nodes.state[arr.par[a]] // (self.dims.nv * self.dims.nh)
+        res = self.dims.res
+        n_nodes = int(search.st[S_NODES])
+        last = int(nodes.step[:n_nodes][nodes.closed[:n_nodes]].max()) + self.max_prim_steps
+        return Checked(
+            prim, (ps // self.dims.ny) * res, (ps % self.dims.ny) * res, arr.step[a] - self.tables.n_steps[prim], last
+        )
+
+    @staticmethod
+    def _ended_by_itself(request: PlanRequest, result: PlanResult) -> bool:
+        """Solved, open list empty, or the expansion budget used up: not cut by a clock."""
+        if result.status in ("solved", "infeasible"):
+            return True
+        return (
+            result.status == "timeout"
+            and request.max_expansions is not None
+            and result.expansions >= request.max_expansions
+        )
 
     def _moves(self, search: _Search, node: int, start) -> list[Move]:
         nodes, prims = search.nodes, []
