@@ -327,3 +327,22 @@ if __name__ == "__main__":  # one fresh process (the planner seeds OMPL): plan t
         steps[case] = _plan_case(case)
         print(f"{case}: {steps[case].status} in {steps[case].time_s:.1f} s", file=sys.stderr, flush=True)
     Path(sys.argv[1]).write_text(json.dumps({k: v.to_dict() for k, v in steps.items()}, default=float))
+
+
+def test_goal_connector_tails_scale_with_the_vehicle():
+    """The tails keep the 2-trailer's tuned 15 and 25 m and shrink with the vehicle: each is about
+    0.7 and 1.15 times the larger of the overall length and the turning diameter, on the grid."""
+    from ompl_mamp.single.ompl_control import tail_lengths
+    from statespaces.vehicles import VEHICLES
+
+    assert tail_lengths(DEFAULT_PARAMS) == (15.0, 25.0)
+    by_size = []
+    for factory in VEHICLES.values():
+        model = factory() if callable(factory) else factory
+        size = max(model.overall_length, 2.0 * model.min_turning_radius)
+        tails = tail_lengths(model)
+        assert len(tails) == 2 and all(t == round(t) for t in tails)
+        assert abs(tails[0] - 0.69 * size) <= 0.5 and abs(tails[1] - 1.15 * size) <= 0.5
+        by_size.append((size, tails))
+    by_size.sort()
+    assert all(a[1] <= b[1] for a, b in zip(by_size, by_size[1:]))  # a smaller vehicle, shorter tails

@@ -87,8 +87,9 @@ class OMPLOptions:
     max_control_steps: int = 4  # a sampled control is held for 1..this many steps of t_s
     references: bool = True  # OMPL samples (steering, speed) references, tracked by ompl_timed.ReferenceTracker
     control_scale: float = 1.0  # without references: the raw controls are sampled in this fraction of their bounds
-    #: m: a maneuver to the exact goal replaces this last stretch of an OMPL path (tried in turn)...
-    tail_lengths: tuple[float, ...] = (15.0, 25.0)
+    #: m: a maneuver to the exact goal replaces this last stretch of an OMPL path (tried in turn);
+    #: None: ``TAIL_SHARES`` of the vehicle's size (``tail_lengths``: 15 and 25 m for the 2-trailer)...
+    tail_lengths: tuple[float, ...] | None = None
     #: ... each given up after this many seconds (a safety net: the connector bounds its iterations)
     connect_time: float = 10.0
     goal_bias: float = 0.05  # oc.RRT's goal bias (the others use their own defaults)
@@ -100,6 +101,19 @@ class OMPLOptions:
     #: a lattice expansion generates dozens of successors of several steps each)
     expansion_propagations: int = 10
     seed: int = 1  # OMPL's RNG (set once per process, before anything samples)
+
+
+#: Goal-connector tails as shares of the vehicle's size (the 2-trailer's 21.8 m: 15 and 25 m, the
+#: lengths tuned for it; a car, bounded by its 6 m turning diameter: 4 and 7 m).
+TAIL_SHARES = (0.69, 1.15)
+
+
+def tail_lengths(model: VehicleModel, resolution: float = 1.0) -> tuple[float, ...]:
+    """The stretches a goal maneuver may replace, scaled as ``connect.distances`` scales its
+    candidate poses: by the larger of the overall length (articulated vehicles settle over about
+    their length) and the turning diameter (a car's bound), rounded to the grid."""
+    size = max(model.overall_length, 2.0 * model.min_turning_radius)
+    return tuple(dict.fromkeys(max(resolution, round(s * size / resolution) * resolution) for s in TAIL_SHARES))
 
 
 class OMPLControlPlanner:
@@ -317,7 +331,7 @@ class OMPLControlPlanner:
         xs, controls = self.ompl_states(start_x, controls)
         arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xs[:, :2], axis=0).T))])
         self.stats["region_arrivals"] += 1
-        for length in self.opt.tail_lengths:
+        for length in self.opt.tail_lengths or tail_lengths(self.params, float(self.pset.lattice.resolution)):
             k0 = max(0, int(np.searchsorted(arc, arc[-1] - length, side="right")) - 1)
             key = xs[k0].tobytes()
             seconds = min(self.opt.connect_time, deadline - time.monotonic())
