@@ -107,7 +107,16 @@ def build_obstacles(
     D = len(tables.disc_radius)
 
     def stack(attr: str, n: int) -> np.ndarray:
-        return np.ascontiguousarray(np.stack([_fit(getattr(t, attr), n) for t in tracks], axis=1))
+        """The tracks' ``attr`` side by side (axis 1), each cut or parked to n entries, written once
+        into one array (stacking fitted copies wrote every parked entry twice)."""
+        first = getattr(tracks[0], attr)
+        out = np.empty((n, len(tracks), *first.shape[1:]), dtype=first.dtype)
+        for i, t in enumerate(tracks):
+            a = getattr(t, attr)
+            m = min(len(a), n)
+            out[:m, i] = a[:m]
+            out[m:, i] = a[-1]
+        return out
 
     frames = stack("frames", F) if tables.exact_bodies else np.stack([t.frames for t in tracks], axis=1)
     return Obstacles(
