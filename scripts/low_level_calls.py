@@ -26,6 +26,7 @@ import numpy as np
 from ompl_mamp.multi.solve import build_problem, run_multi
 from ompl_mamp.scenario import Scenario
 from ompl_mamp.single import _kernels as K
+from ompl_mamp.single import lattice_astar as LA
 from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.search_memo import SearchMemo
 
@@ -81,8 +82,9 @@ def replay(
     scenario: str, calls: str, slowest: int | None, track_cache: bool = True, memo: bool = True, verify: bool = False
 ) -> None:
     """The ``slowest`` captured calls again (None: all of them, in call order, as the coordinator
-        made them: the track cache and the search memo see the same sequence). ``verify``: every memo hit is
-    searched again without the memo, and must give the same status, moves and cost."""
+    made them: the track cache and the search memo see the same sequence), and the time spent in
+    ``prepare`` (the other trucks' arrays stacked, goal_ok). ``verify``: every memo hit is searched
+    again without the memo, and must give the same status, moves and cost."""
     planner = build_problem(Scenario.load(scenario), "lattice").planner
     with open(calls, "rb") as f:
         log = pickle.load(f)
@@ -94,6 +96,17 @@ def replay(
     planner.tracks = TrackCache() if track_cache else None
     planner.memo = SearchMemo(planner.tables, planner.tracks) if memo else None
     then, now, hits, verified = [], [], 0, 0
+    prepared = [0.0]
+    prepare = LA.prepare
+
+    def timed_prepare(*args, **kw):
+        t = time.monotonic()
+        try:
+            return prepare(*args, **kw)
+        finally:
+            prepared[0] += time.monotonic() - t
+
+    LA.prepare = timed_prepare
     for dt, e, s, req in log:
         c0, t = planner.counters.copy(), time.monotonic()
         res = planner.plan(dataclasses.replace(req, deadline=t + 100))
@@ -121,8 +134,10 @@ def replay(
         f"{len(log)} calls ({hits} memo hits{f', {verified} verified' if verify else ''}), total: then "
         f"{sum(then):.2f} s, now {sum(now):.2f} s; now p50 "
         f"{1000 * np.percentile(now, 50):.1f} ms, p90 {1000 * np.percentile(now, 90):.1f} ms, p99 "
-        f"{1000 * np.percentile(now, 99):.1f} ms"
+        f"{1000 * np.percentile(now, 99):.1f} ms; in prepare {prepared[0]:.2f} s "
+        f"({1000 * prepared[0] / len(log):.1f} ms per call)"
     )
+    LA.prepare = prepare
 
 
 def spread(
