@@ -195,10 +195,15 @@ class SearchContext:
             forward_only,
             max_cost,
         )
+        planner = self.problem.planner_of(agent)
+        memo = getattr(planner, "memo", None)  # the lattice A*'s search memo (single.search_memo)
+        hits = memo.hits if memo is not None else 0
         t = time.monotonic()
-        res = self.problem.planner_of(agent).plan(req)
+        res = planner.plan(req)
         dt = time.monotonic() - t
         self.stats["low_level_calls"] += 1
+        if memo is not None and memo.hits > hits:
+            self.stats["search_memo_hits"] = self.stats.get("search_memo_hits", 0) + 1
         self.stats["low_level_expansions"] += int(res.expansions)
         self.stats["low_level_time_s"] += dt
         if (constraints or obstacles) and len(self.call_log) < self.CALL_LOG:
