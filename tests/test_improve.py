@@ -419,6 +419,38 @@ def test_auto_decomposes_fleets_beyond_the_joint_limit():
     assert method_for(OcpConfig(method="sweeps"), 2) == "sweeps"
 
 
+def test_hybrid_joint_phase_grows_a_capped_phase_3x(monkeypatch):
+    """The joint NLP that 'hybrid' runs from the sweeps' plan refines a phase at its duration cap
+    that is worth relaxing to 3x its intervals at once (each refinement restarts IPOPT), as its
+    settings say; the plain joint NLP keeps 1.5x."""
+    from ompl_mamp.improve import driver, mesh
+    from ompl_mamp.improve.phases import PhasePlan
+
+    seen = {}
+    monkeypatch.setattr(driver.sweeps, "solve", lambda prob, stop_at, cfg, stats, cands, check: dict(prob.trajs))
+    monkeypatch.setattr(driver.joint, "solve", lambda prob, stop_at, cfg, *a, **k: seen.setdefault("cfg", cfg))
+    case = synthetic.parallel(6)  # beyond the joint limit: 'auto' is hybrid
+    improve(Scenario.from_dict(case.scenario), case.initial, time_limit=30.0)
+    plan, capped = PhasePlan(("a",), (4.0,), (4,)), np.array([3.99])
+
+    def grown(cfg):
+        gain = np.array([cfg.min_cap_gain + 0.1])
+        finer = mesh.refine(
+            plan,
+            capped,
+            np.zeros(1),
+            cfg.integration_tol,
+            cfg.max_interval_s,
+            cap_gain=gain,
+            min_cap_gain=cfg.min_cap_gain,
+            cap_growth=cfg.cap_growth,
+        )
+        return finer.intervals[0]
+
+    assert grown(seen["cfg"]) == 3 * plan.intervals[0]
+    assert grown(OcpConfig()) == 6
+
+
 def _parked_beside_a_lane():
     """t0 arrives early and parks beside t1's lane; t1 passes it much later, its discs 0.9 m from
     t0's (clear of the 0.15 m pair margin and of the 0.75 m t1 drives in one 0.5 s sample)."""

@@ -108,8 +108,9 @@ class OcpConfig:
     warm_repair: str = "blend"  # a solution through a missing row: 'blend' back to the last clear mix, 'restart'
     # the joint NLP of 'hybrid' (from the sweeps' plan, 10 trucks: 5 rounds, 4 of them refinements that
     # restart IPOPT): joint angles 2 % inside their bounds at the nodes, so they stay inside between
-    # them without a refinement, and no refinement for a duration cap worth less than 0.5 (cost units)
-    hybrid_joint: tuple = (("bound_shrink", 0.98), ("min_cap_gain", 0.5))
+    # them without a refinement, and no refinement for a duration cap worth less than 0.5 (cost units);
+    # a cap worth relaxing gets 3x its intervals at once, not 1.5x (fewer restarts; the measured setting)
+    hybrid_joint: tuple = (("bound_shrink", 0.98), ("min_cap_gain", 0.5), ("cap_growth", 3.0))
 
 
 @dataclass(frozen=True)
