@@ -205,9 +205,7 @@ def distances(model: VehicleModel, lattice) -> tuple[float, ...]:
     turning circle instead (an S-bend of half a grid cell at a 3 m radius is ~2.4 m long); so the
     size is the larger of the overall length and the turning diameter. Rounded to the grid (the
     2-trailer's stay exactly 10, 16, 24, 32, 44 m), at least one cell."""
-    size = max(model.overall_length, 2.0 * model.min_turning_radius)
-    res = float(lattice.resolution)
-    return tuple(dict.fromkeys(max(res, round(s * size / res) * res) for s in DISTANCE_SHARES))
+    return model.lengths_on_grid(DISTANCE_SHARES, float(lattice.resolution))
 
 
 def candidates(x: np.ndarray, lattice, model: VehicleModel, ahead: bool) -> list[tuple[float, float, float]]:

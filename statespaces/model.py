@@ -271,6 +271,14 @@ class VehicleModel:
         lo, hi = self.extent()
         return hi - lo
 
+    def lengths_on_grid(self, shares, resolution: float) -> tuple[float, ...]:
+        """``shares`` of the vehicle's size, rounded to the grid (at least one cell), duplicates dropped.
+        The size is the larger of the overall length (an articulated vehicle settles behind its
+        tractor over about its length) and the turning diameter (a car's bound on a correction)."""
+        size = max(self.overall_length, 2.0 * self.min_turning_radius)
+        res = float(resolution)
+        return tuple(dict.fromkeys(max(res, round(s * size / res) * res) for s in shares))
+
     def reference_speed_ratio(self) -> float:
         """max |speed of the reference axle| / |v1| over the bounds (the HLUT's fallback bound)."""
         return 1.0

@@ -342,7 +342,7 @@ class LatticeAStar:
         ps = nodes.state[arr.par[a]] // (self.dims.nv * self.dims.nh)
         res = self.dims.res
         n_nodes = int(search.st[S_NODES])
-        last = int(nodes.step[:n_nodes][nodes.closed[:n_nodes]].max()) + self.max_prim_steps
+        last = int(nodes.step[:n_nodes][nodes.closed[:n_nodes]].max(initial=0)) + self.max_prim_steps  # none: budget 0
         return Checked(
             prim, (ps // self.dims.ny) * res, (ps % self.dims.ny) * res, arr.step[a] - self.tables.n_steps[prim], last
         )

@@ -109,11 +109,9 @@ TAIL_SHARES = (0.69, 1.15)
 
 
 def tail_lengths(model: VehicleModel, resolution: float = 1.0) -> tuple[float, ...]:
-    """The stretches a goal maneuver may replace, scaled as ``connect.distances`` scales its
-    candidate poses: by the larger of the overall length (articulated vehicles settle over about
-    their length) and the turning diameter (a car's bound), rounded to the grid."""
-    size = max(model.overall_length, 2.0 * model.min_turning_radius)
-    return tuple(dict.fromkeys(max(resolution, round(s * size / resolution) * resolution) for s in TAIL_SHARES))
+    """The stretches a goal maneuver may replace, scaled with the vehicle as ``connect.distances``
+    scales its candidate poses (``VehicleModel.lengths_on_grid``)."""
+    return model.lengths_on_grid(TAIL_SHARES, resolution)
 
 
 class OMPLControlPlanner:
