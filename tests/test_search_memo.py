@@ -106,6 +106,8 @@ def test_budget_timeouts_are_recalled_but_deadline_cuts_are_not(setup):
     assert first.status == "timeout" and first.expansions == 20
     again = memo.plan(PlanRequest("a", SA, GA, obstacles=[tr["b"], tr["far"]], max_expansions=20))
     assert again.status == "timeout" and again.expansions == 0
+    none = memo.plan(PlanRequest("a", SA, GA, obstacles=[tr["b"]], max_expansions=0))  # closes no node
+    assert none.status == "timeout" and none.expansions == 0
     cut = PlanRequest("a", (12, 10, 2, Z), GA, obstacles=[tr["b"]], deadline=0.0)  # a deadline long past
     assert memo.plan(cut).status == "timeout"
     hits = memo.memo.hits
