@@ -147,12 +147,17 @@ def warm_up(single: str) -> None:
     they use is compiled into numba's cache; then write the stamp."""
     from ompl_mamp.api import plan
     from ompl_mamp.files import write_text
+    from ompl_mamp.multi.solve import build_problem
     from ompl_mamp.scenario import Scenario
+    from ompl_mamp.single.search_memo import compile_kernels
 
     examples = Path(__file__).resolve().parent / "examples"
     for name, multi in zip(EXAMPLES, ("lns", "cbs")):
         plan(Scenario.load(examples / name), multi=multi, single=single, improve=False, time_limit=600.0)
     plan(Scenario.load(examples / EXAMPLES[0]), multi="pbs", single=single, improve=False, time_limit=600.0)
+    planner = build_problem(Scenario.load(examples / EXAMPLES[0]), single).planner
+    if getattr(planner, "memo", None) is not None:  # the lattice A*'s search memo: the examples may not reach it
+        compile_kernels(planner.tables)
     stamp = stamp_path(single)
     stamp.parent.mkdir(parents=True, exist_ok=True)
     write_text(stamp, time.strftime("%Y-%m-%d %H:%M:%S\n"), "kernel stamp")

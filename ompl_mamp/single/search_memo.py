@@ -199,3 +199,12 @@ def _any_flagged(prim, ox, oy, step, n_steps, whole_c, whole_r, step_bc, step_br
         ):
             return True
     return False
+
+
+def compile_kernels(tables: MapTables) -> None:
+    """Compile the memo's kernel for these tables' array types (``ompl_mamp.precompile``'s warm-up:
+    a fleet's first lookup would otherwise compile it inside a call no budget interrupts)."""
+    pr = tables.prims()
+    i, x = np.zeros(1, np.int64), np.zeros(1)
+    args = (pr.n_steps, pr.whole_c, pr.whole_r, pr.step_bc, pr.step_br, np.zeros((1, 1, 2)), np.zeros((1, 1)))
+    _any_flagged(i, x, x, i, *args, OBSTACLE_BLOCK, float(tables.agent_gap))
