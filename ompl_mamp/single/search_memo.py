@@ -102,8 +102,11 @@ class SearchMemo:
     def lookup(self, request: PlanRequest) -> PlanResult | None:
         """The recorded result of the same search, or None."""
         key = self.key(request)
-        for e in reversed(self._entries.get(key, ())):
-            if self._same_search(e, request):
+        entries = self._entries.get(key, ())
+        now = {o.name: plan_signature(o) for o in request.obstacles} if entries else {}
+        end = last_end(request.obstacles)
+        for e in reversed(entries):
+            if self._same_search(e, request, now, end):
                 self.hits += 1
                 self._entries.move_to_end(key)
                 return replace(e.result, moves=list(e.result.moves), expansions=0, time_s=0.0)
@@ -141,14 +144,13 @@ class SearchMemo:
         while self.nbytes > self.max_bytes and len(self._entries) > 1:
             self.nbytes -= sum(e.checked.nbytes() for e in self._entries.popitem(last=False)[1])
 
-    def _same_search(self, e: _Entry, request: PlanRequest) -> bool:
+    def _same_search(self, e: _Entry, request: PlanRequest, now: dict, end: int) -> bool:
+        """``now``: the request's plan signatures by name; ``end``: its latest truck end (once per lookup)."""
         lo, hi = e.bounds
         if not (lo <= request.max_cost and (request.max_cost < hi or hi == np.inf)):
             return False  # hi = inf: it pruned nothing, nor does any bound from lo on
-        end = last_end(request.obstacles)
         if end != e.end and min(end, e.end) <= e.checked.last_step + 2 * OBSTACLE_BLOCK:
             return False  # t_cap or the last block may differ where the search went
-        now = {o.name: plan_signature(o) for o in request.obstacles}
         gone = [o for o in e.keep if now.get(o.name) != e.plans[o.name]]
         if any(o.name in e.flagged for o in gone):
             return False  # a truck some check came near is gone or moves otherwise
