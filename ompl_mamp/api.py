@@ -10,17 +10,30 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ompl_mamp import budget, connect  # connect: also the OMPL planners' goal maneuvers
+from ompl_mamp import budget
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import COLLISION_MODELS, MULTI_KINDS, pair_problem
+from ompl_mamp.multi import COLLISION_MODELS, MULTI_KINDS, pair_problem
 from ompl_mamp.single import OMPL_KINDS
 from ompl_mamp.single import PLANNER_KINDS as SINGLE_KINDS
+from ompl_mamp.single import ompl_control
 from ompl_mamp.single.ompl_control import vehicle_problem
 from ompl_mamp.solution import Solution, StepResult
 from ompl_mamp.validate import validate
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 from statespaces.vehicles import DEFAULT_VEHICLE, VEHICLES
 from statespaces.vehicles import vehicle as vehicle_model
+
+
+def _goal_maneuver(x0, goal, map_spec, params, seconds: float, forward_only: bool = False):
+    """The OMPL planners' goal connector (``ompl_mamp.connect.goal_maneuver``: step 2's maneuver
+    OCP, a layer above them), handed down when the package is imported; ``connect`` itself (and
+    what it loads: the planners, numba) is imported on the first connection, not by ``--help``."""
+    from ompl_mamp.connect import goal_maneuver
+
+    return goal_maneuver(x0, goal, map_spec, params, seconds, forward_only)
+
+
+ompl_control.use_goal_connector(_goal_maneuver)
 
 
 #: The configuration ``plan`` and ``ompl-mamp solve`` use when none is named: the one the
@@ -60,6 +73,8 @@ def plan(
     between nearby lattice states, joined to the exact poses by short maneuvers
     (ompl_mamp.connect), and step 2 ends on the exact goals. ``strict_lattice`` keeps the
     paper's protocol instead: every start and goal must be a lattice pose (UserError otherwise)."""
+    from ompl_mamp import connect  # the planners, numba: imported by a run, not by the commands' parsers
+
     t0 = time.monotonic() if start is None else start
     why = vehicle_problem(single, scenario.vehicles) if single in OMPL_KINDS else None
     if why:

@@ -75,15 +75,23 @@ def setup_logging(args: argparse.Namespace) -> None:
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    import matplotlib
+def _pictures_without_display() -> None:
+    """Matplotlib draws with Agg (files, no display), without importing it here (0.1-0.3 s that
+    --help, --version and a bad scenario need not pay): MPLBACKEND is read when a command first
+    imports it; one already imported (an in-process main([...])) is switched."""
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
 
+
+def main(argv: list[str] | None = None) -> int:
     from ompl_mamp.budget import BudgetExceeded
 
     global START
     if argv is not None:
         START = time.monotonic()
-    matplotlib.use("Agg")
+    _pictures_without_display()
     args = build_parser().parse_args(argv)
     setup_logging(args)
     prog = f"ompl-mamp {args.command}"

@@ -35,7 +35,6 @@ import numpy as np
 from ompl_mamp import budget
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.scenario import AgentSpec, Scenario
-from ompl_mamp.single import ompl_control
 from ompl_mamp.solution import AgentTrajectory, StepResult
 from statespaces import geometry
 from statespaces.model import SPEED, VehicleModel
@@ -372,6 +371,3 @@ def goal_maneuver(
         reverse=False if forward_only else None,
         cfg=replace(MANEUVER_CONFIG, stop_after=GOAL_MANEUVER_ITERATIONS),
     )
-
-
-ompl_control.use_goal_connector(goal_maneuver)

@@ -135,7 +135,7 @@ def start_numba(single: str) -> bool:
         return False
     import numpy as np
 
-    from statespaces.geometry import vehicles_overlap
+    from statespaces.overlap import vehicles_overlap
 
     frames = np.zeros((3, 4))
     vehicles_overlap(frames, frames, np.ones((3, 2)))

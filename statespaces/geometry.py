@@ -13,7 +13,6 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from statespaces.model import BodyRectangle, VehicleModel, ops as _ops
 from statespaces.tractor_trailer import DEFAULT_PARAMS
@@ -64,57 +63,6 @@ def body_frames(x: np.ndarray, p: VehicleModel = DEFAULT_PARAMS) -> np.ndarray:
 def body_half_extents(p: VehicleModel = DEFAULT_PARAMS, margin: float = 0.0) -> np.ndarray:
     """Half length and half width of each body rectangle, grown by ``margin`` on every side: (B, 2)."""
     return np.array([[(r.front - r.rear) / 2 + margin, r.width / 2 + margin] for r in body_rectangles(p)])
-
-
-@njit(cache=True)
-def boxes_overlap(ax, ay, ac, as_, ahl, ahw, bx, by, bc, bs, bhl, bhw) -> bool:
-    """Do two oriented rectangles (centre, cos/sin of the heading, half length, half width)
-    overlap? Separating axes: the two axes of each; touching counts as apart."""
-    dx = bx - ax
-    dy = by - ay
-    for k in range(4):
-        if k == 0:
-            ux, uy = ac, as_
-        elif k == 1:
-            ux, uy = -as_, ac
-        elif k == 2:
-            ux, uy = bc, bs
-        else:
-            ux, uy = -bs, bc
-        ra = ahl * abs(ac * ux + as_ * uy) + ahw * abs(-as_ * ux + ac * uy)
-        rb = bhl * abs(bc * ux + bs * uy) + bhw * abs(-bs * ux + bc * uy)
-        if abs(dx * ux + dy * uy) >= ra + rb:
-            return False
-    return True
-
-
-@njit(cache=True)
-def vehicles_overlap(fa, fb, half) -> bool:
-    """Do two vehicles of one model overlap, given their body frames (B, 4) and the half extents (B, 2)?"""
-    return bodies_overlap(fa, half, fb, half)
-
-
-@njit(cache=True)
-def bodies_overlap(fa, ha, fb, hb) -> bool:
-    """Do two vehicles overlap, given their body frames (Ba, 4), (Bb, 4) and half extents (Ba, 2), (Bb, 2)?"""
-    for i in range(fa.shape[0]):
-        for j in range(fb.shape[0]):
-            if boxes_overlap(
-                fa[i, 0],
-                fa[i, 1],
-                fa[i, 2],
-                fa[i, 3],
-                ha[i, 0],
-                ha[i, 1],
-                fb[j, 0],
-                fb[j, 1],
-                fb[j, 2],
-                fb[j, 3],
-                hb[j, 0],
-                hb[j, 1],
-            ):
-                return True
-    return False
 
 
 @dataclass(frozen=True)
@@ -234,9 +182,17 @@ def disc_clashes(
     out = []
     for i, j in _circle_pairs(centres, r):
         d = np.linalg.norm(centres[i][:, None] - centres[j][None], axis=-1) - r[:, None] - r[None, :]
-        if d.min() < 0 and (frames is None or vehicles_overlap(frames[i], frames[j], half)):
+        if d.min() < 0 and (frames is None or _bodies_clash(frames[i], frames[j], half)):
             out.append((i, j, float(-d.min())))
     return out
+
+
+def _bodies_clash(fa: np.ndarray, fb: np.ndarray, half: np.ndarray) -> bool:
+    """statespaces.overlap.vehicles_overlap, imported (numba: 0.4-1.3 s on 2 busy cores) only
+    when two vehicles' discs overlap: a scenario's check and its error exit need not pay it."""
+    from statespaces.overlap import vehicles_overlap
+
+    return bool(vehicles_overlap(fa, fb, half))
 
 
 def _circle_pairs(centres, radii: np.ndarray, rows: int = 128) -> list[tuple[int, int]]:

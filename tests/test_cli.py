@@ -162,6 +162,70 @@ def test_installed_console_script(tmp_path):
     assert sorted(line.split(": ")[3] for line in bad.stderr.strip().splitlines()) == ["agents", "map"]
 
 
+#: What the quick exits must not import: numba alone costs 0.4-1.3 s on 2 busy cores
+HEAVY = ("numba", "llvmlite", "casadi", "ompl", "matplotlib", "scipy")
+
+_PROBE = """
+import json, os, sys
+argv = sys.argv[1:]
+if argv == ["import"]:
+    import ompl_mamp.cli
+else:
+    from ompl_mamp import cli
+    try:
+        cli.main(argv)
+    except SystemExit:  # --help, --version
+        pass
+with open(os.environ["PROBE_OUT"], "w") as f:
+    json.dump(sorted({m.split(".")[0] for m in sys.modules} & set(json.loads(os.environ["PROBE_HEAVY"]))), f)
+"""
+
+
+@pytest.mark.parametrize(
+    "argv, fcl",
+    [
+        (["import"], False),  # import ompl_mamp.cli
+        (["--version"], False),
+        (["--help"], False),
+        (["solve", "{bad}"], False),  # not YAML
+        (["solve", "{unknown}"], False),  # a missing and an unknown key
+        (["solve", "{clash}", "--no-improve"], True),  # starts in an obstacle and in each other: FCL depths
+        (["validate", "{unknown}", "{solution}"], False),
+    ],
+)
+def test_quick_exits_import_no_heavy_library(tmp_path, argv, fcl):
+    """``import ompl_mamp.cli``, --version, --help and the exit on a bad scenario import none of
+    numba, CasADi, OMPL, matplotlib (a scenario's geometry check FCL, which its depths need): a
+    heavy import at the top of a module they load (ompl_mamp, the commands' parsers, the
+    scenario, the obstacles, statespaces.geometry) would fail this."""
+    import json
+    import os
+
+    files = {
+        "bad": "map: [\n",
+        "unknown": "map: {width: 10}\n",
+        "clash": "map:\n  size: [70, 70]\n  obstacles: [{circle: {center: [5, 35], radius: 2}}]\nagents:\n"
+        " - {name: a, start: [5, 35, 0], goal: [48, 35, 0]}\n - {name: b, start: [6, 35, 0], goal: [30, 48, 1.57]}\n",
+        "solution": "{}",
+    }
+    paths = {}
+    for name, text in files.items():
+        paths[name] = tmp_path / f"{name}.yaml"
+        paths[name].write_text(text)
+    out = tmp_path / "modules.json"
+    heavy = HEAVY if fcl else (*HEAVY, "fcl")
+    env = {**os.environ, "PROBE_OUT": str(out), "PROBE_HEAVY": json.dumps(heavy)}
+    env.pop("MPLBACKEND", None)
+    args = [a.format(**paths) for a in argv]
+    r = subprocess.run(
+        [sys.executable, "-c", _PROBE, *args], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120
+    )
+    assert "Traceback" not in r.stderr, r.stderr
+    if argv[0] == "solve":
+        assert "error:" in r.stderr, r.stderr  # it did exit on the scenario, not before
+    assert json.loads(out.read_text()) == [], r.stderr
+
+
 def test_the_demos_close_crossing_is_improved_by_step_2(tmp_path, capsys):
     """The README's demo plans crossing4 with CBS on the exact bodies: its trucks pass closer than
     the covering discs allow, and step 2 must still improve that plan (it kept step 1 for many

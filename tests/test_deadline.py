@@ -1,7 +1,7 @@
 """Deadlines hold within 10 % (issue 13): what ends a run past its deadline is work no budget poll
 sees, so each fix is checked structurally, never by timing: the interpreter's teardown is skipped
 once the outputs are written; the solve command keeps a reserve for writing and exiting; numba's
-one-off start is paid before the first poll; the big loads and whole-grid operations poll the run
+one-off start is paid before the planners' first poll; the big loads and whole-grid operations poll the run
 budget every chunk; OMPL's trees are freed by the call that grew them. (The wall times on 2 busy
 cores: ``python scripts/bench_deadline.py``.)"""
 
@@ -97,7 +97,8 @@ def test_live_threads_and_tracers_get_the_ordinary_exit(monkeypatch):
 # -- the solve command ---------------------------------------------------------------------
 def test_solve_keeps_a_reserve_for_writing_and_exiting(monkeypatch, tmp_path):
     """The run's budget ends exit_reserve() before --time-limit (counted from the process start),
-    so the planners stop early enough for the file and the exit; numba starts before any poll."""
+    so the planners stop early enough for the file and the exit; numba starts once the scenario is
+    loaded (its polls come first: a bad scenario exits without numba) and before the planners."""
     events = []
     orig = budget.Budget.check
 
@@ -117,7 +118,8 @@ def test_solve_keeps_a_reserve_for_writing_and_exiting(monkeypatch, tmp_path):
     monkeypatch.setattr(api, "start_kernels", lambda single: events.append("start_kernels"))
     with pytest.raises(Planned):
         cli.main(["solve", str(CROSSING4), "--no-improve", "--time-limit", "5", "--out", str(tmp_path / "s.json")])
-    assert events[0] == "start_kernels" and "poll" in events
+    k = events.index("start_kernels")
+    assert "poll" in events[:k] and k < next(i for i, e in enumerate(events) if isinstance(e, tuple))
     (_, dl, limit) = next(e for e in events if isinstance(e, tuple))
     reserve = solve_cmd.exit_reserve(5.0)
     assert limit == 5.0 and 0 < reserve <= 0.5 and dl == pytest.approx(5.0 - reserve, abs=1e-9)

@@ -225,3 +225,12 @@ def test_memory_stays_bounded_when_run_to_the_deadline():
     assert r.status != "solved" and not r.plans and r.stats["nodes_expanded"] == 200
     assert r.stats["nodes_generated"] > 300
     assert peak / r.stats["nodes_generated"] < 8_000, (peak, r.stats["nodes_generated"])
+
+
+def test_the_multi_planner_names_are_the_registrys():
+    """ompl_mamp.multi.MULTI_KINDS (the parser's names, kept light of the planners) names exactly
+    the planners of multi.solve's registry."""
+    from ompl_mamp.multi import MULTI_KINDS
+    from ompl_mamp.multi.solve import MULTI_PLANNERS
+
+    assert tuple(MULTI_PLANNERS) == MULTI_KINDS

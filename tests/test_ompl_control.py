@@ -29,7 +29,8 @@ from ompl_mamp.scenario import AgentSpec, MapSpec, Scenario
 from ompl_mamp.single import OMPL_KINDS, PLANNER_KINDS, make_planner
 from ompl_mamp.solution import StepResult
 from ompl_mamp.validate import validate
-from statespaces.geometry import body_frames, body_half_extents, disc_cover, vehicles_overlap
+from statespaces.geometry import body_frames, body_half_extents, disc_cover
+from statespaces.overlap import vehicles_overlap
 from statespaces.tractor_trailer import DEFAULT_PARAMS
 
 P = DEFAULT_PARAMS
@@ -211,7 +212,7 @@ def test_compiled_geometry_matches_numpy_geometry():
 
 @pytest.mark.parametrize("bodies", [True, False])
 def test_truck_check_agrees_with_an_independent_overlap_test(bodies: bool):
-    """TimedWorld's truck-against-truck kernel against geometry.vehicles_overlap (grown bodies) or
+    """TimedWorld's truck-against-truck kernel against overlap.vehicles_overlap (grown bodies) or
     a plain numpy disc-distance test (discs), on random nearby pose pairs."""
     from ompl_mamp.collision.clearance import ClearanceGrid
     from ompl_mamp.single.ompl_timed import TimedWorld

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ompl_mamp.errors import Problem, UserError
-from ompl_mamp.multi.solve import MULTI_KINDS, pair_problem
+from ompl_mamp.multi import MULTI_KINDS, pair_problem
 from ompl_mamp.single import PLANNER_KINDS
 
 MULTI = MULTI_KINDS

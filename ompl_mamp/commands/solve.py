@@ -126,7 +126,6 @@ def run(args: argparse.Namespace) -> int:
 
     t2 = 0.0 if args.no_improve else (args.improve_time_limit or args.time_limit)
     total = args.time_limit + t2
-    start_kernels(args.single)  # numba's one-off start: before the first poll, far from the deadline
     status = StatusLine()
     try:
         with (
@@ -140,6 +139,9 @@ def run(args: argparse.Namespace) -> int:
                     raise type(err)(
                         f"{args.scenario}: stopped while {budget.current().state.get('phase')}: {err}"
                     ) from None
+            # numba's one-off start (0.4-1.3 s to import, then the first kernel from its cache): before the
+            # planners' first poll, and after loading, so that a bad scenario's exit does not pay it
+            start_kernels(args.single)
             log.info(
                 "loaded %s",
                 fields(

@@ -14,7 +14,8 @@ import numpy as np
 
 from ompl_mamp import budget
 from ompl_mamp.single.base import LatticeState, Move
-from statespaces.geometry import body_frames, body_half_extents, disc_clashes, disc_cover, vehicles_overlap
+from statespaces.geometry import body_frames, body_half_extents, disc_clashes, disc_cover
+from statespaces.overlap import vehicles_overlap
 from statespaces.tractor_trailer import DEFAULT_PARAMS, IX, VehicleParams
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from ompl_mamp.multi import COLLISION_MODELS, MULTI_KINDS, pair_problem
 from ompl_mamp.multi.cbs import CBSOptions, cbs
 from ompl_mamp.multi.conflicts import fcl_exact_check
 from ompl_mamp.multi.geometry import PrimitiveGeometry, planner_exact_bodies, planner_margin
@@ -15,20 +16,9 @@ from ompl_mamp.multi.problem import AgentTask, MultiProblem, MultiResult
 from ompl_mamp.solution import StepResult
 from statespaces.tractor_trailer import DEFAULT_PARAMS, VehicleParams
 
-#: The multi-agent planners: name -> (function, options class). One registry for the API, the
-#: command line and the benchmark's planner names.
+#: The multi-agent planners: name -> (function, options class), one for each of the names in
+#: ``ompl_mamp.multi.MULTI_KINDS`` (the API's, the command line's and the benchmark's).
 MULTI_PLANNERS = {"cbs": (cbs, CBSOptions), "pbs": (pbs, PBSOptions), "lns": (lns, LNSOptions)}
-MULTI_KINDS = tuple(MULTI_PLANNERS)
-
-
-def pair_problem(multi: str, single: str) -> str | None:
-    """Why ``multi`` cannot run over ``single`` (None when it can): CBS needs a low level that
-    takes its constraints, which the OMPL planners do not."""
-    from ompl_mamp.single import OMPL_KINDS
-
-    if multi == "cbs" and single in OMPL_KINDS:
-        return f"cbs needs a single-agent planner that takes constraints; {single} does not: use pbs or lns"
-    return None
 
 
 def make_options(multi: str, options: Any = None):
@@ -43,11 +33,6 @@ def make_options(multi: str, options: Any = None):
     if not isinstance(options, cls):
         raise ValueError(f"options for {multi} must be {cls.__name__}, a dict, 'paper' or 'improved'")
     return options
-
-
-#: How trucks are checked against each other: "bodies" (covering discs, confirmed with the body
-#: rectangles grown by the collision margin) or "discs" (the covering discs alone: the paper's model).
-COLLISION_MODELS = ("bodies", "discs")
 
 
 def build_problem(

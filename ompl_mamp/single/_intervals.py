@@ -27,7 +27,7 @@ from numba import njit
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single._kernels import window_hit
 from ompl_mamp.single.kernel_args import INF_STEP
-from statespaces.geometry import boxes_overlap
+from statespaces.overlap import boxes_overlap
 
 #: every body pair (``bodies_hit``'s pair mask)
 ALL_PAIRS = np.int64(-1)

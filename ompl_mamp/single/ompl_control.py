@@ -14,7 +14,7 @@ maneuver, is checked once more on the fine grid (``single.sampled``: the states 
 layer sees) against the other trucks; if it fails, the OMPL planner searches on (its tree is kept)
 for another path into the region.
 
-The connector lives a layer above the planners (it is step 2's OCP), so ``ompl_mamp.connect``
+The connector lives a layer above the planners (it is step 2's OCP), so ``ompl_mamp.api``
 hands it down (``use_goal_connector``) when the package is imported.
 
 Limits: OMPL cannot prove that no plan exists, so a call ends 'solved' or 'timeout' (out of its
@@ -76,7 +76,7 @@ _CONNECTOR: list[GoalConnector] = []
 
 
 def use_goal_connector(connector: GoalConnector) -> None:
-    """Set the goal connection of every OMPL planner (``ompl_mamp.connect`` does, on import)."""
+    """Set the goal connection of every OMPL planner (``ompl_mamp.api`` does, on import)."""
     _CONNECTOR[:] = [connector]
 
 
@@ -190,7 +190,7 @@ class OMPLControlPlanner:
         self.ss.setPlanner(self.planner)
         osp.keep_alive(cspace, self.ss, self.propagator, self.validity, self.projection, self.goal, self.planner)
         if not _CONNECTOR:
-            raise RuntimeError("no goal connector: import ompl_mamp (ompl_mamp.connect sets it)")
+            raise RuntimeError("no goal connector: import ompl_mamp (ompl_mamp.api sets it)")
         self.connector = _CONNECTOR[0]
         self._calls = 0
         self._failed: set = set()  # tail starts whose connection failed (per call)

@@ -292,7 +292,7 @@ def _kernels():
     """numba kernels of the per-state checks (compiled once, cached on disk)."""
     import numba
 
-    from statespaces.geometry import boxes_overlap
+    from statespaces.overlap import boxes_overlap
 
     @numba.njit(cache=True)
     def in_bounds(xs, lo, hi, forward_only, iv):  # pragma: no cover - compiled
