@@ -257,8 +257,10 @@ def test_the_per_agent_loops_before_the_search_poll(monkeypatch):
 # -- OMPL --------------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", ["ompl:EST", "ompl:KPIECE1"])
 def test_an_ompl_call_frees_its_own_tree(kind):
-    """A call that ends leaves no tree behind: the next call does not start by freeing it,
-    before its first look at the deadline (EST's after 172k propagations: 0.12 s)."""
+    """A call that ends, solved or stopped, leaves no tree behind: the next call does not start by
+    freeing it, before its first look at the deadline (EST's after 172k propagations: 0.12 s).
+    The solved query is 8.5 m straight ahead: EST solved it in 0.2-4.5 s (0.3-14k propagations,
+    9 calls on 3 busy cores; 10-38 s for the old 14 m one, which once missed 60 s under load)."""
     import time
 
     from ompl import base as ob
@@ -273,7 +275,7 @@ def test_an_ompl_call_frees_its_own_tree(kind):
     z = pset.lattice.zero_velocity_index
     wall = MapSpec(80.0, 60.0, (Rectangle((40.0, 30.0), (3.0, 61.0), 0.0),))
     planner = make_planner(kind, wall, pset)
-    for goal, status, limit in (((20, 20, 2, z), "solved", 60.0), ((45, 45, 2, z), "timeout", 0.3)):
+    for goal, status, limit in (((14, 14, 2, z), "solved", 60.0), ((45, 45, 2, z), "timeout", 0.3)):
         res = planner.plan(PlanRequest("a", (10, 10, 2, z), goal, deadline=time.monotonic() + limit))
         assert res.status == status and res.expansions > 0  # it grew a tree (behind the wall: no plan)
         data = ob.PlannerData(planner.ss.getSpaceInformation())
