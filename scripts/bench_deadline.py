@@ -15,7 +15,8 @@ and, for reference (not in the worst figure), the old way, compiled inside the r
 Then, in this process and on the same busy cores, the library's own bounds (they were timing
 asserts in the unit tests): each single-agent planner on a map cut by a wall (no plan exists,
 so only the deadline or the proof stops it; ``--planner-limits``, after one warm-up call that
-compiles the kernels) and the exact validator on 5 agents x 200 s (goal: under 10 s).
+compiles the kernels) and the exact validator on 5 agents x 200 s (goal: under 10 s); these
+alone with ``--library-only``.
 """
 
 from __future__ import annotations
@@ -124,6 +125,7 @@ def main() -> int:
         help="deadlines of the single-agent planners (s)",
     )
     ap.add_argument("--fresh", action="store_true", help="add crossing4 from empty caches (a fresh install)")
+    ap.add_argument("--library-only", action="store_true", help="only the library's bounds (no commands)")
     args = ap.parse_args()
     from ompl_mamp import precompile
 
@@ -138,7 +140,7 @@ def main() -> int:
             tmp = Path(t)
             big = tmp / "obstacles_1e5.yaml"
             big.write_bytes(gzip.decompress((H / "obstacles_1e5.yaml.gz").read_bytes()))
-            for limit in args.limits:
+            for limit in [] if args.library_only else args.limits:
                 cases = {
                     "1000 agents, step 1": (
                         ["solve", str(H / "agents_1000.yaml"), "--no-improve", "--time-limit", f"{limit:g}"],

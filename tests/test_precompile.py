@@ -44,7 +44,7 @@ def test_a_run_waits_for_the_compiling_child_up_to_its_deadline_and_the_next_one
 def test_the_stamp_names_the_sources_numba_and_its_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("OMPL_MAMP_CACHE", str(tmp_path))
     names = {p.name for p in precompile.kernel_sources()}
-    assert {"lattice_astar.py", "geometry.py", "hlut.py"} <= names and "precompile.py" not in names
+    assert {"lattice_astar.py", "overlap.py", "hlut.py"} <= names and "precompile.py" not in names
     a = precompile.stamp_path("lattice")
     assert a.parent == tmp_path / "kernels" and a != precompile.stamp_path("sipp-ip")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
