@@ -63,6 +63,32 @@ def test_a_search_stops_within_a_near_chunk_of_its_deadline(clock, limit, switch
     assert clock.now - deadline <= policy.near * kernel.dear + 1e-12
 
 
+class StalledKernel(CostlyKernel):
+    """A CostlyKernel whose ``stalled``-th call also waits ``stall`` s (the process off the CPU)."""
+
+    def __init__(self, clock: Clock, cheap: float, dear: float, switch: int, stalled: int, stall: float):
+        super().__init__(clock, cheap, dear, switch)
+        self.calls, self.stalled, self.stall = 0, stalled, stall
+
+    def __call__(self, chunk: int) -> int:
+        self.calls += 1
+        if self.calls == self.stalled:
+            self.clock.now += self.stall
+        return super().__call__(chunk)
+
+
+@pytest.mark.parametrize("switch", [8800, 9000, 9200])
+def test_after_a_slow_chunk_the_last_ones_fit_the_time_left_at_its_rate(clock, switch):
+    """Once a chunk ran slowly (here: a 10 ms wait), the chunks near the deadline hold no more than
+    that rate expands in the time left: expansions turning 75x dearer (300 us) 2-5 ms before the
+    deadline then overrun it by at most one, not by a near chunk at the cheap rate (16 x 300 us)."""
+    policy = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
+    kernel = StalledKernel(clock, cheap=4e-6, dear=300e-6, switch=switch, stalled=2, stall=0.01)
+    deadline = clock.now + 0.05
+    assert _drive(kernel, Request(deadline), policy) == "timeout"
+    assert deadline <= clock.now <= deadline + kernel.dear + 1e-12
+
+
 def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
     kernel = CostlyKernel(clock, cheap=1e-6, dear=1e-6, switch=0)
     assert _drive(kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"

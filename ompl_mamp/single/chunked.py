@@ -32,7 +32,9 @@ class ChunkPolicy:
     hi: int = 1 << 18
     #: within ``near_seconds`` of the deadline chunks hold at most ``near`` expansions: the cost of an
     #: expansion varies 15x within one search (cached static checks or exact ones), so the last
-    #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %
+    #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %; and no more than
+    #: the slowest chunk so far would expand in the time left (the last chunk's rate let 16 dear
+    #: expansions, 5 ms, start 1 ms before a 50 ms deadline)
     near_seconds: float = 0.1
     near: int = 16
 
@@ -52,7 +54,8 @@ def drive(
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
     budget = policy.first if deadline - time.monotonic() >= 1.0 else policy.lo
-    rate = math.inf  # expansions per second of the last chunk
+    rate = math.inf  # expansions per second of the last chunk...
+    slowest = math.inf  # ... and of the slowest one so far (wall time: a chunk the process waited through too)
     while True:
         now = time.monotonic()
         if now >= deadline:
@@ -62,8 +65,8 @@ def drive(
         if chunk <= 0:
             return "timeout"
         left = deadline - now
-        if left < policy.near_seconds:  # the last chunks end near the deadline
-            cap = policy.near if rate == math.inf else min(policy.near, int(rate * left))
+        if left < policy.near_seconds:  # the last chunks end near the deadline, at the slowest rate seen
+            cap = policy.near if slowest == math.inf else min(policy.near, int(slowest * left))
             chunk = max(1, min(chunk, cap))
         c0 = time.monotonic()
         code = kernel(chunk)
@@ -77,6 +80,7 @@ def drive(
             continue
         dt = time.monotonic() - c0
         rate = chunk / dt if dt > 0 else math.inf
+        slowest = min(slowest, rate)
         budget = next_budget(budget, dt, policy)
 
 
