@@ -17,6 +17,8 @@ Why the functions take plain arrays, unpacked once from the bundles by the calli
 increments and decrements a reference count (an atomic operation) whenever a function reads an
 array field of a tuple argument, and here these functions run for every successor of every
 expansion; reading the fields once per kernel call made the dynamic check about 20x faster.
+The checks are also compiled without reference counting (``_kernels.no_refcount``): they borrow
+their arrays.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ def near_args(pr, dyn):
     return (pr.n_steps, pr.whole_c, pr.whole_r, pr.step_bc, pr.step_br, dyn.blk_c, dyn.blk_r, dyn.block, dyn.gap)
 
 
-@njit(cache=True)
+@K.no_refcount
 def near_steps(p, ox, oy, d_lo, d_hi, mask, n_steps, whole_c, whole_r, step_bc, step_br, blk_c, blk_r, block, gap):
     """For every agent a, ``mask[a]``: a bit per step j of primitive p (started from (ox, oy) at some
     step of [d_lo, d_hi]) whose circle reaches one of a's block circles over the steps it may meet
@@ -189,7 +191,7 @@ def discs_hit(dc, p, f, ox, oy, dr, body_off, body_c, body_r, cen, rad, a, g, d_
     return False
 
 
-@njit(cache=True)
+@K.no_refcount
 def sample_hit(
     exact,
     p,
@@ -240,7 +242,7 @@ def step_pairs(p, j, ox, oy, s, a, sbc, sbr, d_sbc, d_sbr, gap):
     return pairs
 
 
-@njit(cache=True)
+@K.no_refcount
 def move_free(
     p,
     ox,
@@ -357,7 +359,7 @@ def move_free(
     return True
 
 
-@njit(cache=True)
+@K.no_refcount
 def free_departures(
     p,
     ox,
@@ -414,7 +416,7 @@ def free_departures(
     return m
 
 
-@njit(cache=True)
+@K.no_refcount
 def rest_until(
     p,
     ox,
@@ -537,7 +539,7 @@ def rest_until(
     return U
 
 
-@njit(cache=True)
+@K.no_refcount
 def last_touch(
     p,
     ox,

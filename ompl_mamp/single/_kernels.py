@@ -2,6 +2,12 @@
 dynamic collision checks of one primitive, constraint look-ups and the heuristic.
 
 Everything works on flat arrays so the A* loop runs compiled (docs/design.md: ~20x over heapq).
+
+``no_refcount``: the search kernels hold every array borrowed from their caller. numba otherwise
+increments and decrements an array's reference count (an atomic operation) wherever a function
+takes it out of a tuple or hands it on, and in the lattice A* those atomics took about 40 % of
+the kernel's time (perf, on captured fleet calls). A ``no_refcount`` function must neither allocate
+an array nor return one, nor call a function that returns one: nothing would free it.
 """
 
 from __future__ import annotations
@@ -15,6 +21,9 @@ from primitives.hlut import h_table
 
 EMPTY = np.int64(-1)
 
+#: numba without reference counting, for kernels that only borrow arrays (module docstring: why)
+no_refcount = njit(cache=True, _nrt=False)
+
 
 # -- heap ordered by (f ascending, g descending) ---------------------------------------
 @njit(cache=True, inline="always")
@@ -22,7 +31,7 @@ def _before(f1, g1, f2, g2):
     return f1 < f2 or (f1 == f2 and g1 > g2)
 
 
-@njit(cache=True)
+@no_refcount
 def heap_push(hf, hg, hid, size, f, g, nid):
     i = size
     while i > 0:
@@ -39,7 +48,7 @@ def heap_push(hf, hg, hid, size, f, g, nid):
     return size + 1
 
 
-@njit(cache=True)
+@no_refcount
 def heap_pop(hf, hg, hid, size):
     """Removes the top; returns (node id, f, new size)."""
     top, topf = hid[0], hf[0]
@@ -72,7 +81,7 @@ def _slot(key, mask):
     return (h ^ (h >> 31)) & mask
 
 
-@njit(cache=True)
+@no_refcount
 def hash_get(keys, vals, key):
     mask = len(keys) - 1
     i = _slot(key, mask)
@@ -85,7 +94,7 @@ def hash_get(keys, vals, key):
         i = (i + 1) & mask
 
 
-@njit(cache=True)
+@no_refcount
 def hash_put(keys, vals, key, val):
     """Insert or overwrite; returns 1 when the key is new."""
     mask = len(keys) - 1
@@ -102,7 +111,7 @@ def hash_put(keys, vals, key, val):
         i = (i + 1) & mask
 
 
-@njit(cache=True)
+@no_refcount
 def hash_rehash(keys, vals, new_keys, new_vals):
     for i in range(len(keys)):
         if keys[i] != EMPTY:
@@ -110,7 +119,7 @@ def hash_rehash(keys, vals, new_keys, new_vals):
 
 
 # -- constraints: sorted keys with [lo, hi] windows -------------------------------------
-@njit(cache=True)
+@no_refcount
 def window_hit(keys, lo, hi, key, t0, t1):
     """Is there an entry ``key`` whose window [lo, hi] meets [t0, t1]?"""
     if len(keys) == 0:
@@ -128,7 +137,7 @@ def window_hit(keys, lo, hi, key, t0, t1):
 C_SUCC, C_STATIC, C_CACHE_HIT, C_REACH_OK, C_STEP_OK, C_LOOKUPS, C_DYN, C_EXACT, N_COUNTERS = 0, 1, 2, 3, 4, 5, 6, 7, 8
 
 
-@njit(cache=True)
+@no_refcount
 def static_free(p, ix, iy, st, cnt):
     """Primitive p from lattice point (ix, iy) clear of static obstacles (tables.PrimitiveFootprints
     on ``st``, a kernel_args.StaticArrays): one lookup when the start point's clearance exceeds p's
@@ -160,7 +169,7 @@ def static_free(p, ix, iy, st, cnt):
     return True
 
 
-@njit(cache=True)
+@no_refcount
 def static_free_cached(p, ix, iy, ny, n_prims, st, cnt):
     cnt[C_STATIC] += 1
     cache = st.cache
@@ -177,7 +186,7 @@ def static_free_cached(p, ix, iy, ny, n_prims, st, cnt):
 
 
 # -- heuristic --------------------------------------------------------------------------
-@njit(cache=True)
+@no_refcount
 def heuristic(heur, ix, iy, ih, iv, gx, gy, gh):
     """h(state -> goal at rest): the HLUT (primitives.hlut.h_lookup), admissible fallback outside it."""
     return h_table(heur, ix, iy, ih, iv, gx, gy, gh, heur.zero_v)

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ompl_mamp.single._kernels import no_refcount
 from primitives.hlut import QUANTUM, HLUTArrays, axle_speed_ratio, h_table
 from statespaces.tractor_trailer import VehicleParams
 
@@ -48,7 +48,7 @@ def h_value(heur: HLUTArrays, state, goal) -> float:
     return float(h_table(heur, *(int(v) for v in state), int(goal[0]), int(goal[1]), int(goal[2]), heur.zero_v))
 
 
-@njit(cache=True)
+@no_refcount
 def goal_h(heur, goal, ix, iy, ih, iv):
     """The heuristic from lattice state (ix, iy, ih, iv) to the request's goal (``GoalQuery``):
     the table, or the 2-D distance when that is larger."""
@@ -64,7 +64,7 @@ def goal_h(heur, goal, ix, iy, ih, iv):
     return h
 
 
-@njit(cache=True)
+@no_refcount
 def beyond_table(heur, goal, ix, iy, ih, iv):
     """A goal beyond the table, pulled in along the straight line to just inside it (keeping its
     heading), plus the fallback's cost of the rest of the line. Why: the straight-line fallback

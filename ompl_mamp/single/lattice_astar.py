@@ -89,7 +89,7 @@ class Arrivals(NamedTuple):
 _ARRIVAL_TYPES = (np.int64, np.int64, np.int64, np.float64, np.int64, np.bool_)
 
 
-@njit(cache=True)
+@K.no_refcount
 def _h(heur, goal, ix, iy, ih, iv, t):
     """The inflated heuristic at (state, step): HLUT (or the 2-D distance), or the wait the goal forces."""
     h = goal_h(heur, goal, ix, iy, ih, iv)
@@ -97,7 +97,7 @@ def _h(heur, goal, ix, iy, ih, iv, t):
     return goal.h_weight * (h if h > wait else wait)
 
 
-@njit(cache=True)
+@K.no_refcount
 def _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
     """Is arrival a's primitive free of the other agents (departing at its step minus the
     primitive's length from its parent's lattice point)?"""
@@ -107,7 +107,7 @@ def _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used
     return _move_free(p, ix, iy, arr.step[a] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used, nargs, dargs)
 
 
-@njit(cache=True)
+@K.no_refcount
 def _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
     """Is primitive p from lattice point (ix, iy), departing at step t, free of the other agents?"""
     ox, oy = ix * dims.res, iy * dims.res
@@ -116,7 +116,7 @@ def _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs,
     return move_free(p, ox, oy, t, near, ix * dims.ny + iy, memo_keys, memo_vals, memo_used, *dargs)
 
 
-@njit(cache=True)
+@K.no_refcount
 def _push_arrival(arr, op, st, v, par, prim, g, step, f):
     """Queue one way into node v: its record, then its heap entry (f, g, arrival id)."""
     a = st[S_ARRIVALS]
@@ -134,10 +134,23 @@ def _push_arrival(arr, op, st, v, par, prim, g, step, f):
 def _run(
     st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt, bound, flagged
 ):
+    """Expand up to ``budget`` nodes; returns a kernel_args status. The bundles' arrays are read
+    out once here (see _intervals: why) and borrowed by the loop (``_kernels.no_refcount``)."""
+    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)
+    return _loop(
+        st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt, bound,
+        flagged, dargs, nargs,
+    )  # fmt: skip
+
+
+@K.no_refcount
+def _loop(
+    st, budget, nodes, arr, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, near, memo, max_succ, cnt, bound, flagged,
+    dargs, nargs,
+):  # fmt: skip
     P = len(pr.dx)
     T1 = t_cap + 1
     n_agents = len(dyn.agent_off) - 1
-    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)  # read once (see _intervals: why)
     memo_keys, memo_vals, memo_used = memo.keys, memo.vals, memo.used
     while budget > 0:
         if st[S_HEAP] == 0:

@@ -99,7 +99,7 @@ def _h(heur, goal, ix, iy, ih, iv):
     return goal_h(heur, goal, ix, iy, ih, iv)
 
 
-@njit(cache=True)
+@K.no_refcount
 def _dominated(nodes, op, sk, lo, hi, base, w, t_cap, n_states):
     """Is every arrival step in [lo, hi] at state sk already reached at no higher cost: before
     t_cap by explored intervals with base <= ``base``, from t_cap on by the state's static node?"""
@@ -194,9 +194,22 @@ def _run(
     max_new,
     cnt,
 ):
+    """Expand up to ``budget`` intervals; returns a kernel_args status. The bundles' arrays are
+    read out once here (see _intervals: why) and borrowed by the loop (``_kernels.no_refcount``)."""
+    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)
+    return _loop(
+        st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, window, near, out_lo, out_hi, memo,
+        max_new, cnt, dargs, nargs,
+    )  # fmt: skip
+
+
+@K.no_refcount
+def _loop(
+    st, budget, nodes, op, dims, pr, stat, dyn, cons, heur, goal, t_cap, window, near, out_lo, out_hi, memo,
+    max_new, cnt, dargs, nargs,
+):  # fmt: skip
     n_prims = len(pr.dx)
     n_states = dims.nx * dims.ny * dims.nh * dims.nv
-    dargs, nargs = dynamic_args(pr, dyn), near_args(pr, dyn)  # read once (see _intervals: why)
     memo_keys, memo_vals, memo_used = memo.keys, memo.vals, memo.used
     sc_key, sc_lo, sc_hi = cons.sc_key, cons.sc_lo, cons.sc_hi
     pc_key, pc_lo, pc_hi = cons.pc_key, cons.pc_lo, cons.pc_hi
