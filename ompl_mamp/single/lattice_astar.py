@@ -36,6 +36,7 @@ from ompl_mamp.single._intervals import dynamic_args, move_free, near_args, near
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.distance2d import goal_distances
+from ompl_mamp.single.heap_reuse import reuse_freed_memory
 from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.heuristic import goal_h, h_value
 from ompl_mamp.single.kernel_args import (
@@ -271,6 +272,7 @@ class LatticeAStar:
     def __init__(
         self, tables: MapTables, heur: HLUTArrays, policy: ChunkPolicy = ChunkPolicy(first=512, lo=64, hi=1 << 20)
     ):
+        reuse_freed_memory()  # its calls allocate and free tens of MB each (heap_reuse: why)
         self.tables = tables
         self.heur = heur
         self.policy = policy

@@ -42,6 +42,7 @@ from ompl_mamp.single._intervals import dynamic_args, free_departures, near_args
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
 from ompl_mamp.single.chunked import ChunkPolicy, drive
 from ompl_mamp.single.distance2d import goal_distances
+from ompl_mamp.single.heap_reuse import reuse_freed_memory
 from ompl_mamp.single.obstacle_tracks import TrackCache
 from ompl_mamp.single.heuristic import goal_h, h_value
 from ompl_mamp.single.kernel_args import (
@@ -415,6 +416,7 @@ class LatticeSIPP:
     kind = "lattice-sipp"
 
     def __init__(self, tables: MapTables, heur: HLUTArrays, window: int = WINDOW, policy: ChunkPolicy = ChunkPolicy()):
+        reuse_freed_memory()  # its calls allocate and free tens of MB each (heap_reuse: why)
         self.tables = tables
         self.heur = heur
         self.policy = policy
