@@ -467,9 +467,24 @@ def _spec_state(spec, key: str, p: VehicleModel) -> np.ndarray:
     return p.rest_state(*getattr(spec, key))
 
 
-def validate(scenario, step, params: VehicleModel = DEFAULT_PARAMS, check_dt: float = CHECK_DT) -> ValidationReport:
+def validate(
+    scenario,
+    step,
+    params: VehicleModel = DEFAULT_PARAMS,
+    check_dt: float = CHECK_DT,
+    changed: set[str] | None = None,
+    cache: dict | None = None,
+) -> ValidationReport:
     """Check one step (StepResult) of a plan for ``scenario``; see the module docstring. Each agent is
-    checked with its own model (``AgentSpec.model_for``: ``params`` for agents of its kind)."""
+    checked with its own model (``AgentSpec.model_for``: ``params`` for agents of its kind).
+
+    ``changed``: check only what involves these agents -- their own checks, the map, and their
+    pairs with every agent -- for a plan that differs from a validated one in these agents only
+    (an improvement loop that changes one agent at a time: one agent's checks and N - 1 pairs
+    instead of N agents' and N (N - 1) / 2 pairs). The other agents' own checks, their pairs
+    among themselves and the total cost are not checked. ``cache``: a dict that keeps the
+    re-integrated (fine) trajectories of the unchanged agents across such calls (keyed by the
+    trajectory object; entries of trajectories no longer in the plan are dropped)."""
     t_start = _time.perf_counter()
     rep = ValidationReport()
     v = rep.violations
@@ -490,15 +505,22 @@ def validate(scenario, step, params: VehicleModel = DEFAULT_PARAMS, check_dt: fl
         if name not in specs:
             v.append(Violation("unknown_agent", name, 0.0, 0.0, "agent is not in the scenario"))
     usable: dict[str, Any] = {}
+    if cache is not None:  # only the plan's trajectories stay (an old one's id may be reused)
+        live = {id(tr) for tr in step.agents.values()}
+        for key in [k for k in cache if k not in live]:
+            del cache[key]
     for name, spec in specs.items():
         traj = step.agents.get(name)
         if traj is None:
             v.append(Violation("missing_agent", name, 0.0, 0.0, "the plan has no trajectory for this agent"))
             continue
-        fine = _agent_checks(name, spec, traj, _model(spec, params), rep)
+        if changed is not None and name not in changed:
+            fine = _fine_of(traj, _model(spec, params), cache)  # known valid: only its motion is needed
+        else:
+            fine = _agent_checks(name, spec, traj, _model(spec, params), rep)
         if fine is not None:
             usable[name] = fine
-    if step.cost is not None and len(usable) == len(specs):
+    if changed is None and step.cost is not None and len(usable) == len(specs):
         total = sum(rep.costs.values())
         if not math.isfinite(step.cost) or abs(step.cost - total) > COST_REL_TOL * max(1.0, abs(total)):
             v.append(
@@ -511,9 +533,20 @@ def validate(scenario, step, params: VehicleModel = DEFAULT_PARAMS, check_dt: fl
                 )
             )
     if usable:
-        _geometry_checks(scenario, usable, [step.agents[n].t for n in usable], params, check_dt, rep)
+        _geometry_checks(scenario, usable, [step.agents[n].t for n in usable], params, check_dt, rep, changed)
     rep.time_s = _time.perf_counter() - t_start
     return rep
+
+
+def _fine_of(traj, p: VehicleModel, cache: dict | None) -> FineTrajectory:
+    """The re-integrated trajectory of an agent whose own checks passed before (from ``cache``)."""
+    hit = cache.get(id(traj)) if cache is not None else None
+    if hit is not None and hit[0] is traj:
+        return hit[1]
+    fine = FineTrajectory.build(np.asarray(traj.t, float), np.asarray(traj.x, float), np.asarray(traj.u, float), p)
+    if cache is not None:
+        cache[id(traj)] = (traj, fine)
+    return fine
 
 
 def _model(spec, params: VehicleModel) -> VehicleModel:
@@ -529,6 +562,7 @@ def _geometry_checks(
     p: VehicleModel,
     check_dt: float,
     rep: ValidationReport,
+    changed: set[str] | None = None,
 ) -> None:
     specs = {a.name: a for a in scenario.agents}
     models = {n: _model(specs[n], p) for n in trajs}
@@ -540,6 +574,8 @@ def _geometry_checks(
     states = {n: tr.states_at(grid, models[n]) for n, tr in trajs.items()}
     v = rep.violations
     for name, xs in states.items():
+        if changed is not None and name not in changed:
+            continue
         world = worlds[name]
         out = world.outside(xs)
         bad = np.flatnonzero(out > GEOMETRY_TOL)
@@ -556,6 +592,8 @@ def _geometry_checks(
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             a, b = names[i], names[j]
+            if changed is not None and a not in changed and b not in changed:
+                continue
             wa, wb = worlds[a], worlds[b]
             cand, bodies = wa.pair_candidates(states[a], states[b], wb)
             lst = [

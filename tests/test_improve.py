@@ -551,3 +551,37 @@ def test_warm_start_through_a_wall_falls_back():
     # IPOPT proves this OCP infeasible only after ~1150 iterations (~40 s): here the deadline stops it
     res = _fallback(synthetic.wall(), time_limit=4.0)
     assert res.status == "timeout" and "kept step 1" in res.message
+
+
+def test_sweeps_check_of_a_changed_agent_keeps_its_near_pairs_and_only_those(monkeypatch):
+    """The sweeps' exact check of one changed agent: a change that drives into an unchanged
+    agent is rejected with that collision, a clear one passes, and the check tests the changed
+    agent's pairs only (N - 1 of them, not all N (N - 1) / 2 pairs of a plan it knows valid)."""
+    from conftest import Drive, lanes, make_plan
+
+    from ompl_mamp import validate as V
+    from ompl_mamp.improve import driver
+    from ompl_mamp.improve.problem import Problem
+
+    # 'lead' drives its lane ahead of 'follow', or waits 30 s first and 'follow' drives into it
+    drives = [Drive("follow", (12.0, 10.0, 0.0), 40.0), Drive("c", (35.0, 30.0, 0.0), 20.0)]
+    sc, ok = make_plan([Drive("lead", (40.0, 10.0, 0.0), 40.0), *drives], (130.0, 40.0))
+    _, crash = make_plan([Drive("lead", (40.0, 10.0, 0.0), 40.0, wait_s=30.0), *drives], (130.0, 40.0))
+    assert validate(sc, ok).ok and "collision" in validate(sc, crash).kinds()
+    check = driver._checker(sc, Problem.create(sc, ok.agents, DEFAULT_PARAMS, ok.cost))
+    assert check(dict(ok.agents), "lead") is None
+    why = check({**ok.agents, "lead": crash.agents["lead"]}, "lead")
+    assert why is not None and why.startswith("collision") and "lead/follow" in why
+    assert check(dict(ok.agents), "lead") is None  # the cache holds no stale trajectory
+
+    sc, plan = lanes(6, 20.0)  # neighbouring lanes 10 m apart: every lane is near the next
+    calls = []
+    pair = V.World.pair_candidates
+    monkeypatch.setattr(V.World, "pair_candidates", lambda self, *a, **k: calls.append(1) or pair(self, *a, **k))
+    check = driver._checker(sc, Problem.create(sc, plan.agents, DEFAULT_PARAMS, plan.cost))
+    assert check(dict(plan.agents), "t2") is None
+    reach = driver.sweeps.vehicle_reach(DEFAULT_PARAMS)
+    near = [
+        n for n in plan.agents if n != "t2" and driver.sweeps.paths_near(plan.agents[n], plan.agents["t2"], 2 * reach)
+    ]
+    assert len(near) >= 2 and len(calls) == len(near)  # t2's pairs with the near lanes, no pair without t2

@@ -219,3 +219,43 @@ def test_agent_already_at_its_goal_is_an_obstacle(two_lane_plan):
     step.cost = sum(a.cost for a in step.agents.values())
     rep = V.validate(type(scen)(scen.name, scen.map, [*scen.agents, spec]), step)
     assert [v.agent for v in rep.violations] == ["b/p"] and rep.kinds() == {"collision"}
+
+
+def _crash_and_bystander():
+    """'follow' drives into 'lead' (parked at its goal); 'c' drives clear on its own lane."""
+    scen, step = make_plan(
+        [
+            Drive("lead", (10.0, 10.0, 0.0), 5.0),
+            Drive("follow", (-18.0, 10.0, 0.0), 40.0),
+            Drive("c", (5.0, 30.0, 0.0), 20.0),
+        ],
+        (100.0, 40.0),
+    )
+    return type(scen)(scen.name, type(scen.map)(100.0, 40.0), scen.agents), step
+
+
+def test_changed_only_check_keeps_every_pair_of_the_changed_agent():
+    scen, step = _crash_and_bystander()
+    full = [v for v in V.validate(scen, step).violations if v.kind == "collision"]
+    assert [v.agent for v in full] == ["lead/follow"]
+    cache: dict = {}
+    for who in ("follow", "lead"):  # either side of the crash, with the other unchanged
+        for _ in range(2):  # the second time from the cache
+            rep = V.validate(scen, step, changed={who}, cache=cache)
+            coll = [v for v in rep.violations if v.kind == "collision"]
+            assert [(v.agent, v.time) for v in coll] == [(full[0].agent, full[0].time)]
+            assert coll[0].amount == pytest.approx(full[0].amount, rel=1e-12)
+            assert set(rep.costs) == {who}  # the unchanged agents' own checks are skipped
+    # only the plan's trajectories stay in the cache
+    assert {id(tr) for tr, _ in cache.values()} <= {id(tr) for tr in step.agents.values()}
+    # the bystander changed: its pairs are clear, the known pair of the others is not re-checked
+    assert V.validate(scen, step, changed={"c"}, cache=cache).ok
+
+
+def test_changed_only_check_runs_the_changed_agents_own_checks(two_lane_plan):
+    scen, step = two_lane_plan
+    x = step.agents["a"].x.copy()
+    x[20:, 0] += 0.5
+    bad = replace_agent(step, "a", x=x)
+    assert "dynamics" in V.validate(scen, bad, changed={"a"}).kinds()
+    assert V.validate(scen, bad, changed={"b"}).ok  # a is taken as known valid

@@ -180,8 +180,13 @@ def method_for(cfg: OcpConfig, n_agents: int) -> str:
 
 
 def _checker(scenario, prob: Problem):
-    """Exact check of one changed agent against the map and the agents whose paths come near it."""
+    """Exact check of one changed agent: its own checks, the map, and its pairs with the agents
+    whose paths come near it. The plan it changes passed this check before (or is step 1), so the
+    other agents' own checks and their pairs among themselves cannot have changed: checking them
+    again made a check cost O(N^2) pairs and N re-integrations (at 20 trucks 3.5 s of CPU, more
+    than the solve it checks). The driver still checks the final plan in full."""
     reach = {n: sweeps.vehicle_reach(prob.vehicle(n)) for n in prob.names}
+    fines: dict = {}  # the unchanged agents' re-integrated trajectories, across checks
 
     def check(plan: dict, changed: str) -> str | None:
         near = [
@@ -190,7 +195,7 @@ def _checker(scenario, prob: Problem):
             if a.name == changed or sweeps.paths_near(plan[a.name], plan[changed], reach[a.name] + reach[changed])
         ]
         step = StepResult("solved", 0.0, agents={a.name: plan[a.name] for a in near})
-        report = _validate(replace(scenario, agents=near), step, prob.p)
+        report = _validate(replace(scenario, agents=near), step, prob.p, changed={changed}, cache=fines)
         if report is None or report.ok:
             return None
         return str(report.violations[0])
@@ -248,7 +253,7 @@ def _best_valid(
     raise last or Fail("failed", "no candidate plan")
 
 
-def _validate(scenario, step, p):
+def _validate(scenario, step, p, **kw):
     from ompl_mamp.validate import validate
 
-    return validate(scenario, step, p)
+    return validate(scenario, step, p, **kw)
