@@ -300,6 +300,13 @@ def main(argv=None) -> int:
             "success": ok,
             "status": out.step.status,
             "reason": out.step.message,
+            # where the sweeps' time went (stats of the run, no effect on it)
+            "sweep_log": st.get("sweep_log"),
+            "check_s": st.get("check_s"),
+            "agent_rounds": len(st.get("agent_rounds", ())),
+            "agent_ipopt_iterations": int(sum(r[2] for r in st.get("agent_rounds", ()))),
+            "agent_rows_mean": float(np.mean([r[4] for r in st["agent_rounds"]])) if st.get("agent_rounds") else None,
+            "rejected": len(st.get("rejected", ())),
         }
         rows.append(row)
         red = f"{100 * (1 - row['J2'] / row['J1']):5.1f}%" if ok else "  -  "
