@@ -81,9 +81,10 @@ def solve(
         before = _total(plan)
         accepted = solved = 0
         for name in order:
-            # an accepted solve is checked exactly (as long as the slowest check so far) and the
-            # driver then checks the whole plan (about as long: most agents come near): both fit
-            # before stop_at, so the run ends by its deadline on a loaded machine too
+            # an accepted solve is checked exactly (as long as the slowest check so far), and one
+            # more such check is kept for the driver. Its final check of the whole plan costs more
+            # (all N (N - 1) / 2 pairs, the changed agent's check N - 1: 3.5 s of CPU against
+            # 0.8-1.4 s of wall at 20 trucks); validation_reserve covers the rest (docs/results/step2.md, stop 21)
             agent_stop = stop_at - 2 * check_s
             if time.perf_counter() >= agent_stop:
                 break
