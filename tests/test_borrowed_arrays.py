@@ -7,6 +7,9 @@ test_single.py, for every lattice planner."""
 from __future__ import annotations
 
 import gc
+import os
+import subprocess
+import sys
 import weakref
 
 import pytest
@@ -56,3 +59,33 @@ def test_a_search_leaves_nothing_of_its_request_alive(planners, kind, module, mo
     del res
     gc.collect()
     assert refs and all(r() is None for r in refs)  # a leaked reference keeps an array alive
+
+
+COLD = """
+from ompl_mamp.obstacles import Rectangle
+from ompl_mamp.scenario import MapSpec
+from ompl_mamp.single import make_planner
+from ompl_mamp.single.base import DynamicObstacle, PlanRequest
+from primitives import store
+from primitives.hlut import load_hlut
+
+pset = store.load_default()
+hlut = load_hlut(pset, rho=60)
+site = MapSpec(120.0, 60.0, obstacles=(Rectangle((80.0, 30.0), (4.0, 20.0)),))  # the exact static check is compiled too
+for kind in ("lattice", "lattice-sipp"):
+    planner = make_planner(kind, site, pset, hlut)
+    b = planner.plan(PlanRequest("b", (45, 12, 6, 1), (15, 42, 6, 1)))
+    other = DynamicObstacle("b", tuple(b.moves), (15, 42, 6, 1), b.end_step)
+    a = planner.plan(PlanRequest("a", (10, 10, 2, 1), (40, 40, 2, 1), obstacles=[other]))
+    print(kind, b.status, a.status)
+"""
+
+
+def test_the_borrowing_kernels_compile_from_a_cold_cache(tmp_path):
+    """numba compiles what a borrowing kernel calls without its allocator, so a callee that
+    allocates compiles only if something compiled it first: a fresh install's first plan failed
+    that way. Here every kernel compiles from nothing, in the order a plan reaches them."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    run = subprocess.run([sys.executable, "-c", COLD], capture_output=True, text=True, env=env, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert run.stdout.split() == ["lattice", "solved", "solved", "lattice-sipp", "solved", "solved"]

@@ -7,7 +7,8 @@ Everything works on flat arrays so the A* loop runs compiled (docs/design.md: ~2
 increments and decrements an array's reference count (an atomic operation) wherever a function
 takes it out of a tuple or hands it on, and in the lattice A* those atomics took about 40 % of
 the kernel's time (perf, on captured fleet calls). A ``no_refcount`` function must neither allocate
-an array nor return one, nor call a function that returns one: nothing would free it.
+an array nor return one, nor call a function that does: numba compiles what it calls without the
+allocator too, and a returned array would never be freed (tests/test_borrowed_arrays.py).
 """
 
 from __future__ import annotations
@@ -163,7 +164,7 @@ def static_free(p, ix, iy, st, cnt):
             gy = gy0 + st.foot_gy[q]
             if gx < 0 or gy < 0 or gx >= nxc or gy >= nyc or clear[gx, gy] < st.foot_r[q]:
                 cnt[C_EXACT] += 1
-                if not step_free_exact(p, j, ix, iy, st.res, st.k, st.frames, st.half0, st.exact):
+                if not step_free_exact(p, j, ix, iy, st.res, st.k, st.frames, st.half0, st.exact, st.corners):
                     return False
                 break
     return True

@@ -227,12 +227,12 @@ def arc_factor(c0, s0, c1, s1):
 
 
 @njit(cache=True)
-def step_free_exact(p, j, ix, iy, res, k, frames, half0, em):
+def step_free_exact(p, j, ix, iy, res, k, frames, half0, em, corners):
     """Step j of primitive p from lattice point (ix, iy): every body's rectangle free at the fine
-    samples j k .. (j + 1) k and between them (module docstring)."""
+    samples j k .. (j + 1) k and between them (module docstring). ``corners``: (2, 4, 2) scratch,
+    given because the lattice kernels that call this allocate nothing (``_kernels.no_refcount``)."""
     ox, oy = ix * res, iy * res
-    c0 = np.empty((4, 2))
-    c1 = np.empty((4, 2))
+    c0, c1 = corners[0], corners[1]
     last = frames.shape[1] - 1
     for b in range(frames.shape[2]):
         hl, hw = half0[b, 0], half0[b, 1]
@@ -259,5 +259,6 @@ def step_free_exact(p, j, ix, iy, res, k, frames, half0, em):
                 if d_prev + d < longest - 2 * TOL:
                     return False
             d_prev = d
-            c0[:, :] = c1
+            for q in range(4):  # (a slice copy needs numba's allocator)
+                c0[q, 0], c0[q, 1] = c1[q, 0], c1[q, 1]
     return True

@@ -101,6 +101,7 @@ class StaticArrays(NamedTuple):
     frames: np.ndarray  # (P, max_fine, B, 4) body rectangle centre and cos/sin at every fine sample
     half0: np.ndarray  # (B, 2) half length and width of the body rectangles (not grown)
     exact: ExactMap
+    corners: np.ndarray  # (2, 4, 2) exact_static's scratch: a borrowing kernel allocates nothing (_kernels)
 
 
 class DynamicArrays(NamedTuple):

@@ -125,6 +125,7 @@ class MapTables:
             self.pset.packed.body_frames,
             body_half_extents(self.pset.params),
             self.exact,
+            np.empty((2, 4, 2)),
         )
 
     @property
