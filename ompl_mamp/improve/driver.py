@@ -153,9 +153,9 @@ def _improve(scenario, initial, p, deadline, cfg, stats):
     try:
         if method in ("sweeps", "hybrid"):
             plan = sweeps.solve(prob, stop_at, cfg, stats, candidates, _checker(scenario, prob))
-            # the sweeps' slowest exact check (one changed agent's pairs) says how slow checks are on
-            # this machine now (under load: seconds), which the static reserve may not cover
-            joint_stop = stop_at - 2 * stats.get("check_s", 0.0)
+            # the sweeps' slowest exact check says how slow checks are on this machine now (under
+            # load: seconds), which the static reserve may not cover (sweeps.check_reserve)
+            joint_stop = stop_at - sweeps.check_reserve(stats.get("check_s", 0.0), len(trajs))
             if method == "hybrid" and time.perf_counter() < joint_stop:
                 joint.solve(prob, joint_stop, replace(cfg, **dict(cfg.hybrid_joint)), stats, candidates, initial=plan)
         elif method == "joint":

@@ -55,6 +55,15 @@ class Trial:
     iterations: int
 
 
+def check_reserve(check_s: float, n_agents: int) -> float:
+    """Seconds to keep before ``stop_at`` for checks, from ``check_s``, the slowest exact check of
+    one changed agent so far (its N - 1 pairs): one more such check, and the driver's final check
+    of the whole plan, which has all N (N - 1) / 2 pairs, about N / 2 of them. Two changed-agent
+    checks were kept before, and the fixed ``validation_reserve`` did not cover the rest at 20
+    trucks: ``n20-free-005`` ended at 300.6 s of 300 (docs/results/step2.md, stop 21)."""
+    return check_s * (1 + n_agents / 2)
+
+
 def solve(
     prob: Problem,
     stop_at: float,
@@ -81,11 +90,7 @@ def solve(
         before = _total(plan)
         accepted = solved = 0
         for name in order:
-            # an accepted solve is checked exactly (as long as the slowest check so far), and one
-            # more such check is kept for the driver. Its final check of the whole plan costs more
-            # (all N (N - 1) / 2 pairs, the changed agent's check N - 1: 3.5 s of CPU against
-            # 0.8-1.4 s of wall at 20 trucks); validation_reserve covers the rest (docs/results/step2.md, stop 21)
-            agent_stop = stop_at - 2 * check_s
+            agent_stop = stop_at - check_reserve(check_s, len(order))
             if time.perf_counter() >= agent_stop:
                 break
             if name not in dirty:
@@ -119,7 +124,11 @@ def solve(
         )
         stats["sweeps"] = sweep + 1
         stats["check_s"] = round(check_s, 3)
-        if gain < cfg.sweep_tol * before or not dirty or time.perf_counter() >= stop_at - 2 * check_s:
+        if (
+            gain < cfg.sweep_tol * before
+            or not dirty
+            or time.perf_counter() >= stop_at - check_reserve(check_s, len(order))
+        ):
             break
     return plan
 
