@@ -505,7 +505,7 @@ def validate(
         if name not in specs:
             v.append(Violation("unknown_agent", name, 0.0, 0.0, "agent is not in the scenario"))
     usable: dict[str, Any] = {}
-    if cache is not None:  # only the plan's trajectories stay (an old one's id may be reused)
+    if cache is not None:  # only the plan's trajectories stay: an entry holds its trajectory alive
         live = {id(tr) for tr in step.agents.values()}
         for key in [k for k in cache if k not in live]:
             del cache[key]
