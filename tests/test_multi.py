@@ -240,3 +240,60 @@ def test_deadline_returns_timeout_not_a_half_plan(pset):
     for multi in ("cbs", "pbs"):
         step = solve_multi(sc, multi, "lattice", 1e-3, pset=pset, planner=_get(sc, "lattice", pset))
         assert step.status == "timeout" and not step.agents and step.cost is None
+
+
+def test_cbs_skips_an_avoiding_call_that_failed_before_and_finds_the_same_plan(pset):
+    """With a one-expansion budget every avoiding call fails, so skipping the repeats (the same
+    agent around the same plans under more constraints) must leave the search unchanged: the same
+    nodes and cost, with the skipped calls not made."""
+    import dataclasses
+
+    sc = CASES["goal-block"](pset)
+    runs = {}
+    for memo in (False, True):
+        problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+        opt = dataclasses.replace(CBSOptions.improved(), avoid_expansions=1, avoid_memo=memo)
+        runs[memo] = run_multi(problem, "cbs", LIMIT, opt)
+    off, on = runs[False], runs[True]
+    assert off.status == on.status == "solved"
+    assert on.cost == pytest.approx(off.cost)
+    assert on.stats["nodes_expanded"] == off.stats["nodes_expanded"]
+    assert on.stats["avoid_skipped"] > 0
+    assert on.stats["avoid_calls"] + on.stats["avoid_skipped"] == off.stats["avoid_calls"]
+    assert validate(sc, solve_multi(sc, "cbs", "lattice", LIMIT, opt, pset=pset), pset.params).ok
+
+
+def test_failed_avoids_hold_for_supersets_of_constraints_around_the_same_plans():
+    import importlib
+    from types import SimpleNamespace
+
+    from ompl_mamp.single.base import StateConstraint
+
+    cbs_module = importlib.import_module("ompl_mamp.multi.cbs")
+    c1, c2 = StateConstraint("a", (1, 2, 0, 3), 4), StateConstraint("a", (5, 6, 1, 3), 7)
+    rivals = {"b": SimpleNamespace(serial=3), "c": SimpleNamespace(serial=8)}
+    failed = cbs_module._FailedAvoids()
+    failed.add("a", rivals, [c1])
+    assert failed.hopeless("a", rivals, [c1])
+    assert failed.hopeless("a", rivals, [c2, c1])  # more constraints: no way opens
+    assert not failed.hopeless("a", rivals, [c2])  # other constraints
+    assert not failed.hopeless("a", rivals, [])  # fewer
+    assert not failed.hopeless("a", {**rivals, "c": SimpleNamespace(serial=9)}, [c1, c2])  # c replanned
+    assert not failed.hopeless("b", {"a": SimpleNamespace(serial=3), "c": SimpleNamespace(serial=8)}, [c1])
+
+
+def test_pbs_searches_again_with_larger_budgets_when_budgets_cut_its_tree(pset):
+    """A 5-expansion budget fails every replan around another truck, which empties the priority
+    tree; that proves nothing, so PBS must search again with larger budgets and solve."""
+    from ompl_mamp.multi.pbs import UNBOUNDED_FROM, _caps
+
+    caps = list(_caps(50_000))
+    assert caps[0] == 50_000 and caps[-1] is None and all(b == 8 * a for a, b in zip(caps[:-2], caps[1:-1]))
+    assert caps[-2] < UNBOUNDED_FROM and list(_caps(None)) == [None]
+    sc = CASES["goal-block"](pset)
+    problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+    res = run_multi(problem, "pbs", LIMIT, PBSOptions(call_expansions=5))
+    assert res.status == "solved", res.message
+    assert res.stats["low_level_budget_out"] >= 1 and res.stats["budget_rounds"] >= 2
+    step = solve_multi(sc, "pbs", "lattice", LIMIT, PBSOptions(call_expansions=5), pset=pset)
+    _check_solved(sc, step, pset)

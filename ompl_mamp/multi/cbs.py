@@ -23,6 +23,10 @@ scripts/bench_multi.py:
   ``focal_w`` times its lower bound. Nodes keep the constrained optima as lower bounds (``lb``),
   so a solution costs at most ``focal_w`` times the optimal sum of costs. Why: on a lattice with near-continuous costs,
   the plans cheaper than "wait for the other truck" are countless, and plain CBS splits on each.
+- ``avoid_memo`` (with ``avoid``): an avoiding call that failed is not made again for the same agent
+  around the same plans of the others under a superset of its constraints (more constraints
+  cannot open a way that fewer left closed). Why: on 10 trucks about half the avoiding calls
+  repeated a failed one, each using up its whole expansion budget (:class:`_FailedAvoids`).
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class CBSOptions:
     focal_w: float = 1.0  # > 1: bounded-suboptimal focal search (cost <= focal_w * optimum)
     avoid: bool = False  # ECBS-style low level (needs focal_w > 1): plan around the others within the bound
     avoid_expansions: int = 20_000  # budget of one avoiding low-level call (deterministic, unlike time)
+    avoid_memo: bool = False  # skip an avoiding call that failed before around the same plans (fewer constraints)
     node_limit: int = 1_000_000
 
     @property
@@ -88,6 +93,7 @@ class CBSOptions:
             tiebreak_conflicts=True,
             focal_w=2.0,
             avoid=True,
+            avoid_memo=True,
         )
 
 
@@ -176,6 +182,32 @@ class _Open:
         return node
 
 
+class _FailedAvoids:
+    """The avoiding calls that failed: per (agent, serials of the others' plans), the constraint
+    sets it failed under. A call under a superset of one of them would fail too: constraints only
+    remove successors, so where no way was left, none is left with more of them. A failure by
+    the expansion budget counts as one as well, a heuristic: the constrained search has fewer
+    states to reach the goal through, but may order them differently."""
+
+    PER_KEY = 32  # constraint sets remembered per key (the newest)
+
+    def __init__(self) -> None:
+        self._failed: dict[tuple[str, frozenset[int]], list[frozenset[Constraint]]] = {}
+
+    @staticmethod
+    def _key(agent: str, rivals: dict[str, PlanRecord]) -> tuple[str, frozenset[int]]:
+        return agent, frozenset(r.serial for r in rivals.values())
+
+    def hopeless(self, agent: str, rivals: dict[str, PlanRecord], cons: list[Constraint]) -> bool:
+        have = set(cons)
+        return any(f <= have for f in self._failed.get(self._key(agent, rivals), ()))
+
+    def add(self, agent: str, rivals: dict[str, PlanRecord], cons: list[Constraint]) -> None:
+        sets = self._failed.setdefault(self._key(agent, rivals), [])
+        sets.append(frozenset(cons))
+        del sets[: -self.PER_KEY]
+
+
 def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | None = None) -> MultiResult:
     """Solve with CBS; status 'solved' only with a complete, conflict-free plan."""
     opt = options or CBSOptions()
@@ -188,10 +220,11 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
     order = ctx.order
     best: _Node | None = None
     counter = itertools.count()
+    failed = _FailedAvoids() if opt.avoid_memo else None
     try:
         plans, lbs = {}, {}
         for n in order:
-            rec, lb = _plan(ctx, n, [], plans, lbs, opt)
+            rec, lb = _plan(ctx, n, [], plans, lbs, opt, failed)
             if rec is None:
                 return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
             plans[n], lbs[n] = rec, lb
@@ -210,7 +243,7 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                 return ctx.finish("solved", node.plans)
             ctx.check_time()
             st["nodes_expanded"] += 1
-            for child in _expand(ctx, node, opt):
+            for child in _expand(ctx, node, opt, failed):
                 st["nodes_generated"] += 1
                 st["max_depth"] = max(st["max_depth"], child.depth)
                 if len(child.conflicts) < len(best.conflicts):
@@ -260,6 +293,7 @@ def _plan(
     others: dict[str, PlanRecord],
     other_lbs: dict[str, float],
     opt: CBSOptions,
+    failed: _FailedAvoids | None = None,
 ) -> tuple[PlanRecord | None, float]:
     """(plan, its lower bound): the optimal plan under ``cons``; with ``opt.avoid``, when that one
     conflicts, a plan around the ``others`` instead if the node still costs at most ``focal_w``
@@ -271,8 +305,13 @@ def _plan(
     rivals = {n: o for n, o in others.items() if n != agent}
     if opt.avoid and opt.focal_w > 1.0 and rivals:
         if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
+            if failed is not None and failed.hopeless(agent, rivals, cons):
+                ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
+                return rec, lb
             ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
             alt = ctx.plan(agent, cons, [ctx.obstacle(o) for o in rivals.values()], max_expansions=opt.avoid_expansions)
+            if alt is None and failed is not None:
+                failed.add(agent, rivals, cons)
             fixed = sum(o.cost for o in rivals.values())
             bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
             if alt is not None and fixed + alt.cost <= bound + _EPS:
@@ -282,15 +321,20 @@ def _plan(
 
 
 def _replan(
-    ctx: SearchContext, node: _Node, agent: str, c: tuple[Constraint, ...], opt: CBSOptions
+    ctx: SearchContext,
+    node: _Node,
+    agent: str,
+    c: tuple[Constraint, ...],
+    opt: CBSOptions,
+    failed: _FailedAvoids | None,
 ) -> tuple[PlanRecord | None, float]:
     # oldest first: the order constraints were added
     cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
-    return _plan(ctx, agent, cons, node.plans, node.lbs, opt)
+    return _plan(ctx, agent, cons, node.plans, node.lbs, opt, failed)
 
 
 def _split(
-    ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions
+    ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions, failed: _FailedAvoids | None
 ) -> list[tuple[str, tuple[Constraint, ...], tuple[PlanRecord | None, float]]]:
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
@@ -298,11 +342,11 @@ def _split(
         c = constraints_for(
             conflict, i, occ[i], occ[1 - i], ctx.problem.geometry_of(agent), opt.window, opt.window_mode, opt.equivalent
         )
-        out.append((agent, c, _replan(ctx, node, agent, c, opt)))
+        out.append((agent, c, _replan(ctx, node, agent, c, opt, failed)))
     return out
 
 
-def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
+def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions, failed: _FailedAvoids | None) -> list[_Node]:
     st = ctx.stats
     chosen = earliest(node.conflicts, ctx.order)
     assert chosen is not None
@@ -312,7 +356,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
         ranked = sorted(node.conflicts.values(), key=lambda c: (c.fine, pos[c.agents[0]], pos[c.agents[1]]))
         best_rank = -1
         for conf in ranked[: opt.max_classify]:
-            s = _split(ctx, node, conf, opt)
+            s = _split(ctx, node, conf, opt, failed)
             rises = sum(1 for a, _, (r, lb) in s if r is None or lb > node.lbs[a] + _EPS)
             if rises > best_rank:
                 best_rank, chosen, split = rises, conf, s
@@ -320,7 +364,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions) -> list[_Node]:
                 break
         st[("non_cardinal", "semi_cardinal", "cardinal")[best_rank]] += 1
     if split is None:
-        split = _split(ctx, node, chosen, opt)
+        split = _split(ctx, node, chosen, opt, failed)
     children = []
     for agent, c, (rec, lb) in split:
         if rec is None:

@@ -21,9 +21,30 @@ from ompl_mamp.multi.conflicts import Conflict, earliest
 from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 
 
+#: replan budget of PBSOptions.improved() (expansions), and the budget from which a pass is unbounded
+CALL_EXPANSIONS = 50_000
+UNBOUNDED_FROM = 10_000_000  # a budget this large is no budget (a replan of minutes)
+
+
 @dataclass(frozen=True)
 class PBSOptions:
     node_limit: int = 1_000_000
+    #: expansions of one replan around the higher-priority agents (None: unbounded, as in the paper).
+    #: A replan over it fails its child, as an infeasible one does, and the search backtracks; a tree
+    #: exhausted that way is searched again with larger budgets (:func:`_caps`). Why: a
+    #: truck that must wait long for the others searches the (x, y, heading, speed, time) space for
+    #: seconds (hundreds of thousands of expansions), where the other priority order is often easy.
+    call_expansions: int | None = None
+
+    @classmethod
+    def paper(cls) -> PBSOptions:
+        """As in the paper: every replan runs to its answer."""
+        return cls()
+
+    @classmethod
+    def improved(cls) -> PBSOptions:
+        """Replans bounded by ``call_expansions`` (measured in docs/results/fleet.md)."""
+        return cls(call_expansions=CALL_EXPANSIONS)
 
 
 class _Pair:
@@ -115,30 +136,35 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         st["root_conflicts"] = len(root.conflicts)
         st["nodes_generated"] = 1
         best = root
-        stack = [root]
-        while stack:
-            node = stack.pop()
-            budget.progress(lower_bound=None, conflicts=len(node.conflicts))
-            if not node.conflicts:
-                st["solution_depth"] = node.depth
-                return ctx.finish("solved", node.plans)
-            ctx.check_time()
-            st["nodes_expanded"] += 1
-            conf = earliest(node.conflicts, order)
-            assert conf is not None
-            a, b = conf.agents
-            children = []
-            for hi, lo in ((a, b), (b, a)):
-                child = _child(ctx, node, hi, lo)
-                if child is not None:
-                    children.append((child.cost, len(child.conflicts), next(counter), child))
-                    st["nodes_generated"] += 1
-                    st["max_depth"] = max(st["max_depth"], child.depth)
-                    if len(child.conflicts) < len(best.conflicts):
-                        best = child
-            # cheaper child on top of the stack (expanded first)
-            for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
-                stack.append(child)
+        for cap in _caps(opt.call_expansions):
+            cut = st.get("low_level_budget_out", 0)
+            stack = [root]
+            while stack:
+                node = stack.pop()
+                budget.progress(lower_bound=None, conflicts=len(node.conflicts))
+                if not node.conflicts:
+                    st["solution_depth"] = node.depth
+                    return ctx.finish("solved", node.plans)
+                ctx.check_time()
+                st["nodes_expanded"] += 1
+                conf = earliest(node.conflicts, order)
+                assert conf is not None
+                a, b = conf.agents
+                children = []
+                for hi, lo in ((a, b), (b, a)):
+                    child = _child(ctx, node, hi, lo, cap)
+                    if child is not None:
+                        children.append((child.cost, len(child.conflicts), next(counter), child))
+                        st["nodes_generated"] += 1
+                        st["max_depth"] = max(st["max_depth"], child.depth)
+                        if len(child.conflicts) < len(best.conflicts):
+                            best = child
+                # cheaper child on top of the stack (expanded first)
+                for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
+                    stack.append(child)
+            if st.get("low_level_budget_out", 0) == cut:
+                break  # no replan was cut short: the tree is exhausted under full replans
+            st["budget_rounds"] = st.get("budget_rounds", 1) + 1
         return ctx.finish(
             "failed",
             None,
@@ -153,11 +179,23 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         return ctx.finish(status, None, message, best.plans if best else None)
 
 
+def _caps(first: int | None) -> Iterator[int | None]:
+    """Replan budgets of the successive passes over the priority tree: ``first``, then 8 times more
+    each pass, then unbounded. A pass whose tree is exhausted with replans cut short by their budget
+    proves nothing, so the next one searches again with larger budgets (the search memo answers
+    the repeated replans)."""
+    cap = first
+    while cap is not None and cap < UNBOUNDED_FROM:
+        yield cap
+        cap *= 8
+    yield None
+
+
 def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(ctx: SearchContext, node: _Node, hi: str, lo: str) -> _Node | None:
+def _child(ctx: SearchContext, node: _Node, hi: str, lo: str, max_expansions: int | None) -> _Node | None:
     prio = _Pair(hi, lo, node.prio)
     od = _Order(prio, ctx.order)
     if hi in od.descendants(lo) or hi in od.descendants(hi):
@@ -169,7 +207,7 @@ def _child(ctx: SearchContext, node: _Node, hi: str, lo: str) -> _Node | None:
         higher = od.ancestors(agent)
         if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
             continue
-        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher])
+        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher], max_expansions)
         if rec is None:
             return None
         if any(ctx.conflict(rec, plans[h]) for h in higher):

@@ -25,9 +25,9 @@ def make_options(multi: str, options: Any = None):
     """Options for ``multi``: an options object, a dict of fields, 'paper' or 'improved' (default)."""
     cls = MULTI_PLANNERS[multi][1]
     if options is None or options in ("improved", "paper"):
-        if cls is CBSOptions:
-            return CBSOptions.paper() if options == "paper" else CBSOptions.improved()
-        return cls()  # PBS and LNS have one option set: the paper's is the improved one
+        if cls in (CBSOptions, PBSOptions):
+            return cls.paper() if options == "paper" else cls.improved()
+        return cls()  # LNS has one option set
     if isinstance(options, dict):
         return cls(**options)
     if not isinstance(options, cls):
