@@ -113,3 +113,24 @@ def test_budget_timeouts_are_recalled_but_deadline_cuts_are_not(setup):
     hits = memo.memo.hits
     assert memo.plan(PlanRequest("a", (12, 10, 2, Z), GA, obstacles=[tr["b"]])).status == "solved"
     assert memo.memo.hits == hits  # the cut search was not recorded
+
+
+def test_a_search_that_ended_on_its_own_answers_any_budget_it_fits_in(setup):
+    """A solved search answers every budget at least its expansions, a budget-stopped one only its
+    own budget; every answer is what a planner without the memo gives."""
+    memo, fresh, tr = setup
+    start = (14, 10, 2, Z)  # no other test plans from here
+    x = fresh.plan(PlanRequest("a", start, GA, obstacles=[tr["b"]])).expansions
+
+    def both(budget):
+        req = PlanRequest("a", start, GA, obstacles=[tr["b"]], max_expansions=budget)
+        hits = memo.memo.hits
+        got, want = memo.plan(req), fresh.plan(req)
+        assert _same(got, want), budget
+        return memo.memo.hits > hits
+
+    assert not both(x + 10)  # recorded: solved after x expansions
+    assert both(x) and both(8 * x) and both(None)
+    assert not both(x - 1)  # the budget stops it first: searched, and recorded
+    assert both(x - 1)
+    assert not both(x - 2)  # neither record stands for this budget

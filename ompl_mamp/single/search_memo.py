@@ -16,7 +16,11 @@ requests and still give the same search:
 - the cost bound, which prunes the same nodes when it lies between the costliest node the search
   kept and the cheapest it pruned (the kernel records both);
 - the latest other truck's end, which sets ``t_cap`` and the last block, and changes nothing
-  while both ends lie a couple of blocks past every step the search reached.
+  while both ends lie a couple of blocks past every step the search reached;
+- the expansion budget: the search is the same up to the smaller of two budgets, so one that
+  ended on its own (solved, open list empty) after X expansions answers any budget of at least X
+  (PBS searches again with larger budgets; LNS doubles a failing truck's), and one stopped by its
+  budget answers that budget only.
 When all of the request's other fields are equal, the recorded result is returned as it is: the
 same moves, status and cost, with no expansions. Only searches that ended on their own are
 recorded: solved, open list empty, or at the request's expansion budget (deterministic, unlike
@@ -58,6 +62,7 @@ class _Entry:
     bounds: tuple[float, float]  # cost bounds B with lo <= B < hi prune as the recorded one did
     end: int  # the recorded request's latest other truck's end
     goal_ok: int
+    budget: int | None  # the recorded request's max_expansions
     plans: dict  # name -> plan signature of each other truck of the recorded request
     flagged: frozenset  # the names of those near_steps flagged for some checked arrival
     checked: Checked
@@ -88,13 +93,13 @@ class SearchMemo:
 
     @staticmethod
     def key(request: PlanRequest) -> tuple:
-        """The request's own fields: everything but the other trucks, the cost bound and the deadline."""
+        """The request's own fields: everything but the other trucks, the cost bound, the expansion
+        budget and the deadline."""
         return (
             request.agent,
             tuple(request.start),
             tuple(request.goal),
             tuple(request.constraints),
-            request.max_expansions,
             float(request.suboptimality),
             bool(request.forward_only),
         )
@@ -129,6 +134,7 @@ class SearchMemo:
             bounds,
             last_end(obs),
             int(goal_ok),
+            request.max_expansions,
             {o.name: plan_signature(o) for o in obs},
             frozenset(o.name for o, f in zip(obs, flagged) if f),
             checked,
@@ -146,6 +152,8 @@ class SearchMemo:
 
     def _same_search(self, e: _Entry, request: PlanRequest, now: dict, end: int) -> bool:
         """``now``: the request's plan signatures by name; ``end``: its latest truck end (once per lookup)."""
+        if not _same_budget(e, request.max_expansions):
+            return False
         lo, hi = e.bounds
         if not (lo <= request.max_cost and (request.max_cost < hi or hi == np.inf)):
             return False  # hi = inf: it pruned nothing, nor does any bound from lo on
@@ -189,6 +197,13 @@ class SearchMemo:
             ch.prim, ch.ox, ch.oy, ch.step, pr.n_steps, pr.whole_c, pr.whole_r, pr.step_bc, pr.step_br,
             blk_c, blk_r, OBSTACLE_BLOCK, float(self.tables.agent_gap),
         )  # fmt: skip
+
+
+def _same_budget(e: _Entry, budget: int | None) -> bool:
+    """Does a search under ``budget`` end as the recorded one did?"""
+    if e.result.status == "timeout":  # stopped by its budget
+        return budget == e.budget
+    return budget is None or budget >= e.result.expansions
 
 
 @njit(cache=True)
