@@ -183,7 +183,7 @@ def _caps(first: int | None) -> Iterator[int | None]:
     """Replan budgets of the successive passes over the priority tree: ``first``, then 8 times more
     each pass, then unbounded. A pass whose tree is exhausted with replans cut short by their budget
     proves nothing, so the next one searches again with larger budgets (the search memo answers
-    the repeated replans)."""
+    the replans that ended within the smaller budget)."""
     cap = first
     while cap is not None and cap < UNBOUNDED_FROM:
         yield cap
