@@ -1,22 +1,41 @@
 """The chunk loop around the search kernels (single.chunked.drive), on a simulated clock: how far
-past its deadline a search can run when the cost of an expansion changes within the search."""
+past its deadline a search can run when the cost of an expansion changes within the search, or
+when the process waits off the CPU (a loaded machine), and how early it may stop for that."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import pytest
 
 from ompl_mamp.single import chunked
 from ompl_mamp.single.kernel_args import FOUND
 
+TOL = 1e-9  # float rounding of the simulated clocks
+
 
 @dataclass
 class Clock:
+    """Wall time (``now``, time.monotonic) and the thread's CPU time (``cpu``, time.thread_time):
+    ``work`` advances both, and at each CPU time in ``waits`` ((cpu, seconds), sorted) the process
+    waits that long off the CPU (the wall clock alone advances)."""
+
     now: float = 100.0
+    cpu: float = 0.0
+    waits: list[tuple[float, float]] = field(default_factory=list)
 
     def __call__(self) -> float:
         return self.now
+
+    def thread_time(self) -> float:
+        return self.cpu
+
+    def work(self, dt: float) -> None:
+        self.now += dt
+        self.cpu += dt
+        while self.waits and self.waits[0][0] <= self.cpu:
+            self.now += self.waits.pop(0)[1]
 
 
 @dataclass
@@ -26,23 +45,32 @@ class Request:
 
 
 class CostlyKernel:
-    """Expansions that cost ``cheap`` s each for the first ``switch``, then ``dear`` s each (a search
-    leaving its cached region); advances the clock, never finds the goal."""
+    """Expansions that cost ``cost(i)`` CPU seconds each (the i-th of the search); never finds the
+    goal. ``stalls``: each call's wall time less its CPU time (what the chunk loop measures)."""
 
-    def __init__(self, clock: Clock, cheap: float, dear: float, switch: int):
-        self.clock, self.cheap, self.dear, self.switch, self.done = clock, cheap, dear, switch, 0
+    def __init__(self, clock: Clock, cost: Callable[[int], float]):
+        self.clock, self.cost, self.done, self.stalls = clock, cost, 0, []
 
     def __call__(self, chunk: int) -> int:
+        w0, c0 = self.clock.now, self.clock.cpu
         for _ in range(chunk):
-            self.clock.now += self.cheap if self.done < self.switch else self.dear
+            self.clock.work(self.cost(self.done))
             self.done += 1
+        self.stalls.append((self.clock.now - w0) - (self.clock.cpu - c0))
         return 0  # BUDGET: chunk used up
+
+
+def switching(cheap: float, dear: float, switch: int) -> Callable[[int], float]:
+    """``cheap`` s each for the first ``switch`` expansions, then ``dear`` (a search leaving its cached region)."""
+    return lambda i: cheap if i < switch else dear
 
 
 @pytest.fixture
 def clock(monkeypatch) -> Clock:
     c = Clock()
     monkeypatch.setattr(chunked.time, "monotonic", c)
+    monkeypatch.setattr(chunked.time, "thread_time", c.thread_time)
+    monkeypatch.setattr(chunked, "STALLS", chunked.Stalls())  # no stall from another test
     return c
 
 
@@ -50,47 +78,91 @@ def _drive(kernel: CostlyKernel, request: Request, policy: chunked.ChunkPolicy) 
     return chunked.drive(request, kernel, lambda: kernel.done, lambda: None, lambda: 0, policy)
 
 
+POLICY = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
+
+
 @pytest.mark.parametrize("limit", [0.05, 0.3, 2.0])
 @pytest.mark.parametrize("switch", [0, 500, 3000])
 def test_a_search_stops_within_a_near_chunk_of_its_deadline(clock, limit, switch):
     """Expansions 15x dearer after ``switch``: the last chunk is cut near the deadline, so the
-    overrun is at most ``near`` dear expansions (16 x 60 us here), whatever the earlier rate."""
-    policy = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
-    kernel = CostlyKernel(clock, cheap=4e-6, dear=60e-6, switch=switch)
+    overrun is at most ``near`` dear expansions (16 x 60 us here), whatever the earlier rate; with
+    no wait off the CPU the search runs to its deadline."""
+    dear = 60e-6
+    kernel = CostlyKernel(clock, switching(4e-6, dear, switch))
     deadline = clock.now + limit
-    assert _drive(kernel, Request(deadline), policy) == "timeout"
-    assert clock.now >= deadline
-    assert clock.now - deadline <= policy.near * kernel.dear + 1e-12
+    assert _drive(kernel, Request(deadline), POLICY) == "timeout"
+    assert clock.now >= deadline - TOL
+    assert clock.now - deadline <= POLICY.near * dear + TOL
 
 
-class StalledKernel(CostlyKernel):
-    """A CostlyKernel whose ``stalled``-th call also waits ``stall`` s (the process off the CPU)."""
+@pytest.mark.parametrize("before", [0.002, 0.003, 0.005])
+def test_after_a_dear_chunk_the_last_ones_fit_the_time_left_at_its_rate(clock, before):
+    """Once a chunk ran at 300 us an expansion (the first 64 here), the chunks near the deadline hold
+    no more than that rate expands in the time left: expansions turning 75x dearer again 2-5 ms
+    before the deadline then overrun it by at most one, not by a near chunk (16 x 300 us)."""
+    cheap, dear, first = 4e-6, 300e-6, POLICY.lo  # the first chunk (a deadline under 1 s away): all dear
+    limit = 0.3
+    switch = first + round((limit - first * dear - before) / cheap)
+    kernel = CostlyKernel(clock, lambda i: dear if i < first or i >= switch else cheap)
+    deadline = clock.now + limit
+    assert _drive(kernel, Request(deadline), POLICY) == "timeout"
+    assert deadline - TOL <= clock.now <= deadline + dear + TOL
 
-    def __init__(self, clock: Clock, cheap: float, dear: float, switch: int, stalled: int, stall: float):
-        super().__init__(clock, cheap, dear, switch)
-        self.calls, self.stalled, self.stall = 0, stalled, stall
 
-    def __call__(self, chunk: int) -> int:
-        self.calls += 1
-        if self.calls == self.stalled:
-            self.clock.now += self.stall
-        return super().__call__(chunk)
+@pytest.mark.parametrize("limit", [0.05, 0.3])
+@pytest.mark.parametrize("phase", [k / 10 for k in range(10)])
+def test_on_a_loaded_machine_a_search_ends_by_its_deadline(clock, limit, phase):
+    """A scheduler that runs the process 5 ms of CPU, then keeps it off the CPU 10 ms (two spinning
+    processes beside it on two cores, roughly): a chunk waited through at the end overran a 50 ms
+    deadline by up to 10 ms (20 %). The search stops early by the largest stall it measured, so it
+    ends by the deadline (within the margin's decay, 1 %/10 ms), and no earlier than that stall."""
+    slice_, wait = 0.005, 0.010
+    clock.waits = [(clock.cpu + (phase + k) * slice_, wait) for k in range(int(limit / slice_) + 2)]
+    kernel = CostlyKernel(clock, lambda i: 4e-6)
+    deadline = clock.now + limit
+    assert _drive(kernel, Request(deadline), POLICY) == "timeout"
+    assert clock.now <= deadline + 0.02 * wait
+    assert clock.now >= deadline - max(kernel.stalls) - TOL
 
 
-@pytest.mark.parametrize("switch", [8800, 9000, 9200])
-def test_after_a_slow_chunk_the_last_ones_fit_the_time_left_at_its_rate(clock, switch):
-    """Once a chunk ran slowly (here: a 10 ms wait), the chunks near the deadline hold no more than
-    that rate expands in the time left: expansions turning 75x dearer (300 us) 2-5 ms before the
-    deadline then overrun it by at most one, not by a near chunk at the cheap rate (16 x 300 us)."""
-    policy = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
-    kernel = StalledKernel(clock, cheap=4e-6, dear=300e-6, switch=switch, stalled=2, stall=0.01)
+@pytest.mark.parametrize("at", [0.030, 0.036, 0.040, 0.044, 0.048])
+def test_a_stall_seen_by_an_earlier_call_covers_the_next_ones_last_chunk(clock, at):
+    """The margin is the process's, not the call's: a call whose first wait (10 ms, ``at`` s of CPU
+    into a 50 ms call) falls in its last chunk ends by its deadline when an earlier call saw one."""
+    wait = 0.010
+    clock.waits = [(clock.cpu + 0.001, wait)]
+    assert _drive(CostlyKernel(clock, lambda i: 4e-6), Request(clock.now + 0.02), POLICY) == "timeout"
+    assert not clock.waits
+    clock.waits = [(clock.cpu + at, wait)]
+    kernel = CostlyKernel(clock, lambda i: 4e-6)
     deadline = clock.now + 0.05
-    assert _drive(kernel, Request(deadline), policy) == "timeout"
-    assert deadline <= clock.now <= deadline + kernel.dear + 1e-12
+    assert _drive(kernel, Request(deadline), POLICY) == "timeout"
+    assert clock.now <= deadline + 0.02 * wait
+    assert clock.now >= deadline - wait - TOL
+
+
+def test_a_stall_long_past_does_not_shorten_a_search(clock):
+    """The margin halves every second: 5 s after a 50 ms wait a quiet search runs to its deadline
+    but for 1.6 ms (50 ms / 2^5)."""
+    clock.waits = [(clock.cpu + 0.001, 0.05)]
+    _drive(CostlyKernel(clock, lambda i: 4e-6), Request(clock.now + 0.1), POLICY)
+    clock.now += 5.0
+    deadline = clock.now + 0.3
+    assert _drive(CostlyKernel(clock, lambda i: 4e-6), Request(deadline), POLICY) == "timeout"
+    assert deadline - 0.05 / 2**5 - TOL <= clock.now <= deadline + TOL
+
+
+def test_a_long_wait_shortens_a_search_by_max_stall_at_most(clock):
+    """A 5 s wait off the CPU (a suspended process) 1 s into a 20 s search: it stops no earlier than
+    ``max_stall`` (0.1 s) before its deadline, not 5 s (it would end at 15 s)."""
+    clock.waits = [(clock.cpu + 1.0, 5.0)]
+    deadline = clock.now + 20.0
+    assert _drive(CostlyKernel(clock, lambda i: 4e-6), Request(deadline), POLICY) == "timeout"
+    assert deadline - POLICY.max_stall - TOL <= clock.now <= deadline + TOL
 
 
 def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
-    kernel = CostlyKernel(clock, cheap=1e-6, dear=1e-6, switch=0)
+    kernel = CostlyKernel(clock, lambda i: 1e-6)
     assert _drive(kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"
     assert kernel.done == 1234
 

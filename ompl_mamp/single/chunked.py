@@ -7,6 +7,12 @@ deadline, the run budget (``ompl_mamp.budget``) and the request's expansion cap 
 the chunk size adapts so that one chunk takes about ``chunk_seconds``. Close to the deadline the
 chunks are small (``ChunkPolicy.near``), and a deadline under a second away starts at the smallest
 chunk: on a loaded machine a 512-expansion first chunk overran a 50 ms deadline by half.
+
+On a loaded machine the process also waits off the CPU: a chunk of 0.3-5.7 ms of CPU took 8-23 ms
+of wall time (2 spinning processes on 2 cores), and when that chunk is the last one the call overruns
+a 50 ms deadline by 15-35 %. So a search stops early by the largest recent stall (``Stalls``: a
+chunk's wall time less its CPU time): the last chunk, waited through, still ends by the deadline. On
+a quiet machine the stall is ~0 and nothing changes.
 """
 
 from __future__ import annotations
@@ -34,9 +40,40 @@ class ChunkPolicy:
     #: expansion varies 15x within one search (cached static checks or exact ones), so the last
     #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %; and no more than
     #: the slowest chunk so far would expand in the time left (the last chunk's rate let 16 dear
-    #: expansions, 5 ms, start 1 ms before a 50 ms deadline)
+    #: expansions, 5 ms, start 1 ms before a 50 ms deadline). The rate is per CPU second: the waits
+    #: off the CPU are the stall margin's (``Stalls``), counted once
     near_seconds: float = 0.1
     near: int = 16
+    #: a search stops this much before its deadline at most (``Stalls``): a scheduler's wait on a busy
+    #: machine is a few tens of ms; a longer one (a suspended process, swapping) says nothing of the next
+    max_stall: float = 0.1
+
+
+class Stalls:
+    """The largest recent off-CPU wait of a chunk (its wall time less its CPU time), halving every
+    ``half_life`` seconds: the margin by which a search stops before its deadline.
+
+    Remembered across calls in the process, not per call: a multi-agent run makes many short calls,
+    and the one that meets the run's deadline has seen few chunks of its own (nor has a call whose
+    first stall falls in its last chunk); the calls before it on the same machine have. It decays,
+    so a past load (or one long wait) does not shorten searches for good: a 20 ms stall is 0.6 ms
+    after 5 s. A wait is measured with the thread's CPU clock (``time.thread_time``)."""
+
+    half_life: float = 1.0
+
+    def __init__(self) -> None:
+        self.stall, self.at = 0.0, 0.0
+
+    def margin(self, now: float) -> float:
+        """The stall seen, decayed to ``now`` (wall clock, ``time.monotonic``)."""
+        return self.stall * 0.5 ** (max(0.0, now - self.at) / self.half_life) if self.stall > 0 else 0.0
+
+    def saw(self, stall: float, now: float) -> None:
+        self.stall, self.at = max(stall, self.margin(now)), now
+
+
+#: the process's stalls (every planner's chunk loop; threads share it: a lost update only ages it)
+STALLS = Stalls()
 
 
 def drive(
@@ -54,21 +91,22 @@ def drive(
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
     budget = policy.first if deadline - time.monotonic() >= 1.0 else policy.lo
-    rate = math.inf  # expansions per second of the last chunk...
-    slowest = math.inf  # ... and of the slowest one so far (wall time: a chunk the process waited through too)
+    slowest = math.inf  # expansions per CPU second of the slowest chunk so far
     while True:
         now = time.monotonic()
-        if now >= deadline:
+        # the deadline less the largest recent stall: a search stops early by at most that margin
+        end = deadline - min(STALLS.margin(now), policy.max_stall)
+        if now >= end:
             return "timeout"
         run_budget.check()
         chunk = expansion_chunk(budget, request.max_expansions, expanded())
         if chunk <= 0:
             return "timeout"
-        left = deadline - now
+        left = end - now
         if left < policy.near_seconds:  # the last chunks end near the deadline, at the slowest rate seen
             cap = policy.near if slowest == math.inf else min(policy.near, int(slowest * left))
             chunk = max(1, min(chunk, cap))
-        c0 = time.monotonic()
+        c0, cpu0 = time.monotonic(), time.thread_time()
         code = kernel(chunk)
         if code == FOUND:
             return "solved"
@@ -78,9 +116,12 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        dt = time.monotonic() - c0
-        rate = chunk / dt if dt > 0 else math.inf
-        slowest = min(slowest, rate)
+        c1, cpu = time.monotonic(), time.thread_time() - cpu0
+        dt = c1 - c0
+        if dt > cpu:
+            STALLS.saw(dt - cpu, c1)
+        if cpu > 0:
+            slowest = min(slowest, chunk / cpu)
         budget = next_budget(budget, dt, policy)
 
 
