@@ -68,6 +68,8 @@ THREE = _scenario(
 ONE = _scenario("one", (60.0, 30.0), [("a", (5.0, 15.0, 0.0), (25.0, 15.0, 0.0))])
 #: one car (CL-CBS's), one tractor-semitrailer (its trailer reaches 4.3 m behind its axle)
 ONE_CAR = _scenario("one-car", (40.0, 30.0), [("a", (5.0, 15.0, 0.0), (20.0, 15.0, 0.0), "car")])
+#: (25 m, longer than its longest goal tail, 19 m: over 15 m the plan was that tail from the start
+#: alone with seed 1, no OMPL control in it; its search is heavy-tailed, 1.5-25 s of CPU, seeds 1-5)
 ONE_SEMI = _scenario("one-semi", (70.0, 30.0), [("a", (10.0, 15.0, 0.0), (35.0, 15.0, 0.0), "semitrailer")])
 #: a mixed fleet on three lanes: semitrailer, car (the other way), 2-trailer
 MIXED = _scenario(
@@ -93,16 +95,13 @@ CASES = {
     "pbs-rrt-semi": (ONE_SEMI, "pbs", "ompl:RRT", "bodies", None, 1),
     "pbs-rrt-mixed": (MIXED, "pbs", "ompl:RRT", "discs", None, 1),
 }
-#: cases planned one after another in one process (the first case's seed holds for the others):
-#: fewer processes at once on a small machine
-PROCESSES = {
-    "pbs-rrt-lanes": ("pbs-rrt-lanes",),
-    "pp-rrt-follow": ("pp-rrt-follow",),
-    "pbs-kpiece1-one": ("pbs-kpiece1-one",),
-    "pbs-est-one": ("pbs-est-one",),
-    "lns-rrt-three-discs": ("lns-rrt-three-discs",),
-    "models": ("pbs-rrt-car", "pbs-rrt-semi", "pbs-rrt-mixed"),
-}
+#: process -> the cases it plans one after another (the first case's seed holds for the others).
+#: One case each, so that a case's outcome depends on no other case's query, and a test waits for
+#: its own case only: the car, semitrailer and mixed-fleet cases in one process took 14 s in a row
+#: on a quiet machine, and the first test to wait on them (pbs-rrt-car, 1.2-2.3 s of CPU alone)
+#: showed all of it: 26 s beside the other five processes, 59-87 s in the suite on a loaded
+#: machine. Each process holds 0.2-0.6 GB.
+PROCESSES = {case: (case,) for case in CASES}
 
 
 def _plan_case(name: str) -> StepResult:
