@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -95,13 +97,24 @@ CASES = {
     "pbs-rrt-semi": (ONE_SEMI, "pbs", "ompl:RRT", "bodies", None, 1),
     "pbs-rrt-mixed": (MIXED, "pbs", "ompl:RRT", "discs", None, 1),
 }
-#: process -> the cases it plans one after another (the first case's seed holds for the others).
-#: One case each, so that a case's outcome depends on no other case's query, and a test waits for
-#: its own case only: the car, semitrailer and mixed-fleet cases in one process took 14 s in a row
-#: on a quiet machine, and the first test to wait on them (pbs-rrt-car, 1.2-2.3 s of CPU alone)
-#: showed all of it: 26 s beside the other five processes, 59-87 s in the suite on a loaded
-#: machine. Each process holds 0.2-0.6 GB.
-PROCESSES = {case: (case,) for case in CASES}
+#: Each case planned in its own fresh process, at most one process per core at once, started in
+#: this order: the longest first (the mixed fleet, 4.5-10 s of CPU over seeds 1-4, 32 s with seed
+#: 5), then in the order the tests below wait for them. One case a process, so that a case's
+#: outcome depends on no other case's query (in one process a case's RNG stream follows the cases
+#: before it); a process a core, so that a test waits for its own case, not for the cores' share of
+#: all: with the car, semitrailer and mixed-fleet cases in one process (14 s in a row on a quiet
+#: machine) and the other five processes beside it, the first test to wait (pbs-rrt-car, 1.2-2.3 s
+#: of CPU alone) took 26 s, 59-87 s in the suite on a loaded machine. A process holds 0.2-0.6 GB.
+ORDER = (
+    "pbs-rrt-mixed",
+    "pbs-rrt-car",
+    "pbs-rrt-semi",
+    "pbs-rrt-lanes",
+    "pp-rrt-follow",
+    "pbs-kpiece1-one",
+    "pbs-est-one",
+    "lns-rrt-three-discs",
+)
 
 
 def _plan_case(name: str) -> StepResult:
@@ -113,40 +126,64 @@ def _plan_case(name: str) -> StepResult:
     return solve_multi(scenario, multi, single, LIMIT, options, collision=collision)
 
 
-class _Run:
-    """One fresh process planning some cases in turn; its stderr read once."""
+class _Runs:
+    """The cases' processes (``python tests/test_ompl_control.py OUT CASE``), at most ``slots`` at
+    once in ``ORDER``; a wait keeps the slots full while it waits."""
 
-    def __init__(self, out: Path, cases: tuple[str, ...]):
-        self.out, self.cases = out, cases
-        self.proc = subprocess.Popen(
-            [sys.executable, __file__, str(out), *cases], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-        )
-        self.err: str | None = None
+    def __init__(self, out: Path, slots: int):
+        assert sorted(ORDER) == sorted(CASES)
+        self.out, self.slots, self.pending = out, slots, list(ORDER)
+        self.running: dict[str, tuple[subprocess.Popen, float]] = {}
+        self.codes: dict[str, int] = {}
 
-    def wait(self) -> str:
-        if self.err is None:
-            _, self.err = self.proc.communicate(timeout=len(self.cases) * LIMIT + 120)
-        return self.err
+    def _top_up(self) -> None:
+        for case, (proc, _) in list(self.running.items()):
+            if proc.poll() is not None:
+                self.codes[case] = proc.returncode
+                del self.running[case]
+        while self.pending and len(self.running) < self.slots:
+            case = self.pending.pop(0)
+            with open(self.out / f"{case}.err", "w") as err:
+                proc = subprocess.Popen(
+                    [sys.executable, __file__, str(self.out / f"{case}.json"), case],
+                    stdout=subprocess.DEVNULL,
+                    stderr=err,
+                )
+            self.running[case] = (proc, time.monotonic())
+
+    def wait(self, case: str) -> tuple[int, str]:
+        """The case's exit code and stderr, once its process has ended."""
+        while case not in self.codes:
+            self._top_up()
+            if case in self.running:
+                proc, t0 = self.running[case]
+                if time.monotonic() - t0 > LIMIT + 120:
+                    proc.kill()
+                    raise subprocess.TimeoutExpired(proc.args, LIMIT + 120)
+            time.sleep(0.05)
+        return self.codes[case], (self.out / f"{case}.err").read_text()
+
+    def kill(self) -> None:
+        for proc, _ in self.running.values():
+            proc.kill()
+            proc.wait()
 
 
 @pytest.fixture(scope="module")
-def planned(tmp_path_factory) -> dict[str, _Run]:
-    """Every process of ``PROCESSES`` fresh, all started at once (they are independent), so the
-    module waits for the slowest, not for their sum."""
-    out = tmp_path_factory.mktemp("ompl-cases")
-    runs = {name: _Run(out / f"{name}.json", cases) for name, cases in PROCESSES.items()}
-    yield {case: run for run in runs.values() for case in run.cases}
-    for run in runs.values():
-        if run.proc.poll() is None:
-            run.proc.kill()
+def planned(tmp_path_factory) -> _Runs:
+    """The cases' processes, started now (they are independent): the module waits for about their
+    CPU time over the cores, not for their sum."""
+    runs = _Runs(tmp_path_factory.mktemp("ompl-cases"), max(1, os.cpu_count() or 1))
+    runs._top_up()
+    yield runs
+    runs.kill()
 
 
 def _step(planned, name: str) -> StepResult:
     """The case's step from its process, solved and valid by the exact validator of this process."""
-    run = planned[name]
-    err = run.wait()
-    assert run.proc.returncode == 0, err[-3000:]
-    step = StepResult.from_dict(json.loads(run.out.read_text())[name])
+    code, err = planned.wait(name)
+    assert code == 0, err[-3000:]
+    step = StepResult.from_dict(json.loads((planned.out / f"{name}.json").read_text())[name])
     assert step.status == "solved", f"{name}: {step.message} ({err.strip()})"
     report = validate(CASES[name][0], step)
     assert report.ok, f"{name}: {report.summary()}"
