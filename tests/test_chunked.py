@@ -161,6 +161,23 @@ def test_a_long_wait_shortens_a_search_by_max_stall_at_most(clock):
     assert deadline - POLICY.max_stall - TOL <= clock.now <= deadline + TOL
 
 
+def test_a_stall_watch_stops_a_loop_early_by_its_waits_and_not_for_a_restart(clock):
+    """OMPL's termination check: a 10 ms wait off the CPU between two checks moves the time to stop
+    at 10 ms before the deadline (and the chunk loops' too); time before a ``restart`` (a maneuver
+    solve whose threads the thread's CPU clock does not see) is not taken for a wait."""
+    deadline = clock.now + 1.0
+    watch = chunked.StallWatch(deadline)
+    clock.work(0.002)
+    assert watch.stop_at() == pytest.approx(deadline)
+    clock.now += 0.5  # not this thread's CPU, then a restart
+    watch.restart()
+    assert watch.stop_at() == pytest.approx(deadline)
+    clock.now += 0.010
+    clock.work(0.001)
+    assert watch.stop_at() == pytest.approx(deadline - 0.010)
+    assert chunked.STALLS.margin(clock.now) == pytest.approx(0.010)
+
+
 def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
     kernel = CostlyKernel(clock, lambda i: 1e-6)
     assert _drive(kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"

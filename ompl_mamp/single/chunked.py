@@ -76,6 +76,27 @@ class Stalls:
 STALLS = Stalls()
 
 
+class StallWatch:
+    """For a loop that is not chunked here (OMPL's termination checks): ``stop_at()``, called once
+    an iteration, measures the wait off the CPU since the last call into ``STALLS`` and returns the
+    time to stop at, the deadline less the margin. ``restart()`` after work between iterations that
+    is not this thread's alone (a maneuver solve), so that it is not taken for a wait."""
+
+    def __init__(self, deadline: float, policy: ChunkPolicy = ChunkPolicy()):
+        self.deadline, self.max_stall = deadline, policy.max_stall
+        self.restart()
+
+    def restart(self) -> None:
+        self.wall, self.cpu = time.monotonic(), time.thread_time()
+
+    def stop_at(self) -> float:
+        now, cpu = time.monotonic(), time.thread_time()
+        if now - self.wall > cpu - self.cpu:
+            STALLS.saw((now - self.wall) - (cpu - self.cpu), now)
+        self.wall, self.cpu = now, cpu
+        return self.deadline - min(STALLS.margin(now), self.max_stall)
+
+
 def drive(
     request,
     kernel: Callable[[int], int],

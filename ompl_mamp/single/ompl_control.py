@@ -214,6 +214,7 @@ class OMPLControlPlanner:
         from ompl import base as ob
 
         from ompl_mamp.single import ompl_timed as otm
+        from ompl_mamp.single.chunked import StallWatch  # not at the top: it loads numba (kernel_args)
         from statespaces import ompl_space as osp
 
         if request.constraints:
@@ -247,9 +248,10 @@ class OMPLControlPlanner:
         if request.max_expansions is not None:
             limit = min(limit, self.opt.expansion_propagations * int(request.max_expansions))
         deadline = math.inf if request.deadline is None else float(request.deadline)
+        watch = StallWatch(deadline)  # stops early by the recent waits off the CPU, as chunked.drive
 
         def out_of_budget() -> bool:
-            return self.propagator.calls - calls0 >= limit or time.monotonic() >= deadline
+            return self.propagator.calls - calls0 >= limit or time.monotonic() >= watch.stop_at()
 
         ptc = ob.PlannerTerminationCondition(out_of_budget)
         pdef = self.ss.getProblemDefinition()
@@ -260,6 +262,7 @@ class OMPLControlPlanner:
                     break
                 x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s, self.params)
                 traj = self.connect(start_x, controls, goal_x, free_from * w.fine_dt, request.forward_only, deadline)
+                watch.restart()
                 if traj is not None:
                     return PlanResult(
                         "solved",
