@@ -161,6 +161,19 @@ def test_a_long_wait_shortens_a_search_by_max_stall_at_most(clock):
     assert deadline - POLICY.max_stall - TOL <= clock.now <= deadline + TOL
 
 
+def test_a_search_keeps_half_its_time_whatever_the_waits_before_it(clock):
+    """After a 300 ms wait (a first call's loads from disk), a 50 ms call still searches for 25 ms
+    (``max_stall_share``), not none; a 0.3 s call stops 0.1 s early at most (``max_stall``)."""
+    clock.waits = [(clock.cpu + 0.001, 0.3)]
+    _drive(CostlyKernel(clock, lambda i: 4e-6), Request(clock.now + 1.0), POLICY)
+    for limit, early in [(0.05, 0.025), (0.3, 0.1)]:
+        kernel = CostlyKernel(clock, lambda i: 4e-6)
+        t0, deadline = clock.now, clock.now + limit
+        assert _drive(kernel, Request(deadline), POLICY) == "timeout"
+        assert chunked.STALLS.margin(clock.now) > early  # the margin alone would stop it earlier
+        assert deadline - early - TOL <= clock.now <= deadline + TOL and kernel.done > 0, clock.now - t0
+
+
 def test_a_stall_watch_stops_a_loop_early_by_its_waits_and_not_for_a_restart(clock):
     """OMPL's termination check: a 10 ms wait off the CPU between two checks moves the time to stop
     at 10 ms before the deadline (and the chunk loops' too); time before a ``restart`` (a maneuver

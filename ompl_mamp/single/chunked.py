@@ -45,8 +45,16 @@ class ChunkPolicy:
     near_seconds: float = 0.1
     near: int = 16
     #: a search stops this much before its deadline at most (``Stalls``): a scheduler's wait on a busy
-    #: machine is a few tens of ms; a longer one (a suspended process, swapping) says nothing of the next
+    #: machine is a few tens of ms; a longer one (a suspended process, swapping, a first call's loads
+    #: from disk: 190 ms) says nothing of the next...
     max_stall: float = 0.1
+    #: ... nor by more than this share of its time (from the call's start): a 50 ms call searches for
+    #: 25 ms at least, however long the waits before it (those of 8-23 ms fit in 25 ms)
+    max_stall_share: float = 0.5
+
+    def stall_cap(self, start: float, deadline: float) -> float:
+        """The most a search from ``start`` stops before ``deadline`` for the stalls."""
+        return min(self.max_stall, self.max_stall_share * (deadline - start))
 
 
 class Stalls:
@@ -83,8 +91,8 @@ class StallWatch:
     is not this thread's alone (a maneuver solve), so that it is not taken for a wait."""
 
     def __init__(self, deadline: float, policy: ChunkPolicy = ChunkPolicy()):
-        self.deadline, self.max_stall = deadline, policy.max_stall
         self.restart()
+        self.deadline, self.cap = deadline, policy.stall_cap(self.wall, deadline)
 
     def restart(self) -> None:
         self.wall, self.cpu = time.monotonic(), time.thread_time()
@@ -94,7 +102,7 @@ class StallWatch:
         if now - self.wall > cpu - self.cpu:
             STALLS.saw((now - self.wall) - (cpu - self.cpu), now)
         self.wall, self.cpu = now, cpu
-        return self.deadline - min(STALLS.margin(now), self.max_stall)
+        return self.deadline - min(STALLS.margin(now), self.cap)
 
 
 def drive(
@@ -111,12 +119,14 @@ def drive(
     search arrays after a FULL (``nbytes()`` of them is reserved on the run budget first).
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
-    budget = policy.first if deadline - time.monotonic() >= 1.0 else policy.lo
+    start = time.monotonic()
+    budget = policy.first if deadline - start >= 1.0 else policy.lo
+    most_early = policy.stall_cap(start, deadline)
     slowest = math.inf  # expansions per CPU second of the slowest chunk so far
     while True:
         now = time.monotonic()
         # the deadline less the largest recent stall: a search stops early by at most that margin
-        end = deadline - min(STALLS.margin(now), policy.max_stall)
+        end = deadline - min(STALLS.margin(now), most_early)
         if now >= end:
             return "timeout"
         run_budget.check()
