@@ -162,7 +162,7 @@ def test_a_long_wait_shortens_a_search_by_max_stall_at_most(clock):
 
 
 def test_a_search_keeps_half_its_time_whatever_the_waits_before_it(clock):
-    """After a 300 ms wait (a first call's loads from disk), a 50 ms call still searches for 25 ms
+    """After a 300 ms wait (a suspended process, say), a 50 ms call still searches for 25 ms
     (``max_stall_share``), not none; a 0.3 s call stops 0.1 s early at most (``max_stall``)."""
     clock.waits = [(clock.cpu + 0.001, 0.3)]
     _drive(CostlyKernel(clock, lambda i: 4e-6), Request(clock.now + 1.0), POLICY)

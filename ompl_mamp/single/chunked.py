@@ -45,8 +45,8 @@ class ChunkPolicy:
     near_seconds: float = 0.1
     near: int = 16
     #: a search stops this much before its deadline at most (``Stalls``): a scheduler's wait on a busy
-    #: machine is a few tens of ms; a longer one (a suspended process, swapping, a first call's loads
-    #: from disk: 190 ms) says nothing of the next...
+    #: machine is a few tens of ms; a longer one (a suspended process, swapping, an RRT warm-up's
+    #: 190 ms) says nothing of the next...
     max_stall: float = 0.1
     #: ... nor by more than this share of its time (from the call's start): a 50 ms call searches for
     #: 25 ms at least, however long the waits before it (those of 8-23 ms fit in 25 ms)
