@@ -297,3 +297,32 @@ def test_pbs_searches_again_with_larger_budgets_when_budgets_cut_its_tree(pset):
     assert res.stats["low_level_budget_out"] >= 1 and res.stats["budget_rounds"] >= 2
     step = solve_multi(sc, "pbs", "lattice", LIMIT, PBSOptions(call_expansions=5), pset=pset)
     _check_solved(sc, step, pset)
+
+
+@pytest.mark.parametrize("case", ["crossing", "goal-block"])
+def test_weighted_constrained_calls_keep_the_bounds(case, pset):
+    """With weighted constrained calls (w = 2) CBS's node bounds stay lower bounds (C / w), so its
+    plan still costs at most focal_w times the best priority order; PBS's plans stay valid; a
+    weighted call costs at most w times the optimal one around the same trucks."""
+    import dataclasses
+
+    from ompl_mamp.multi.problem import SearchContext
+
+    sc = CASES[case](pset)
+    problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+    names = [a.name for a in problem.agents]
+    best_pp = min(_pp_costs(problem, order) for order in itertools.permutations(names))
+    opt = dataclasses.replace(CBSOptions.improved(), suboptimality=2.0)
+    res = run_multi(problem, "cbs", LIMIT, opt)
+    assert res.status == "solved" and res.cost <= opt.focal_w * best_pp + 1e-6
+    assert validate(sc, solve_multi(sc, "cbs", "lattice", LIMIT, opt, pset=pset), pset.params).ok
+    pbs_opt = dataclasses.replace(PBSOptions.improved(), suboptimality=2.0)
+    step = solve_multi(sc, "pbs", "lattice", LIMIT, pbs_opt, pset=pset, planner=_get(sc, "lattice", pset))
+    _check_solved(sc, step, pset)
+    ctx = SearchContext(problem, LIMIT, 10**9)
+    for agent in names:  # around the other trucks' solo plans: both searches see the same obstacles
+        others = [ctx.obstacle(ctx.plan(n)) for n in names if n != agent]
+        exact = ctx.plan(agent, (), others)
+        weighted = ctx.plan(agent, (), others, suboptimality=2.0)
+        assert exact is not None and weighted is not None
+        assert exact.cost - 1e-6 <= weighted.cost <= 2.0 * exact.cost + 1e-6

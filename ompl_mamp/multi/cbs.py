@@ -27,6 +27,10 @@ scripts/bench_multi.py:
   around the same plans of the others under a superset of its constraints (more constraints
   cannot open a way that fewer left closed). Why: on 10 trucks about half the avoiding calls
   repeated a failed one, each using up its whole expansion budget (:class:`_FailedAvoids`).
+- ``suboptimality = w > 1``: constrained calls are weighted A* searches; a plan of cost C bounds the
+  truck's constrained optimum by C / w (and by its parent's bound), so the focal bound still holds.
+  Why: a truck kept from its optimum by a constraint searches every plan cheaper than waiting out
+  the constraint's window; optimal calls of 15 s became calls of 0.3 s on 5 trucks.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, earliest
 from ompl_mamp.multi.constraints import constraints_for
-from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
+from ompl_mamp.multi.problem import CONSTRAINED_W, MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 from ompl_mamp.single.base import Constraint
 
 _EPS = 1e-9
@@ -59,6 +63,9 @@ class CBSOptions:
     avoid: bool = False  # ECBS-style low level (needs focal_w > 1): plan around the others within the bound
     avoid_expansions: int = 20_000  # budget of one avoiding low-level call (deterministic, unlike time)
     avoid_memo: bool = False  # skip an avoiding call that failed before around the same plans (fewer constraints)
+    #: heuristic inflation w >= 1 of the constrained low-level calls (weighted A*); a plan of cost C
+    #: then bounds the agent's constrained optimum from below by C / w, the node's lower bound
+    suboptimality: float = 1.0
     node_limit: int = 1_000_000
 
     @property
@@ -83,8 +90,8 @@ class CBSOptions:
         """The fastest measured configuration: bounded-suboptimal (w = 2) focal search with the
         avoiding low level, configuration-class constraints with aggressive time windows (as long
         as the other agent's plan still collides, up to 100 s), bypassing and conflict
-        tie-breaking. Cost at most 2 x the optimum over the lattice; the windows may lose
-        completeness."""
+        tie-breaking, and weighted (w = 2) constrained calls. Cost at most 2 x the optimum over
+        the lattice; the windows may lose completeness."""
         return cls(
             bypass=True,
             window=200,
@@ -94,6 +101,7 @@ class CBSOptions:
             focal_w=2.0,
             avoid=True,
             avoid_memo=True,
+            suboptimality=CONSTRAINED_W,
         )
 
 
@@ -295,13 +303,15 @@ def _plan(
     opt: CBSOptions,
     failed: _FailedAvoids | None = None,
 ) -> tuple[PlanRecord | None, float]:
-    """(plan, its lower bound): the optimal plan under ``cons``; with ``opt.avoid``, when that one
+    """(plan, its lower bound): the optimal plan under ``cons`` (within ``opt.suboptimality`` of it,
+    and the bound its cost over w); with ``opt.avoid``, when that one
     conflicts, a plan around the ``others`` instead if the node still costs at most ``focal_w``
     times its lower bound (the flexible bound of FECBS: one agent may wait for all the others)."""
-    rec = ctx.plan(agent, cons)
+    w = opt.suboptimality if cons else 1.0  # solo plans stay optimal
+    rec = ctx.plan(agent, cons, suboptimality=w)
     if rec is None:
         return None, float("inf")
-    lb = rec.cost
+    lb = rec.cost / w
     rivals = {n: o for n, o in others.items() if n != agent}
     if opt.avoid and opt.focal_w > 1.0 and rivals:
         if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
@@ -309,7 +319,13 @@ def _plan(
                 ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
                 return rec, lb
             ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
-            alt = ctx.plan(agent, cons, [ctx.obstacle(o) for o in rivals.values()], max_expansions=opt.avoid_expansions)
+            alt = ctx.plan(
+                agent,
+                cons,
+                [ctx.obstacle(o) for o in rivals.values()],
+                max_expansions=opt.avoid_expansions,
+                suboptimality=w,
+            )
             if alt is None and failed is not None:
                 failed.add(agent, rivals, cons)
             fixed = sum(o.cost for o in rivals.values())
@@ -330,7 +346,9 @@ def _replan(
 ) -> tuple[PlanRecord | None, float]:
     # oldest first: the order constraints were added
     cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
-    return _plan(ctx, agent, cons, node.plans, node.lbs, opt, failed)
+    rec, lb = _plan(ctx, agent, cons, node.plans, node.lbs, opt, failed)
+    # more constraints never lower the optimum: a weighted search's C / w may fall below the parent's bound
+    return rec, max(lb, node.lbs[agent])
 
 
 def _split(

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.problem import MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
+from ompl_mamp.multi.problem import CONSTRAINED_W, MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
 
 
 #: replan budget of PBSOptions.improved() (expansions), and the budget from which a pass is unbounded
@@ -35,6 +35,9 @@ class PBSOptions:
     #: truck that must wait long for the others searches the (x, y, heading, speed, time) space for
     #: seconds (hundreds of thousands of expansions), where the other priority order is often easy.
     call_expansions: int | None = None
+    #: heuristic inflation w >= 1 of every replan (weighted A*: a replan costs at most w times its
+    #: optimum around the same higher-priority agents; 1: optimal, as in the paper).
+    suboptimality: float = 1.0
 
     @classmethod
     def paper(cls) -> PBSOptions:
@@ -43,8 +46,9 @@ class PBSOptions:
 
     @classmethod
     def improved(cls) -> PBSOptions:
-        """Replans bounded by ``call_expansions`` (measured in docs/results/fleet.md)."""
-        return cls(call_expansions=CALL_EXPANSIONS)
+        """Replans bounded by ``call_expansions`` and weighted (``suboptimality``), measured in
+        docs/results/fleet.md."""
+        return cls(call_expansions=CALL_EXPANSIONS, suboptimality=CONSTRAINED_W)
 
 
 class _Pair:
@@ -122,8 +126,7 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
     st = ctx.stats
     st.update({"inconsistent_replans": 0, "max_depth": 0, "cycles_skipped": 0})
     order = ctx.order
-    best: _Node | None = None
-    counter = itertools.count()
+    tree = _Tree(ctx, opt)
     try:
         plans = {}
         for n in order:
@@ -135,33 +138,13 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         st["root_cost"] = root.cost
         st["root_conflicts"] = len(root.conflicts)
         st["nodes_generated"] = 1
-        best = root
+        tree.best = root
         for cap in _caps(opt.call_expansions):
             cut = st.get("low_level_budget_out", 0)
-            stack = [root]
-            while stack:
-                node = stack.pop()
-                budget.progress(lower_bound=None, conflicts=len(node.conflicts))
-                if not node.conflicts:
-                    st["solution_depth"] = node.depth
-                    return ctx.finish("solved", node.plans)
-                ctx.check_time()
-                st["nodes_expanded"] += 1
-                conf = earliest(node.conflicts, order)
-                assert conf is not None
-                a, b = conf.agents
-                children = []
-                for hi, lo in ((a, b), (b, a)):
-                    child = _child(ctx, node, hi, lo, cap)
-                    if child is not None:
-                        children.append((child.cost, len(child.conflicts), next(counter), child))
-                        st["nodes_generated"] += 1
-                        st["max_depth"] = max(st["max_depth"], child.depth)
-                        if len(child.conflicts) < len(best.conflicts):
-                            best = child
-                # cheaper child on top of the stack (expanded first)
-                for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
-                    stack.append(child)
+            found = tree.search(root, cap)
+            if found is not None:
+                st["solution_depth"] = found.depth
+                return ctx.finish("solved", found.plans)
             if st.get("low_level_budget_out", 0) == cut:
                 break  # no replan was cut short: the tree is exhausted under full replans
             st["budget_rounds"] = st.get("budget_rounds", 1) + 1
@@ -172,11 +155,52 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
             "(PBS is incomplete: this does not prove that no plan exists)",
         )
     except (BudgetExceeded, MemoryError) as e:
-        stack = None  # noqa: F841 - free the tree before the report is built
+        tree.stack = []  # free the tree before the report is built
         status, message = stopped("PBS", e)
+        best = tree.best
         st["best_conflicts"] = len(best.conflicts) if best else None
         st["best_cost"] = best.cost if best else None
         return ctx.finish(status, None, message, best.plans if best else None)
+
+
+class _Tree:
+    """Depth-first passes over the priority tree; ``best`` (the node with the fewest conflicting
+    pairs so far) outlives a pass stopped by the deadline, for the report."""
+
+    def __init__(self, ctx: SearchContext, opt: PBSOptions):
+        self.ctx, self.opt = ctx, opt
+        self.best: _Node | None = None
+        self.stack: list[_Node] = []  # the pass's open nodes (an attribute, so a stopped run can free them)
+        self.counter = itertools.count()
+
+    def search(self, root: _Node, cap: int | None) -> _Node | None:
+        """One pass from ``root`` with replans of at most ``cap`` expansions: the first conflict-free
+        node, or None when the tree is exhausted."""
+        ctx, st = self.ctx, self.ctx.stats
+        self.stack = [root]
+        while self.stack:
+            node = self.stack.pop()
+            budget.progress(lower_bound=None, conflicts=len(node.conflicts))
+            if not node.conflicts:
+                return node
+            ctx.check_time()
+            st["nodes_expanded"] += 1
+            conf = earliest(node.conflicts, ctx.order)
+            assert conf is not None
+            a, b = conf.agents
+            children = []
+            for hi, lo in ((a, b), (b, a)):
+                child = _child(ctx, node, hi, lo, cap, self.opt.suboptimality)
+                if child is not None:
+                    children.append((child.cost, len(child.conflicts), next(self.counter), child))
+                    st["nodes_generated"] += 1
+                    st["max_depth"] = max(st["max_depth"], child.depth)
+                    if self.best is None or len(child.conflicts) < len(self.best.conflicts):
+                        self.best = child
+            # cheaper child on top of the stack (expanded first)
+            for *_, child in sorted(children, key=lambda t: t[:3], reverse=True):
+                self.stack.append(child)
+        return None
 
 
 def _caps(first: int | None) -> Iterator[int | None]:
@@ -195,7 +219,9 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
     return float(sum(plans[n].cost for n in order))
 
 
-def _child(ctx: SearchContext, node: _Node, hi: str, lo: str, max_expansions: int | None) -> _Node | None:
+def _child(
+    ctx: SearchContext, node: _Node, hi: str, lo: str, max_expansions: int | None, w: float = 1.0
+) -> _Node | None:
     prio = _Pair(hi, lo, node.prio)
     od = _Order(prio, ctx.order)
     if hi in od.descendants(lo) or hi in od.descendants(hi):
@@ -207,7 +233,7 @@ def _child(ctx: SearchContext, node: _Node, hi: str, lo: str, max_expansions: in
         higher = od.ancestors(agent)
         if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
             continue
-        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher], max_expansions)
+        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher], max_expansions, suboptimality=w)
         if rec is None:
             return None
         if any(ctx.conflict(rec, plans[h]) for h in higher):

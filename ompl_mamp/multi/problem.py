@@ -84,6 +84,12 @@ class MultiResult:
     best_plans: dict[str, PlanResult] = field(default_factory=dict)
 
 
+#: heuristic inflation of the improved CBS's constrained calls and the improved PBS's replans
+#: (weighted A*): a truck that must wait for another searches, optimally, every plan cheaper than
+#: the wait; w = 2 cut those calls' total time 10x on 5 trucks (docs/results/fleet.md)
+CONSTRAINED_W = 2.0
+
+
 class Timeout(BudgetExceeded):
     """The overall deadline is reached."""
 
