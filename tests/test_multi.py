@@ -326,3 +326,30 @@ def test_weighted_constrained_calls_keep_the_bounds(case, pset):
         weighted = ctx.plan(agent, (), others, suboptimality=2.0)
         assert exact is not None and weighted is not None
         assert exact.cost - 1e-6 <= weighted.cost <= 2.0 * exact.cost + 1e-6
+
+
+def test_a_weighted_constrained_call_bounds_the_constrained_optimum(pset):
+    """CBS's split at the first conflict with weighted calls (w = 2): each child's bound is at most
+    the optimum under its constraints (the node bounds stay lower bounds), at least its parent's,
+    and its plan costs at most w times that optimum."""
+    import dataclasses
+    import importlib
+
+    from ompl_mamp.multi.conflicts import earliest
+    from ompl_mamp.multi.problem import SearchContext
+
+    cbs_module = importlib.import_module("ompl_mamp.multi.cbs")
+    sc = CASES["crossing"](pset)
+    problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+    ctx = SearchContext(problem, LIMIT, 10**9)
+    plans = {n: ctx.plan(n) for n in ctx.order}
+    conflicts = ctx.conflicts(plans)
+    lbs = {n: p.cost for n, p in plans.items()}
+    root = cbs_module._Node(plans, {n: None for n in ctx.order}, sum(lbs.values()), conflicts, 0, lbs)
+    opt = dataclasses.replace(CBSOptions.sound(), suboptimality=2.0)  # no avoiding calls: the bound alone
+    split = cbs_module._split(ctx, root, earliest(conflicts, ctx.order), opt, None)
+    assert len(split) == 2
+    for agent, cons, (rec, lb) in split:
+        optimum = ctx.plan(agent, list(cons)).cost
+        assert lbs[agent] - 1e-9 <= lb <= optimum + 1e-9
+        assert optimum - 1e-9 <= rec.cost <= 2.0 * optimum + 1e-6

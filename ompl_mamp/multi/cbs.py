@@ -303,10 +303,11 @@ def _plan(
     opt: CBSOptions,
     failed: _FailedAvoids | None = None,
 ) -> tuple[PlanRecord | None, float]:
-    """(plan, its lower bound): the optimal plan under ``cons`` (within ``opt.suboptimality`` of it,
-    and the bound its cost over w); with ``opt.avoid``, when that one
-    conflicts, a plan around the ``others`` instead if the node still costs at most ``focal_w``
-    times its lower bound (the flexible bound of FECBS: one agent may wait for all the others)."""
+    """(plan, a lower bound of the agent's optimum under ``cons``): the optimal plan under ``cons``,
+    or with ``opt.suboptimality`` = w one within w times it (the bound: its cost over w); with
+    ``opt.avoid``, when that one conflicts, a plan around the ``others`` instead if the node still
+    costs at most ``focal_w`` times its lower bound (the flexible bound of FECBS: one agent may wait
+    for all the others)."""
     w = opt.suboptimality if cons else 1.0  # solo plans stay optimal
     rec = ctx.plan(agent, cons, suboptimality=w)
     if rec is None:
