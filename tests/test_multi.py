@@ -347,9 +347,34 @@ def test_a_weighted_constrained_call_bounds_the_constrained_optimum(pset):
     lbs = {n: p.cost for n, p in plans.items()}
     root = cbs_module._Node(plans, {n: None for n in ctx.order}, sum(lbs.values()), conflicts, 0, lbs)
     opt = dataclasses.replace(CBSOptions.sound(), suboptimality=2.0)  # no avoiding calls: the bound alone
-    split = cbs_module._split(ctx, root, earliest(conflicts, ctx.order), opt, None)
+    split = cbs_module._split(ctx, root, earliest(conflicts, ctx.order), opt, cbs_module._Run(None))
     assert len(split) == 2
     for agent, cons, (rec, lb) in split:
         optimum = ctx.plan(agent, list(cons)).cost
         assert lbs[agent] - 1e-9 <= lb <= optimum + 1e-9
         assert optimum - 1e-9 <= rec.cost <= 2.0 * optimum + 1e-6
+
+
+@pytest.mark.parametrize("multi", ["cbs", "pbs"])
+def test_forward_first_keeps_forward_trucks_from_reversing(multi, pset):
+    """Head-on, both trucks drive forward alone; the weighted calls make one back out of the way
+    unless forward_first, with which neither reverses (one waits) and the plan still validates."""
+    import dataclasses
+
+    from ompl_mamp.multi.problem import SearchContext, reverses
+
+    sc = CASES["head-on"](pset)
+    problem = build_problem(sc, "lattice", pset, planner=_get(sc, "lattice", pset))
+    ctx = SearchContext(problem, LIMIT, 10**9)
+    assert not any(reverses(problem, ctx.plan(n)) for n in ctx.order)
+    rev = problem.planner.tables.reverses
+    base = CBSOptions.improved() if multi == "cbs" else PBSOptions.improved()
+    backs = {}
+    for forward_first in (False, True):
+        opt = dataclasses.replace(base, forward_first=forward_first)
+        res = run_multi(problem, multi, LIMIT, opt)
+        assert res.status == "solved", res.message
+        backs[forward_first] = [n for n, p in res.plans.items() if any(rev[m.primitive] for m in p.moves)]
+    assert backs[False] and not backs[True]  # the case is meaningful: without it a truck backs up
+    step = solve_multi(sc, multi, "lattice", LIMIT, base, pset=pset, planner=_get(sc, "lattice", pset))
+    _check_solved(sc, step, pset)

@@ -31,20 +31,31 @@ scripts/bench_multi.py:
   truck's constrained optimum by C / w (and by its parent's bound), so the focal bound still holds.
   Why: a truck kept from its optimum by a constraint searches every plan cheaper than waiting out
   the constraint's window; optimal calls of 15 s became calls of 0.3 s on 5 trucks.
+- ``forward_first``: a truck whose solo plan never reverses is planned without reversing first
+  (a driver's preference; the bounds still come from the full primitive set). Why: the weighted
+  calls swerved and backed up where waiting would do.
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from collections.abc import Iterator
 
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, earliest
 from ompl_mamp.multi.constraints import constraints_for
-from ompl_mamp.multi.problem import CONSTRAINED_W, MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
+from ompl_mamp.multi.problem import (
+    CONSTRAINED_W,
+    MultiProblem,
+    MultiResult,
+    PlanRecord,
+    SearchContext,
+    reverses,
+    stopped,
+)
 from ompl_mamp.single.base import Constraint
 
 _EPS = 1e-9
@@ -66,6 +77,10 @@ class CBSOptions:
     #: heuristic inflation w >= 1 of the constrained low-level calls (weighted A*); a plan of cost C
     #: then bounds the agent's constrained optimum from below by C / w, the node's lower bound
     suboptimality: float = 1.0
+    #: a truck whose solo plan never reverses gets a plan without reversing when one exists within
+    #: the bound (its avoiding call, and its constrained plan when that reverses, are tried
+    #: forward-only first); the lower bounds still come from the full primitive set
+    forward_first: bool = False
     node_limit: int = 1_000_000
 
     @property
@@ -102,6 +117,7 @@ class CBSOptions:
             avoid=True,
             avoid_memo=True,
             suboptimality=CONSTRAINED_W,
+            forward_first=True,
         )
 
 
@@ -216,6 +232,15 @@ class _FailedAvoids:
         del sets[: -self.PER_KEY]
 
 
+@dataclass
+class _Run:
+    """What the low-level calls of one run share: the failed avoiding calls (``avoid_memo``) and the
+    agents whose solo plans never reverse (``forward_first``; known once each solo plan is)."""
+
+    failed: _FailedAvoids | None
+    forward: set[str] = field(default_factory=set)
+
+
 def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | None = None) -> MultiResult:
     """Solve with CBS; status 'solved' only with a complete, conflict-free plan."""
     opt = options or CBSOptions()
@@ -228,11 +253,11 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
     order = ctx.order
     best: _Node | None = None
     counter = itertools.count()
-    failed = _FailedAvoids() if opt.avoid_memo else None
+    run = _Run(_FailedAvoids() if opt.avoid_memo else None)
     try:
         plans, lbs = {}, {}
         for n in order:
-            rec, lb = _plan(ctx, n, [], plans, lbs, opt, failed)
+            rec, lb = _plan(ctx, n, [], plans, lbs, opt, run)
             if rec is None:
                 return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
             plans[n], lbs[n] = rec, lb
@@ -251,7 +276,7 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
                 return ctx.finish("solved", node.plans)
             ctx.check_time()
             st["nodes_expanded"] += 1
-            for child in _expand(ctx, node, opt, failed):
+            for child in _expand(ctx, node, opt, run):
                 st["nodes_generated"] += 1
                 st["max_depth"] = max(st["max_depth"], child.depth)
                 if len(child.conflicts) < len(best.conflicts):
@@ -301,7 +326,7 @@ def _plan(
     others: dict[str, PlanRecord],
     other_lbs: dict[str, float],
     opt: CBSOptions,
-    failed: _FailedAvoids | None = None,
+    run: _Run,
 ) -> tuple[PlanRecord | None, float]:
     """(plan, a lower bound of the agent's optimum under ``cons``): the optimal plan under ``cons``,
     or with ``opt.suboptimality`` = w one within w times it (the bound: its cost over w); with
@@ -313,20 +338,30 @@ def _plan(
     if rec is None:
         return None, float("inf")
     lb = rec.cost / w
+    if opt.forward_first:
+        if not cons:  # the solo plan
+            if not reverses(ctx.problem, rec):
+                run.forward.add(agent)
+        elif agent in run.forward and reverses(ctx.problem, rec):
+            fwd = ctx.plan(agent, cons, (), opt.avoid_expansions, forward_only=True, suboptimality=w)
+            if fwd is not None and fwd.cost <= opt.focal_w * lb + _EPS:  # keeps cost <= focal_w * bound
+                ctx.stats["forward_used"] = ctx.stats.get("forward_used", 0) + 1
+                rec = fwd
     rivals = {n: o for n, o in others.items() if n != agent}
     if opt.avoid and opt.focal_w > 1.0 and rivals:
         if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
+            failed = run.failed
             if failed is not None and failed.hopeless(agent, rivals, cons):
                 ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
                 return rec, lb
             ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
-            alt = ctx.plan(
-                agent,
-                cons,
-                [ctx.obstacle(o) for o in rivals.values()],
-                max_expansions=opt.avoid_expansions,
-                suboptimality=w,
-            )
+            obstacles = [ctx.obstacle(o) for o in rivals.values()]
+            alt = None
+            for forward_only in (True, False) if agent in run.forward else (False,):
+                # weighted at the root too: it is no solo plan
+                alt = ctx.plan(agent, cons, obstacles, opt.avoid_expansions, forward_only, opt.suboptimality)
+                if alt is not None:
+                    break
             if alt is None and failed is not None:
                 failed.add(agent, rivals, cons)
             fixed = sum(o.cost for o in rivals.values())
@@ -343,17 +378,17 @@ def _replan(
     agent: str,
     c: tuple[Constraint, ...],
     opt: CBSOptions,
-    failed: _FailedAvoids | None,
+    run: _Run,
 ) -> tuple[PlanRecord | None, float]:
     # oldest first: the order constraints were added
     cons = [x for group in list(_iter(node.cons[agent]))[::-1] for x in group] + list(c)
-    rec, lb = _plan(ctx, agent, cons, node.plans, node.lbs, opt, failed)
+    rec, lb = _plan(ctx, agent, cons, node.plans, node.lbs, opt, run)
     # more constraints never lower the optimum: a weighted search's C / w may fall below the parent's bound
     return rec, max(lb, node.lbs[agent])
 
 
 def _split(
-    ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions, failed: _FailedAvoids | None
+    ctx: SearchContext, node: _Node, conflict: Conflict, opt: CBSOptions, run: _Run
 ) -> list[tuple[str, tuple[Constraint, ...], tuple[PlanRecord | None, float]]]:
     out = []
     occ = [ctx.occupancy(node.plans[a]) for a in conflict.agents]
@@ -361,11 +396,11 @@ def _split(
         c = constraints_for(
             conflict, i, occ[i], occ[1 - i], ctx.problem.geometry_of(agent), opt.window, opt.window_mode, opt.equivalent
         )
-        out.append((agent, c, _replan(ctx, node, agent, c, opt, failed)))
+        out.append((agent, c, _replan(ctx, node, agent, c, opt, run)))
     return out
 
 
-def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions, failed: _FailedAvoids | None) -> list[_Node]:
+def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions, run: _Run) -> list[_Node]:
     st = ctx.stats
     chosen = earliest(node.conflicts, ctx.order)
     assert chosen is not None
@@ -375,7 +410,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions, failed: _FailedAvo
         ranked = sorted(node.conflicts.values(), key=lambda c: (c.fine, pos[c.agents[0]], pos[c.agents[1]]))
         best_rank = -1
         for conf in ranked[: opt.max_classify]:
-            s = _split(ctx, node, conf, opt, failed)
+            s = _split(ctx, node, conf, opt, run)
             rises = sum(1 for a, _, (r, lb) in s if r is None or lb > node.lbs[a] + _EPS)
             if rises > best_rank:
                 best_rank, chosen, split = rises, conf, s
@@ -383,7 +418,7 @@ def _expand(ctx: SearchContext, node: _Node, opt: CBSOptions, failed: _FailedAvo
                 break
         st[("non_cardinal", "semi_cardinal", "cardinal")[best_rank]] += 1
     if split is None:
-        split = _split(ctx, node, chosen, opt, failed)
+        split = _split(ctx, node, chosen, opt, run)
     children = []
     for agent, c, (rec, lb) in split:
         if rec is None:

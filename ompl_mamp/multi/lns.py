@@ -36,7 +36,15 @@ from ompl_mamp import budget
 from ompl_mamp.metrics import gear_report
 from ompl_mamp.multi.conflicts import last_overlap_at_rest
 from ompl_mamp.multi.delays import delayed_clear
-from ompl_mamp.multi.problem import MultiProblem, MultiResult, NodeLimit, PlanRecord, SearchContext, Timeout
+from ompl_mamp.multi.problem import (
+    MultiProblem,
+    MultiResult,
+    NodeLimit,
+    PlanRecord,
+    SearchContext,
+    Timeout,
+    reverses,
+)
 
 _EPS = 1e-9
 
@@ -162,7 +170,7 @@ def lns(problem: MultiProblem, time_limit: float = 100.0, options: LNSOptions | 
                 return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
             solo[n] = rec
         st["root_cost"] = float(sum(r.cost for r in solo.values()))
-        fleet = _Fleet(ctx, opt, solo, {n: _reverses(problem, r) for n, r in solo.items()}, random.Random(opt.seed))
+        fleet = _Fleet(ctx, opt, solo, {n: reverses(problem, r) for n, r in solo.items()}, random.Random(opt.seed))
         if not _first_plan(fleet):
             return ctx.finish("failed", None, "prioritized planning ran out of orders to try (it is incomplete)")
         st["first_solution_s"] = ctx.elapsed()
@@ -348,11 +356,3 @@ def _neighbourhood(fleet: _Fleet, k: int, round_no: int) -> list[str]:
     rest = [n for n in names if n not in hood]
     hood += fleet.rng.sample(rest, min(k - len(hood), len(rest)))
     return hood
-
-
-def _reverses(problem: MultiProblem, rec: PlanRecord) -> bool:
-    """Does the plan drive backwards anywhere? (its primitives' ``reverses`` flags)"""
-    rev = getattr(getattr(problem.planner_of(rec.agent), "tables", None), "reverses", None)
-    if rev is None:
-        return True  # unknown: never restrict
-    return any(bool(rev[m.primitive]) for m in rec.result.moves)

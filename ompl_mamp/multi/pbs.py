@@ -18,7 +18,15 @@ from collections.abc import Iterator
 from ompl_mamp import budget
 from ompl_mamp.budget import BudgetExceeded
 from ompl_mamp.multi.conflicts import Conflict, earliest
-from ompl_mamp.multi.problem import CONSTRAINED_W, MultiProblem, MultiResult, PlanRecord, SearchContext, stopped
+from ompl_mamp.multi.problem import (
+    CONSTRAINED_W,
+    MultiProblem,
+    MultiResult,
+    PlanRecord,
+    SearchContext,
+    reverses,
+    stopped,
+)
 
 
 #: replan budget of PBSOptions.improved() (expansions), and the budget from which a pass is unbounded
@@ -38,6 +46,11 @@ class PBSOptions:
     #: heuristic inflation w >= 1 of every replan (weighted A*: a replan costs at most w times its
     #: optimum around the same higher-priority agents; 1: optimal, as in the paper).
     suboptimality: float = 1.0
+    #: a truck whose solo plan never reverses is replanned without reversing first, and may reverse
+    #: only when that fails (a driver's preference, as LNSOptions.forward_first). Why: the weighted
+    #: replans swerved and backed up where waiting would do (gear changes 214 against 146 solo on 10
+    #: trucks with obstacles).
+    forward_first: bool = False
 
     @classmethod
     def paper(cls) -> PBSOptions:
@@ -48,7 +61,7 @@ class PBSOptions:
     def improved(cls) -> PBSOptions:
         """Replans bounded by ``call_expansions`` and weighted (``suboptimality``), measured in
         docs/results/fleet.md."""
-        return cls(call_expansions=CALL_EXPANSIONS, suboptimality=CONSTRAINED_W)
+        return cls(call_expansions=CALL_EXPANSIONS, suboptimality=CONSTRAINED_W, forward_first=True)
 
 
 class _Pair:
@@ -139,6 +152,8 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         st["root_conflicts"] = len(root.conflicts)
         st["nodes_generated"] = 1
         tree.best = root
+        if opt.forward_first:
+            tree.forward = {n for n in order if not reverses(problem, plans[n])}
         for cap in _caps(opt.call_expansions):
             cut = st.get("low_level_budget_out", 0)
             found = tree.search(root, cap)
@@ -171,6 +186,7 @@ class _Tree:
         self.ctx, self.opt = ctx, opt
         self.best: _Node | None = None
         self.stack: list[_Node] = []  # the pass's open nodes (an attribute, so a stopped run can free them)
+        self.forward: set[str] = set()  # replanned without reversing first (their solo plans never reverse)
         self.counter = itertools.count()
 
     def search(self, root: _Node, cap: int | None) -> _Node | None:
@@ -190,7 +206,7 @@ class _Tree:
             a, b = conf.agents
             children = []
             for hi, lo in ((a, b), (b, a)):
-                child = _child(ctx, node, hi, lo, cap, self.opt.suboptimality)
+                child = _child(ctx, node, hi, lo, cap, self.opt.suboptimality, self.forward)
                 if child is not None:
                     children.append((child.cost, len(child.conflicts), next(self.counter), child))
                     st["nodes_generated"] += 1
@@ -220,7 +236,13 @@ def _sum(plans: dict[str, PlanRecord], order: list[str]) -> float:
 
 
 def _child(
-    ctx: SearchContext, node: _Node, hi: str, lo: str, max_expansions: int | None, w: float = 1.0
+    ctx: SearchContext,
+    node: _Node,
+    hi: str,
+    lo: str,
+    max_expansions: int | None,
+    w: float = 1.0,
+    forward: set[str] = frozenset(),
 ) -> _Node | None:
     prio = _Pair(hi, lo, node.prio)
     od = _Order(prio, ctx.order)
@@ -233,7 +255,15 @@ def _child(
         higher = od.ancestors(agent)
         if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
             continue
-        rec = ctx.plan(agent, (), [ctx.obstacle(plans[h]) for h in higher], max_expansions, suboptimality=w)
+        obstacles = [ctx.obstacle(plans[h]) for h in higher]
+        rec = None
+        tries = (True, False) if agent in forward else (False,)
+        for forward_only in tries:
+            rec = ctx.plan(agent, (), obstacles, max_expansions, forward_only, w)
+            if rec is not None:
+                if not forward_only and len(tries) == 2:
+                    ctx.stats["reversing_needed"] = ctx.stats.get("reversing_needed", 0) + 1
+                break
         if rec is None:
             return None
         if any(ctx.conflict(rec, plans[h]) for h in higher):

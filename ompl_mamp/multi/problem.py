@@ -126,6 +126,15 @@ class PlanRecord:
         return DynamicObstacle(self.agent, tuple(self.result.moves), self.final, self.result.end_step)
 
 
+def reverses(problem: MultiProblem, rec: PlanRecord) -> bool:
+    """Does the plan drive backwards anywhere? (its primitives' ``reverses`` flags; True when the
+    planner has none, so that nothing is restricted)"""
+    rev = getattr(getattr(problem.planner_of(rec.agent), "tables", None), "reverses", None)
+    if rev is None:
+        return True
+    return any(bool(rev[m.primitive]) for m in rec.result.moves)
+
+
 class SearchContext:
     """Low-level calls under the deadline, with statistics and bounded caches."""
 
