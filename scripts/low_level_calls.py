@@ -4,7 +4,8 @@ other code, to measure a low-level technique on and off (same expansions = same 
     python scripts/low_level_calls.py capture SCENARIO CALLS.pkl [--time-limit S]
     python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N] [--no-track-cache]
     python scripts/low_level_calls.py spread SCENARIO... [--time-limit S] [--no-track-cache] [--single S]
-        [--multi M] [--options improved|paper] (the option sets of CBS)
+        [--multi M] [--options improved|paper] [--set FIELD=VALUE ...] (the option sets of CBS and PBS,
+        and single options changed, e.g. --set suboptimality=1.0)
 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
 ``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs
@@ -17,13 +18,14 @@ its constrained calls' times
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
 import pickle
 import time
 
 import numpy as np
 
-from ompl_mamp.multi.solve import build_problem, run_multi
+from ompl_mamp.multi.solve import build_problem, make_options, run_multi
 from ompl_mamp.scenario import Scenario
 from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import lattice_astar as LA
@@ -192,11 +194,18 @@ def main() -> None:
     d.add_argument("--no-track-cache", action="store_true")
     d.add_argument("--single", default="lattice", help="the low level (default: lattice)")
     d.add_argument("--multi", default="lns", help="the coordinator (default: lns; cbs, pbs, ...)")
-    d.add_argument("--options", help="CBS's option set: improved (default) or paper")
+    d.add_argument("--options", help="CBS's or PBS's option set: improved (default) or paper")
     d.add_argument("--no-memo", action="store_true", help="without the lattice A*'s search memo")
+    d.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="one option changed (e.g. suboptimality=1.0)"
+    )
     a = ap.parse_args()
     if a.cmd == "spread":
-        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi, a.options, not a.no_memo)
+        options = a.options
+        if a.set:
+            fields = {k: ast.literal_eval(v) for k, v in (x.split("=", 1) for x in a.set)}
+            options = dataclasses.replace(make_options(a.multi, options), **fields)
+        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi, options, not a.no_memo)
     elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:
