@@ -339,37 +339,67 @@ def _plan(
         return None, float("inf")
     lb = rec.cost / w
     if opt.forward_first:
-        if not cons:  # the solo plan
-            if not reverses(ctx.problem, rec):
-                run.forward.add(agent)
-        elif agent in run.forward and reverses(ctx.problem, rec):
-            fwd = ctx.plan(agent, cons, (), opt.avoid_expansions, forward_only=True, suboptimality=w)
-            if fwd is not None and fwd.cost <= opt.focal_w * lb + _EPS:  # keeps cost <= focal_w * bound
-                ctx.stats["forward_used"] = ctx.stats.get("forward_used", 0) + 1
-                rec = fwd
+        rec = _forward_first(ctx, agent, cons, rec, lb, opt, run)
     rivals = {n: o for n, o in others.items() if n != agent}
     if opt.avoid and opt.focal_w > 1.0 and rivals:
         if any(ctx.conflict(rec, o) is not None for o in rivals.values()):
-            failed = run.failed
-            if failed is not None and failed.hopeless(agent, rivals, cons):
-                ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
-                return rec, lb
-            ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
-            obstacles = [ctx.obstacle(o) for o in rivals.values()]
-            alt = None
-            for forward_only in (True, False) if agent in run.forward else (False,):
-                # weighted at the root too: it is no solo plan
-                alt = ctx.plan(agent, cons, obstacles, opt.avoid_expansions, forward_only, opt.suboptimality)
-                if alt is not None:
-                    break
-            if alt is None and failed is not None:
-                failed.add(agent, rivals, cons)
-            fixed = sum(o.cost for o in rivals.values())
-            bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
-            if alt is not None and fixed + alt.cost <= bound + _EPS:
-                ctx.stats["avoid_used"] = ctx.stats.get("avoid_used", 0) + 1
-                rec = alt
+            rec = _avoiding(ctx, agent, cons, rec, lb, rivals, other_lbs, opt, run)
     return rec, lb
+
+
+def _forward_first(
+    ctx: SearchContext, agent: str, cons: list[Constraint], rec: PlanRecord, lb: float, opt: CBSOptions, run: _Run
+) -> PlanRecord:
+    """``rec``, or a plan under ``cons`` that never reverses when the agent's solo plan never does
+    and one costs at most ``focal_w`` times the bound ``lb`` (so the node stays within its bound).
+    A solo plan (no ``cons``) records whether the agent reverses."""
+    if not cons:
+        if not reverses(ctx.problem, rec):
+            run.forward.add(agent)
+        return rec
+    if agent not in run.forward or not reverses(ctx.problem, rec):
+        return rec
+    fwd = ctx.plan(agent, cons, (), opt.avoid_expansions, forward_only=True, suboptimality=opt.suboptimality)
+    if fwd is not None and fwd.cost <= opt.focal_w * lb + _EPS:
+        ctx.stats["forward_used"] = ctx.stats.get("forward_used", 0) + 1
+        return fwd
+    return rec
+
+
+def _avoiding(
+    ctx: SearchContext,
+    agent: str,
+    cons: list[Constraint],
+    rec: PlanRecord,
+    lb: float,
+    rivals: dict[str, PlanRecord],
+    other_lbs: dict[str, float],
+    opt: CBSOptions,
+    run: _Run,
+) -> PlanRecord:
+    """``rec``, or the agent's plan around the ``rivals``' plans (weighted, within the avoiding
+    budget, forward-only first for a forward agent) when the node then costs at most ``focal_w``
+    times its lower bound."""
+    failed = run.failed
+    if failed is not None and failed.hopeless(agent, rivals, cons):
+        ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
+        return rec
+    ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
+    obstacles = [ctx.obstacle(o) for o in rivals.values()]
+    alt = None
+    for forward_only in (True, False) if agent in run.forward else (False,):
+        # weighted at the root too: it is no solo plan
+        alt = ctx.plan(agent, cons, obstacles, opt.avoid_expansions, forward_only, opt.suboptimality)
+        if alt is not None:
+            break
+    if alt is None and failed is not None:
+        failed.add(agent, rivals, cons)
+    fixed = sum(o.cost for o in rivals.values())
+    bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
+    if alt is not None and fixed + alt.cost <= bound + _EPS:
+        ctx.stats["avoid_used"] = ctx.stats.get("avoid_used", 0) + 1
+        return alt
+    return rec
 
 
 def _replan(
