@@ -85,10 +85,12 @@ STALLS = Stalls()
 
 
 class StallWatch:
-    """For a loop that is not chunked here (OMPL's termination checks): ``stop_at()``, called once
-    an iteration, measures the wait off the CPU since the last call into ``STALLS`` and returns the
-    time to stop at, the deadline less the margin. ``restart()`` after work between iterations that
-    is not this thread's alone (a maneuver solve), so that it is not taken for a wait."""
+    """Where the wait off the CPU is measured (into ``STALLS``), for ``drive``'s chunks and for a loop
+    that is not chunked here (OMPL's termination checks). ``lap()``: the wall and CPU seconds since
+    the last lap (or ``restart()``), their difference the wait; ``stop_at()``, called once an
+    iteration, laps and returns the time to stop at, the deadline less the margin. ``restart()``
+    after work between iterations that is not this thread's alone (a maneuver solve), so that it is
+    not taken for a wait."""
 
     def __init__(self, deadline: float, policy: ChunkPolicy = ChunkPolicy()):
         self.restart()
@@ -97,12 +99,21 @@ class StallWatch:
     def restart(self) -> None:
         self.wall, self.cpu = time.monotonic(), time.thread_time()
 
-    def stop_at(self) -> float:
+    def lap(self) -> tuple[float, float]:
         now, cpu = time.monotonic(), time.thread_time()
-        if now - self.wall > cpu - self.cpu:
-            STALLS.saw((now - self.wall) - (cpu - self.cpu), now)
+        wall, busy = now - self.wall, cpu - self.cpu
+        if wall > busy:
+            STALLS.saw(wall - busy, now)
         self.wall, self.cpu = now, cpu
+        return wall, busy
+
+    def end(self, now: float) -> float:
+        """The time to stop at, seen at ``now``: the deadline less the recent stalls (at most ``cap``)."""
         return self.deadline - min(STALLS.margin(now), self.cap)
+
+    def stop_at(self) -> float:
+        self.lap()
+        return self.end(self.wall)
 
 
 def drive(
@@ -119,14 +130,13 @@ def drive(
     search arrays after a FULL (``nbytes()`` of them is reserved on the run budget first).
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
-    start = time.monotonic()
-    budget = policy.first if deadline - start >= 1.0 else policy.lo
-    most_early = policy.stall_cap(start, deadline)
+    watch = StallWatch(deadline, policy)
+    budget = policy.first if deadline - watch.wall >= 1.0 else policy.lo
     slowest = math.inf  # expansions per CPU second of the slowest chunk so far
     while True:
         now = time.monotonic()
         # the deadline less the largest recent stall: a search stops early by at most that margin
-        end = deadline - min(STALLS.margin(now), most_early)
+        end = watch.end(now)
         if now >= end:
             return "timeout"
         run_budget.check()
@@ -137,8 +147,9 @@ def drive(
         if left < policy.near_seconds:  # the last chunks end near the deadline, at the slowest rate seen
             cap = policy.near if slowest == math.inf else min(policy.near, int(slowest * left))
             chunk = max(1, min(chunk, cap))
-        c0, cpu0 = time.monotonic(), time.thread_time()
+        watch.restart()  # the chunk alone: its wall time less its CPU time is the wait off the CPU
         code = kernel(chunk)
+        dt, cpu = watch.lap()
         if code == FOUND:
             return "solved"
         if code == EMPTY_OPEN:
@@ -147,10 +158,6 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        c1, cpu = time.monotonic(), time.thread_time() - cpu0
-        dt = c1 - c0
-        if dt > cpu:
-            STALLS.saw(dt - cpu, c1)
         if cpu > 0:
             slowest = min(slowest, chunk / cpu)
         budget = next_budget(budget, dt, policy)
