@@ -46,13 +46,15 @@ class Request:
 
 class CostlyKernel:
     """Expansions that cost ``cost(i)`` CPU seconds each (the i-th of the search); never finds the
-    goal. ``stalls``: each call's wall time less its CPU time (what the chunk loop measures)."""
+    goal. ``stalls``: each call's wall time less its CPU time (what the chunk loop measures);
+    ``chunks``: each call's expansions and the wall time it started at."""
 
     def __init__(self, clock: Clock, cost: Callable[[int], float]):
-        self.clock, self.cost, self.done, self.stalls = clock, cost, 0, []
+        self.clock, self.cost, self.done, self.stalls, self.chunks = clock, cost, 0, [], []
 
     def __call__(self, chunk: int) -> int:
         w0, c0 = self.clock.now, self.clock.cpu
+        self.chunks.append((chunk, w0))
         for _ in range(chunk):
             self.clock.work(self.cost(self.done))
             self.done += 1
@@ -74,8 +76,9 @@ def clock(monkeypatch) -> Clock:
     return c
 
 
-def _drive(kernel: CostlyKernel, request: Request, policy: chunked.ChunkPolicy) -> str:
-    return chunked.drive(request, kernel, lambda: kernel.done, lambda: None, lambda: 0, policy)
+def _drive(kernel, request: Request, policy: chunked.ChunkPolicy, slowest=None, expanded=None) -> str:
+    expanded = expanded or (lambda: kernel.done)
+    return chunked.drive(request, kernel, expanded, lambda: None, lambda: 0, policy, slowest)
 
 
 POLICY = chunked.ChunkPolicy(first=512, lo=64, hi=1 << 20)
@@ -107,6 +110,53 @@ def test_after_a_dear_chunk_the_last_ones_fit_the_time_left_at_its_rate(clock, b
     deadline = clock.now + limit
     assert _drive(kernel, Request(deadline), POLICY) == "timeout"
     assert deadline - TOL <= clock.now <= deadline + dear + TOL
+
+
+#: where the loop without the planner's slowest rate started a 4096-expansion chunk 120-103 ms before
+#: the deadline: turning dear there, the call overran by 3-19 ms
+@pytest.mark.parametrize("switch", [180_160, 184_256, 188_352, 192_448, 196_544])
+def test_no_chunk_starts_that_the_slowest_rate_of_an_earlier_call_cannot_end_by_the_deadline(clock, switch):
+    """Expansions 30x dearer once the search leaves its cached region (1 us, then 30 us): the call
+    that reaches that region late has grown its chunks to 4096 (4 ms at 1 us), and one started
+    more than ``near_seconds`` before the deadline takes 123 ms once dear (the 0.3 s calls of
+    bench_deadline overran by up to 34 %). The planner's slowest rate, seen by an earlier call,
+    bounds every chunk of the next one: none holds more than that rate expands in the time left,
+    so it ends by the deadline but for one dear expansion."""
+    cheap, dear, limit = 1e-6, 30e-6, 0.3
+    slowest = chunked.SlowestRate()
+    _drive(CostlyKernel(clock, switching(cheap, dear, 20_000)), Request(clock.now + limit), POLICY, slowest)
+    kernel = CostlyKernel(clock, switching(cheap, dear, switch))
+    deadline = clock.now + limit
+    assert _drive(kernel, Request(deadline), POLICY, slowest) == "timeout"
+    assert max(n for n, _ in kernel.chunks) == 4096  # the cheap expansions grew the chunks as before
+    for n, at in kernel.chunks:
+        assert n == 1 or n <= (deadline - at) / dear + TOL, (n, deadline - at)
+    assert deadline - TOL <= clock.now <= deadline + dear + TOL
+    assert slowest.per_second == pytest.approx(1 / dear)  # the first call's dear chunks
+
+
+def test_a_chunk_that_compiled_a_kernel_does_not_slow_the_planners_later_chunks(clock):
+    """A kernel's first call in a process compiles it (13 s for a 512-expansion chunk): that rate,
+    learned, would cut every later chunk of the planner to a few expansions. A chunk during which
+    numba took its compiler lock is not learned from; the chunks after it are."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    slowest = chunked.SlowestRate()
+    kernel = CostlyKernel(clock, lambda i: 1e-6)
+
+    def compiles_first(chunk: int) -> int:
+        if not kernel.chunks:
+            with global_compiler_lock:
+                clock.work(13.0)
+        return kernel(chunk)
+
+    assert (
+        _drive(compiles_first, Request(None, max_expansions=20_000), POLICY, slowest, lambda: kernel.done) == "timeout"
+    )
+    assert slowest.per_second == pytest.approx(1e6)
+    kernel = CostlyKernel(clock, lambda i: 1e-6)
+    _drive(kernel, Request(clock.now + 0.3), POLICY, slowest)
+    assert max(n for n, _ in kernel.chunks) == 4096
 
 
 @pytest.mark.parametrize("limit", [0.05, 0.3])

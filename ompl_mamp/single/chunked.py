@@ -38,10 +38,10 @@ class ChunkPolicy:
     hi: int = 1 << 18
     #: within ``near_seconds`` of the deadline chunks hold at most ``near`` expansions: the cost of an
     #: expansion varies 15x within one search (cached static checks or exact ones), so the last
-    #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %; and no more than
-    #: the slowest chunk so far would expand in the time left (the last chunk's rate let 16 dear
-    #: expansions, 5 ms, start 1 ms before a 50 ms deadline). The rate is per CPU second: the waits
-    #: off the CPU are the stall margin's (``Stalls``), counted once
+    #: chunk's rate alone let a 1024-expansion chunk overrun a 50 ms deadline by 100 %. At any distance
+    #: a chunk holds no more than the planner's slowest chunk would expand in the time left
+    #: (``SlowestRate``; the last chunk's rate let 16 dear expansions, 5 ms, start 1 ms before a 50 ms
+    #: deadline)
     near_seconds: float = 0.1
     near: int = 16
     #: a search stops this much before its deadline at most (``Stalls``): a scheduler's wait on a busy
@@ -84,6 +84,49 @@ class Stalls:
 STALLS = Stalls()
 
 
+class SlowestRate:
+    """The slowest rate of a planner's chunks, in expansions per CPU second: no chunk is started
+    that would not end by the deadline at that rate, at any distance from it.
+
+    One per planner, remembered across its calls: an expansion costs 20-50x more once the search
+    leaves the region whose static checks are cached (1.3 us, then 50 us), and a call that reaches
+    it late has grown its chunks meanwhile; the calls before it have seen that cost. The rate is
+    per CPU second (the waits off the CPU are the stall margin's, counted once), and a small chunk's
+    includes the kernel call's own cost (a chunk of 1-2 expansions took 50-180 us), which errs on
+    the safe side. A chunk in which numba compiled or loaded a kernel is not learned from: the first
+    call of a kernel compiled in the process took 13 s for 512 expansions, a rate that would cut
+    every later chunk of the planner to a few expansions."""
+
+    def __init__(self) -> None:
+        self.per_second = math.inf
+
+    def saw(self, expansions: int, cpu: float) -> None:
+        if cpu > 0:
+            self.per_second = min(self.per_second, expansions / cpu)
+
+
+class _Compiles:
+    """How many times numba took its compiler lock (to compile a function or load it from its
+    cache): a chunk whose count changed timed the compiler, not the search."""
+
+    count = 0
+
+
+try:
+    from numba.core import event as _numba_event
+
+    class _CompileCounter(_numba_event.Listener):
+        def on_start(self, event) -> None:
+            _Compiles.count += 1
+
+        def on_end(self, event) -> None:
+            pass
+
+    _numba_event.register("numba:compiler_lock", _CompileCounter())
+except (ImportError, AttributeError):  # another numba: every chunk is learned from
+    pass
+
+
 class StallWatch:
     """Where the wait off the CPU is measured (into ``STALLS``), for ``drive``'s chunks and for a loop
     that is not chunked here (OMPL's termination checks). ``lap()``: the wall and CPU seconds since
@@ -123,16 +166,18 @@ def drive(
     grow: Callable[[], None],
     nbytes: Callable[[], int],
     policy: ChunkPolicy = ChunkPolicy(),
+    slowest: SlowestRate | None = None,
 ) -> str:
     """Call ``kernel(chunk)`` until the search ends; returns 'solved', 'infeasible' or 'timeout'.
 
     ``expanded()``: expansions so far (for ``request.max_expansions``); ``grow()``: enlarge the
-    search arrays after a FULL (``nbytes()`` of them is reserved on the run budget first).
+    search arrays after a FULL (``nbytes()`` of them is reserved on the run budget first);
+    ``slowest``: the planner's slowest rate, learned from and obeyed (None: this call's alone).
     Raises ``budget.MemoryLimitReached`` when the run's memory limit is hit."""
     deadline = min(math.inf if request.deadline is None else request.deadline, run_budget.deadline())
     watch = StallWatch(deadline, policy)
     budget = policy.first if deadline - watch.wall >= 1.0 else policy.lo
-    slowest = math.inf  # expansions per CPU second of the slowest chunk so far
+    slowest = SlowestRate() if slowest is None else slowest
     while True:
         now = time.monotonic()
         # the deadline less the largest recent stall: a search stops early by at most that margin
@@ -144,9 +189,11 @@ def drive(
         if chunk <= 0:
             return "timeout"
         left = end - now
-        if left < policy.near_seconds:  # the last chunks end near the deadline, at the slowest rate seen
-            cap = policy.near if slowest == math.inf else min(policy.near, int(slowest * left))
-            chunk = max(1, min(chunk, cap))
+        fits = slowest.per_second * left  # what ends by the deadline at the slowest rate (inf: none seen)
+        if left < policy.near_seconds:  # and near it, a near chunk at most
+            fits = min(fits, policy.near)
+        chunk = max(1, min(chunk, int(min(fits, chunk))))
+        compiles = _Compiles.count
         watch.restart()  # the chunk alone: its wall time less its CPU time is the wait off the CPU
         code = kernel(chunk)
         dt, cpu = watch.lap()
@@ -158,8 +205,8 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        if cpu > 0:
-            slowest = min(slowest, chunk / cpu)
+        if _Compiles.count == compiles:
+            slowest.saw(chunk, cpu)
         budget = next_budget(budget, dt, policy)
 
 

@@ -34,7 +34,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import search_arrays as SA
 from ompl_mamp.single._intervals import dynamic_args, move_free, near_args, near_steps
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
-from ompl_mamp.single.chunked import ChunkPolicy, drive
+from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, drive
 from ompl_mamp.single.distance2d import goal_distances
 from ompl_mamp.single.heap_reuse import reuse_freed_memory
 from ompl_mamp.single.obstacle_tracks import TrackCache
@@ -276,6 +276,7 @@ class LatticeAStar:
         self.tables = tables
         self.heur = heur
         self.policy = policy
+        self.slowest = SlowestRate()  # of this planner's chunks, across its calls (chunked.drive)
         self.dims, self.prims, self.static = tables.dims(), tables.prims(), tables.static()
         self.max_succ = int(np.diff(tables.start_offsets).max())
         self.distances = goal_distances(tables, heur)
@@ -340,6 +341,7 @@ class LatticeAStar:
             lambda: search.grow(self.max_succ * 64),
             search.nbytes,
             self.policy,
+            self.slowest,
         )
         moves = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else None
         end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves) if moves else 0

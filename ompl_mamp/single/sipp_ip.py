@@ -46,7 +46,7 @@ from ompl_mamp.single.kernel_args import (
 )
 from primitives.hlut import HLUTArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.chunked import ChunkPolicy, arrays_nbytes, drive
+from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, arrays_nbytes, drive
 from ompl_mamp.single.search_arrays import grown
 from ompl_mamp.single.trajectory import finished
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
@@ -501,6 +501,7 @@ class SippIP:
         self.tables = tables
         self.heur = heur
         self.policy = policy
+        self.slowest = SlowestRate()  # of this planner's chunks, across its calls (chunked.drive)
         pk = tables.pset.packed
         pad = int(max(np.abs(pk.cells).max(), np.abs(pk.terminal_cells).max())) + 1
         res = float(tables.pset.lattice.resolution)
@@ -648,7 +649,13 @@ class SippIP:
             )
 
         status = drive(
-            request, kernel, lambda: int(A.st[S_EXPANDED]), lambda: A.grow(max_new * 16), A.nbytes, self.policy
+            request,
+            kernel,
+            lambda: int(A.st[S_EXPANDED]),
+            lambda: A.grow(max_new * 16),
+            A.nbytes,
+            self.policy,
+            self.slowest,
         )
         moves = self._moves(A, int(A.st[S_RESULT]), start) if status == "solved" else None
         end_step = int(A.nd_tl[int(A.st[S_RESULT])]) if status == "solved" else 0
