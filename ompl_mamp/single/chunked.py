@@ -6,7 +6,11 @@ expands ``chunk`` nodes and returns a code (``kernel_args.FOUND`` ...); between 
 deadline, the run budget (``ompl_mamp.budget``) and the request's expansion cap are checked, and
 the chunk size adapts so that one chunk takes about ``chunk_seconds``. Close to the deadline the
 chunks are small (``ChunkPolicy.near``), and a deadline under a second away starts at the smallest
-chunk: on a loaded machine a 512-expansion first chunk overran a 50 ms deadline by half.
+chunk: on a loaded machine a 512-expansion first chunk overran a 50 ms deadline by half. At any
+distance from the deadline a chunk holds no more than the planner's slowest rate so far, remembered
+across its calls (``SlowestRate``), expands in the time left: an expansion turns 20-50x dearer when
+the search leaves its cached region, and chunks of 1024-4096 expansions sized on the cheap ones and
+started over 100 ms before a 0.3 s deadline overran it by up to 34 % (bench_deadline, --busy 2).
 
 On a loaded machine the process also waits off the CPU: a chunk of 0.3-5.7 ms of CPU took 8-23 ms
 of wall time (2 spinning processes on 2 cores), and when that chunk is the last one the call overruns
