@@ -135,6 +135,26 @@ def test_no_chunk_starts_that_the_slowest_rate_of_an_earlier_call_cannot_end_by_
     assert slowest.per_second == pytest.approx(1 / dear)  # the first call's dear chunks
 
 
+#: where the loop that sized chunks on CPU time alone overran by 15-45 %
+@pytest.mark.parametrize("switch", [23_000, 32_000, 33_000])
+@pytest.mark.parametrize("phase", [0.0, 0.5])
+def test_on_a_loaded_machine_a_chunk_is_sized_for_the_wall_time_it_takes(clock, switch, phase):
+    """At a third of a core (5 ms on the CPU, 10 ms off), a chunk of ``c`` CPU seconds takes about
+    ``3 c`` of wall time: 4096 expansions turned 30x dearer (123 ms of CPU) took 370 ms. The time
+    left is turned into CPU time at the thread's recent share of the CPU (``Stalls.share``), so the
+    call that reaches the dear region late still ends by its deadline."""
+    slice_, wait = 0.005, 0.010
+    clock.waits = [(clock.cpu + (phase + k) * slice_, wait) for k in range(200)]
+    cheap, dear, limit = 1e-6, 30e-6, 0.3
+    slowest = chunked.SlowestRate()
+    _drive(CostlyKernel(clock, switching(cheap, dear, 20_000)), Request(clock.now + limit), POLICY, slowest)
+    kernel = CostlyKernel(clock, switching(cheap, dear, switch))
+    deadline = clock.now + limit
+    assert _drive(kernel, Request(deadline), POLICY, slowest) == "timeout"
+    assert clock.now <= deadline + TOL
+    assert chunked.STALLS.share() == pytest.approx(1 / 3, rel=0.1)
+
+
 def test_a_chunk_that_compiled_a_kernel_does_not_slow_the_planners_later_chunks(clock):
     """A kernel's first call in a process compiles it (13 s for a 512-expansion chunk): that rate,
     learned, would cut every later chunk of the planner to a few expansions. A chunk during which

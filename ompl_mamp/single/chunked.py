@@ -15,8 +15,10 @@ started over 100 ms before a 0.3 s deadline overran it by up to 34 % (bench_dead
 On a loaded machine the process also waits off the CPU: a chunk of 0.3-5.7 ms of CPU took 8-23 ms
 of wall time (2 spinning processes on 2 cores), and when that chunk is the last one the call overruns
 a 50 ms deadline by 15-35 %. So a search stops early by the largest recent stall (``Stalls``: a
-chunk's wall time less its CPU time): the last chunk, waited through, still ends by the deadline. On
-a quiet machine the stall is ~0 and nothing changes.
+chunk's wall time less its CPU time): the last chunk, waited through, still ends by the deadline.
+And a chunk's size is bounded by the CPU time left at the thread's recent share of the CPU
+(``Stalls.share``), not by the wall time left: a long chunk is waited through many times. On a
+quiet machine the stall is ~0, the share 1, and nothing changes.
 """
 
 from __future__ import annotations
@@ -63,7 +65,9 @@ class ChunkPolicy:
 
 class Stalls:
     """The largest recent off-CPU wait of a chunk (its wall time less its CPU time), halving every
-    ``half_life`` seconds: the margin by which a search stops before its deadline.
+    ``half_life`` seconds: the margin by which a search stops before its deadline; and the share of
+    the wall time the thread ran in its recent chunks (``share``), by which a chunk's CPU time is
+    stretched to the wall time it takes.
 
     Remembered across calls in the process, not per call: a multi-agent run makes many short calls,
     and the one that meets the run's deadline has seen few chunks of its own (nor has a call whose
@@ -75,6 +79,7 @@ class Stalls:
 
     def __init__(self) -> None:
         self.stall, self.at = 0.0, 0.0
+        self.ran, self.waited, self.lap_at = 0.0, 0.0, 0.0  # CPU and off-CPU seconds, decayed to lap_at
 
     def margin(self, now: float) -> float:
         """The stall seen, decayed to ``now`` (wall clock, ``time.monotonic``)."""
@@ -82,6 +87,24 @@ class Stalls:
 
     def saw(self, stall: float, now: float) -> None:
         self.stall, self.at = max(stall, self.margin(now)), now
+
+    def lap(self, wall: float, busy: float, now: float) -> None:
+        """``wall`` seconds ending at ``now`` of which the thread ran ``busy``: the wait into the
+        margin, both into the share (decayed like the margin, so a past load or a suspended process
+        shrinks chunks for a few seconds at most)."""
+        wait = max(0.0, wall - busy)
+        if wait > 0:
+            self.saw(wait, now)
+        decay = 0.5 ** (max(0.0, now - self.lap_at) / self.half_life)
+        self.ran = self.ran * decay + max(0.0, busy)
+        self.waited = self.waited * decay + wait
+        self.lap_at = now
+
+    def share(self) -> float:
+        """The thread's share of the wall time in its recent chunks (1 before any wait): a chunk of
+        ``c`` CPU seconds takes about ``c / share`` wall seconds."""
+        total = self.ran + self.waited
+        return self.ran / total if total > 0 and self.ran > 0 else 1.0
 
 
 #: the process's stalls (every planner's chunk loop; threads share it: a lost update only ages it)
@@ -95,11 +118,13 @@ class SlowestRate:
     One per planner, remembered across its calls: an expansion costs 20-50x more once the search
     leaves the region whose static checks are cached (1.3 us, then 50 us), and a call that reaches
     it late has grown its chunks meanwhile; the calls before it have seen that cost. The rate is
-    per CPU second (the waits off the CPU are the stall margin's, counted once), and a small chunk's
-    includes the kernel call's own cost (a chunk of 1-2 expansions took 50-180 us), which errs on
-    the safe side. A chunk in which numba compiled or loaded a kernel is not learned from: the first
-    call of a kernel compiled in the process took 13 s for 512 expansions, a rate that would cut
-    every later chunk of the planner to a few expansions."""
+    per CPU second, and the time left is turned into CPU time at the thread's recent share of the
+    CPU (``Stalls.share``): at a third of a core (test_chunked's simulated scheduler) 4096
+    expansions turned dear, 123 ms of CPU, take 370 ms. A small chunk's rate includes the kernel
+    call's own cost (a chunk of 1-2 expansions took 50-180 us), which errs on the safe side. A chunk
+    in which numba compiled or loaded a kernel is not learned from: the first call of a kernel
+    compiled in the process took 13 s for 512 expansions, a rate that would cut every later chunk of
+    the planner to a few expansions."""
 
     def __init__(self) -> None:
         self.per_second = math.inf
@@ -149,8 +174,7 @@ class StallWatch:
     def lap(self) -> tuple[float, float]:
         now, cpu = time.monotonic(), time.thread_time()
         wall, busy = now - self.wall, cpu - self.cpu
-        if wall > busy:
-            STALLS.saw(wall - busy, now)
+        STALLS.lap(wall, busy, now)
         self.wall, self.cpu = now, cpu
         return wall, busy
 
@@ -193,7 +217,8 @@ def drive(
         if chunk <= 0:
             return "timeout"
         left = end - now
-        fits = slowest.per_second * left  # what ends by the deadline at the slowest rate (inf: none seen)
+        # what ends by the deadline at the slowest rate (inf: none seen), at the thread's share of the CPU
+        fits = slowest.per_second * left * STALLS.share()
         if left < policy.near_seconds:  # and near it, a near chunk at most
             fits = min(fits, policy.near)
         chunk = max(1, min(chunk, int(min(fits, chunk))))
