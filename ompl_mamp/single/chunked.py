@@ -171,10 +171,11 @@ class StallWatch:
     def restart(self) -> None:
         self.wall, self.cpu = time.monotonic(), time.thread_time()
 
-    def lap(self) -> tuple[float, float]:
+    def lap(self, record: bool = True) -> tuple[float, float]:
         now, cpu = time.monotonic(), time.thread_time()
         wall, busy = now - self.wall, cpu - self.cpu
-        STALLS.lap(wall, busy, now)
+        if record:
+            STALLS.lap(wall, busy, now)
         self.wall, self.cpu = now, cpu
         return wall, busy
 
@@ -225,7 +226,10 @@ def drive(
         compiles = _Compiles.count
         watch.restart()  # the chunk alone: its wall time less its CPU time is the wait off the CPU
         code = kernel(chunk)
-        dt, cpu = watch.lap()
+        # a chunk in which numba compiled or loaded a kernel timed that (and its cache's reads), not the
+        # search: its wait off the CPU, 25 ms loading from the cache at --busy 2, is no stall either
+        compiled = _Compiles.count != compiles
+        dt, cpu = watch.lap(record=not compiled)
         if code == FOUND:
             return "solved"
         if code == EMPTY_OPEN:
@@ -234,7 +238,7 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        if _Compiles.count == compiles:
+        if not compiled:
             slowest.saw(chunk, cpu)
         budget = next_budget(budget, dt, policy)
 
