@@ -112,6 +112,20 @@ def test_after_a_dear_chunk_the_last_ones_fit_the_time_left_at_its_rate(clock, b
     assert deadline - TOL <= clock.now <= deadline + dear + TOL
 
 
+CHEAP, DEAR = 1e-6, 30e-6  # an expansion's CPU seconds in the cached region, and out of it
+
+
+def _late_dear_call(clock: Clock, switch: int) -> tuple[CostlyKernel, float, chunked.SlowestRate]:
+    """A 0.3 s call whose expansions turn dear at expansion ``switch``, after a call that met the
+    dear region early (at 20,000) taught the planner's slowest rate: (its kernel, its deadline, the rate)."""
+    slowest = chunked.SlowestRate()
+    _drive(CostlyKernel(clock, switching(CHEAP, DEAR, 20_000)), Request(clock.now + 0.3), POLICY, slowest)
+    kernel = CostlyKernel(clock, switching(CHEAP, DEAR, switch))
+    deadline = clock.now + 0.3
+    assert _drive(kernel, Request(deadline), POLICY, slowest) == "timeout"
+    return kernel, deadline, slowest
+
+
 #: where the loop without the planner's slowest rate started a 4096-expansion chunk 120-103 ms before
 #: the deadline: turning dear there, the call overran by 3-19 ms
 @pytest.mark.parametrize("switch", [180_160, 184_256, 188_352, 192_448, 196_544])
@@ -122,17 +136,12 @@ def test_no_chunk_starts_that_the_slowest_rate_of_an_earlier_call_cannot_end_by_
     bench_deadline overran by up to 34 %). The planner's slowest rate, seen by an earlier call,
     bounds every chunk of the next one: none holds more than that rate expands in the time left,
     so it ends by the deadline but for one dear expansion."""
-    cheap, dear, limit = 1e-6, 30e-6, 0.3
-    slowest = chunked.SlowestRate()
-    _drive(CostlyKernel(clock, switching(cheap, dear, 20_000)), Request(clock.now + limit), POLICY, slowest)
-    kernel = CostlyKernel(clock, switching(cheap, dear, switch))
-    deadline = clock.now + limit
-    assert _drive(kernel, Request(deadline), POLICY, slowest) == "timeout"
+    kernel, deadline, slowest = _late_dear_call(clock, switch)
     assert max(n for n, _ in kernel.chunks) == 4096  # the cheap expansions grew the chunks as before
     for n, at in kernel.chunks:
-        assert n == 1 or n <= (deadline - at) / dear + TOL, (n, deadline - at)
-    assert deadline - TOL <= clock.now <= deadline + dear + TOL
-    assert slowest.per_second == pytest.approx(1 / dear)  # the first call's dear chunks
+        assert n == 1 or n <= (deadline - at) / DEAR + TOL, (n, deadline - at)
+    assert deadline - TOL <= clock.now <= deadline + DEAR + TOL
+    assert slowest.per_second == pytest.approx(1 / DEAR)  # the first call's dear chunks
 
 
 #: where the loop that sized chunks on CPU time alone overran by 15-45 %
@@ -145,12 +154,7 @@ def test_on_a_loaded_machine_a_chunk_is_sized_for_the_wall_time_it_takes(clock, 
     call that reaches the dear region late still ends by its deadline."""
     slice_, wait = 0.005, 0.010
     clock.waits = [(clock.cpu + (phase + k) * slice_, wait) for k in range(200)]
-    cheap, dear, limit = 1e-6, 30e-6, 0.3
-    slowest = chunked.SlowestRate()
-    _drive(CostlyKernel(clock, switching(cheap, dear, 20_000)), Request(clock.now + limit), POLICY, slowest)
-    kernel = CostlyKernel(clock, switching(cheap, dear, switch))
-    deadline = clock.now + limit
-    assert _drive(kernel, Request(deadline), POLICY, slowest) == "timeout"
+    _, deadline, _ = _late_dear_call(clock, switch)
     assert clock.now <= deadline + TOL
     assert chunked.STALLS.share() == pytest.approx(1 / 3, rel=0.1)
 
