@@ -81,9 +81,13 @@ class Stalls:
         self.stall, self.at = 0.0, 0.0
         self.ran, self.waited, self.lap_at = 0.0, 0.0, 0.0  # CPU and off-CPU seconds, decayed to lap_at
 
+    def _decay(self, since: float, now: float) -> float:
+        """What is left at ``now`` of a quantity seen at ``since`` (halving every ``half_life``)."""
+        return 0.5 ** (max(0.0, now - since) / self.half_life)
+
     def margin(self, now: float) -> float:
         """The stall seen, decayed to ``now`` (wall clock, ``time.monotonic``)."""
-        return self.stall * 0.5 ** (max(0.0, now - self.at) / self.half_life) if self.stall > 0 else 0.0
+        return self.stall * self._decay(self.at, now) if self.stall > 0 else 0.0
 
     def saw(self, stall: float, now: float) -> None:
         self.stall, self.at = max(stall, self.margin(now)), now
@@ -95,7 +99,7 @@ class Stalls:
         wait = max(0.0, wall - busy)
         if wait > 0:
             self.saw(wait, now)
-        decay = 0.5 ** (max(0.0, now - self.lap_at) / self.half_life)
+        decay = self._decay(self.lap_at, now)
         self.ran = self.ran * decay + max(0.0, busy)
         self.waited = self.waited * decay + wait
         self.lap_at = now
@@ -222,7 +226,7 @@ def drive(
         fits = slowest.per_second * left * STALLS.share()
         if left < policy.near_seconds:  # and near it, a near chunk at most
             fits = min(fits, policy.near)
-        chunk = max(1, min(chunk, int(min(fits, chunk))))
+        chunk = max(1, int(min(fits, chunk)))
         compiles = _Compiles.count
         watch.restart()  # the chunk alone: its wall time less its CPU time is the wait off the CPU
         code = kernel(chunk)
