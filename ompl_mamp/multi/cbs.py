@@ -386,12 +386,8 @@ def _avoiding(
         return rec
     ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
     obstacles = [ctx.obstacle(o) for o in rivals.values()]
-    alt = None
-    for forward_only in (True, False) if agent in run.forward else (False,):
-        # weighted at the root too: it is no solo plan
-        alt = ctx.plan(agent, cons, obstacles, opt.avoid_expansions, forward_only, opt.suboptimality)
-        if alt is not None:
-            break
+    # weighted at the root too: it is no solo plan
+    alt = ctx.plan_forward_first(agent, agent in run.forward, cons, obstacles, opt.avoid_expansions, opt.suboptimality)
     if alt is None and failed is not None:
         failed.add(agent, rivals, cons)
     fixed = sum(o.cost for o in rivals.values())

@@ -129,18 +129,16 @@ class _Fleet:
                 self.ctx.stats["delayed_plans"] = self.ctx.stats.get("delayed_plans", 0) + 1
                 self._cache[key] = (rec, max_cost, limit)
                 return rec
-        obstacles = [self.ctx.obstacle(o) for o in others]
-        rec = None
-        tries = (True, False) if self.opt.forward_first and not self.reverses[agent] else (False,)
-        for forward in tries:
-            rec = self.ctx.plan(agent, (), obstacles, limit, forward_only=forward, suboptimality=w, max_cost=max_cost)
-            if rec is not None and any(self.ctx.conflict(rec, o) for o in others):
+
+        def clear(rec: PlanRecord) -> bool:  # the low level's collision model agrees with the conflict check
+            if any(self.ctx.conflict(rec, o) for o in others):
                 self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
-                rec = None
-            if rec is not None:
-                if not forward and len(tries) == 2:
-                    self.ctx.stats["reversing_needed"] = self.ctx.stats.get("reversing_needed", 0) + 1
-                break
+                return False
+            return True
+
+        obstacles = [self.ctx.obstacle(o) for o in others]
+        forward = self.opt.forward_first and not self.reverses[agent]
+        rec = self.ctx.plan_forward_first(agent, forward, (), obstacles, limit, w, max_cost, accept=clear)
         self._cache[key] = (rec, max_cost, limit)
         return rec
 

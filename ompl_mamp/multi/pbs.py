@@ -256,14 +256,7 @@ def _child(
         if agent != lo and not any(ctx.conflict(plans[agent], plans[h]) for h in higher):
             continue
         obstacles = [ctx.obstacle(plans[h]) for h in higher]
-        rec = None
-        tries = (True, False) if agent in forward else (False,)
-        for forward_only in tries:
-            rec = ctx.plan(agent, (), obstacles, max_expansions, forward_only, w)
-            if rec is not None:
-                if not forward_only and len(tries) == 2:
-                    ctx.stats["reversing_needed"] = ctx.stats.get("reversing_needed", 0) + 1
-                break
+        rec = ctx.plan_forward_first(agent, agent in forward, (), obstacles, max_expansions, w)
         if rec is None:
             return None
         if any(ctx.conflict(rec, plans[h]) for h in higher):

@@ -183,6 +183,29 @@ class SearchContext:
         budget.check()
 
     # -- low level ------------------------------------------------------------
+    def plan_forward_first(
+        self,
+        agent: str,
+        forward_first: bool,
+        constraints: Sequence[Constraint] = (),
+        obstacles: Sequence[DynamicObstacle] = (),
+        max_expansions: int | None = None,
+        suboptimality: float = 1.0,
+        max_cost: float = float("inf"),
+        accept: Callable[[PlanRecord], bool] | None = None,
+    ) -> PlanRecord | None:
+        """``plan``, forward-only first when ``forward_first`` (a driver's preference, for a truck
+        whose solo plan never reverses), and with reversing only when that finds none; a plan that
+        ``accept`` refuses counts as none. ``stats["reversing_needed"]``: the plans found only so."""
+        tries = (True, False) if forward_first else (False,)
+        for forward_only in tries:
+            rec = self.plan(agent, constraints, obstacles, max_expansions, forward_only, suboptimality, max_cost)
+            if rec is not None and (accept is None or accept(rec)):
+                if forward_first and not forward_only:
+                    self.stats["reversing_needed"] = self.stats.get("reversing_needed", 0) + 1
+                return rec
+        return None
+
     def plan(
         self,
         agent: str,
