@@ -93,3 +93,41 @@ def test_a_car_flush_with_the_border_leaves_and_arrives(car):
     sol = plan(sc, improve=False, time_limit=60)
     assert sol.initial.status == "solved", sol.initial.message
     assert validate(sc, sol.initial).ok
+
+
+def test_rectangle_obstacle_distance_matches_fcl():
+    """The nearest obstacles of a rectangle (near_obstacles, once per body and step, then the
+    bounding-circle skip in rect_obstacle_distance) give FCL's distance to the nearest obstacle,
+    capped at CAP, and a negative one exactly when FCL finds a collision: random truck-body
+    rectangles around MAP's obstacles, each registered in several buckets."""
+    import fcl
+
+    from ompl_mamp.single import exact_static as E
+    from statespaces.geometry import fcl_box
+
+    em = E.exact_map(MAP)
+    objects = [o for ob in MAP.obstacles for o in ob.fcl_objects()]
+    near = np.empty(len(em.ob_circle), np.int64)
+    corners = np.empty((4, 2))
+    rng = np.random.default_rng(5)
+    hits = misses = capped = 0
+    for _ in range(600):
+        cx, cy = rng.uniform(2.0, 22.0), rng.uniform(2.0, 14.0)
+        yaw = rng.uniform(-math.pi, math.pi)
+        hl, hw = rng.choice([0.5, 1.0, 3.9, 6.0]), 1.25
+        c, s = math.cos(yaw), math.sin(yaw)
+        E._corners(cx, cy, c, s, hl, hw, corners)
+        r = math.hypot(hl, hw)
+        m = E.near_obstacles(cx - r, cy - r, cx + r, cy + r, em, near)
+        assert len(set(near[:m])) == m  # each obstacle once
+        d = E.rect_obstacle_distance(cx, cy, c, s, hl, hw, corners, em, near, m)
+        body = fcl_box(cx, cy, 2 * hl, 2 * hw, yaw)
+        if any(fcl.collide(body, o, fcl.CollisionRequest(), fcl.CollisionResult()) for o in objects):
+            assert d < 1e-6, (cx, cy, yaw, hl, d)
+            hits += 1
+            continue
+        want = min(fcl.distance(body, o, fcl.DistanceRequest(), fcl.DistanceResult()) for o in objects)
+        assert d == pytest.approx(min(want, E.CAP), abs=1e-4), (cx, cy, yaw, hl, d, want)
+        capped += want >= E.CAP
+        misses += want < E.CAP
+    assert hits >= 30 and misses >= 30 and capped >= 30, (hits, misses, capped)

@@ -191,7 +191,7 @@ def discs_hit(dc, p, f, ox, oy, dr, body_off, body_c, body_r, cen, rad, a, g, d_
     return False
 
 
-@K.no_refcount
+@K.inlined
 def sample_hit(
     exact,
     p,

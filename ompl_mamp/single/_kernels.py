@@ -13,17 +13,22 @@ allocator too, and a returned array would never be freed (tests/test_borrowed_ar
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 from numba import njit
 
-from ompl_mamp.single.exact_static import step_free_exact
+from ompl_mamp.single.exact_static import body_free_exact
 from primitives.hlut import h_table
 
 EMPTY = np.int64(-1)
 
 #: numba without reference counting, for kernels that only borrow arrays (module docstring: why)
 no_refcount = njit(cache=True, _nrt=False)
+#: ... and inlined into its callers (numba IR): a call hands over every array of its arguments by
+#: value, several words each, which in the per-successor and per-sample checks cost more than the
+#: work (docs/results/fleet.md, "Stop 24")
+inlined = njit(cache=True, _nrt=False, inline="always")
 
 
 # -- heap ordered by (f ascending, g descending) ---------------------------------------
@@ -143,7 +148,7 @@ def static_free(p, ix, iy, st, cnt):
     """Primitive p from lattice point (ix, iy) clear of static obstacles (tables.PrimitiveFootprints
     on ``st``, a kernel_args.StaticArrays): one lookup when the start point's clearance exceeds p's
     reach, else per step one lookup at the step's bounding circle, else one per clearance cell met by
-    an inflated disc; a step the discs cannot accept gets the exact rectangle check (exact_static)."""
+    an inflated disc; a step the discs cannot accept is taken body by body (``_body_free``)."""
     if st.lat_clear[ix, iy] >= st.reach[p]:
         cnt[C_REACH_OK] += 1
         return True
@@ -163,27 +168,75 @@ def static_free(p, ix, iy, st, cnt):
             gx = gx0 + st.foot_gx[q]
             gy = gy0 + st.foot_gy[q]
             if gx < 0 or gy < 0 or gx >= nxc or gy >= nyc or clear[gx, gy] < st.foot_r[q]:
-                cnt[C_EXACT] += 1
-                if not step_free_exact(p, j, ix, iy, st.res, st.k, st.frames, st.half0, st.exact, st.corners):
+                if not _body_free(p, j, ix, iy, st, cnt):
                     return False
                 break
     return True
 
 
 @no_refcount
-def static_free_cached(p, ix, iy, ny, n_prims, st, cnt):
+def _body_free(p, j, ix, iy, st, cnt):
+    """Step j, whose discs the clearance cannot all accept, body by body: a body whose own discs it
+    accepts is free, any other gets the exact rectangle check (exact_static). Why: near an obstacle
+    one body's discs fail where the others' pass, and the exact check is the dear one
+    (docs/results/fleet.md, "Stop 24")."""
+    for b in range(len(st.body_off) - 1):
+        if _body_discs_clear(p, j, b, ix, iy, st, cnt):
+            continue
+        cnt[C_EXACT] += 1
+        if not body_free_exact(p, j, b, ix, iy, st):
+            return False
+    return True
+
+
+@no_refcount
+def _clear_at(x, y, r, ix, iy, st):
+    """Is the clearance of the grid cell at (x, y), relative to lattice point (ix, iy), at least
+    r plus the margin (outside the grid: no)?"""
+    h = st.res / st.scale
+    gx = ix * st.scale + int(math.floor(x / h + 1e-9))
+    gy = iy * st.scale + int(math.floor(y / h + 1e-9))
+    clear = st.clear
+    return 0 <= gx < clear.shape[0] and 0 <= gy < clear.shape[1] and clear[gx, gy] >= r + st.margin
+
+
+@no_refcount
+def _body_discs_clear(p, j, b, ix, iy, st, cnt):
+    """Body b's covering discs over step j, grown by the margin, clear by the clearance grid: the
+    body's bounding circle over the step, else each disc at each fine sample."""
+    cnt[C_LOOKUPS] += 1
+    if _clear_at(st.step_body_c[p, j, b, 0], st.step_body_c[p, j, b, 1], st.step_body_r[p, j, b], ix, iy, st):
+        return True
+    last = st.disc_centers.shape[1] - 1
+    for s in range(j * st.k + 1, (j + 1) * st.k + 1):
+        for d in range(st.body_off[b], st.body_off[b + 1]):
+            cnt[C_LOOKUPS] += 1
+            c = st.disc_centers[p, min(s, last), d]
+            if not _clear_at(c[0], c[1], st.disc_r[d], ix, iy, st):
+                return False
+    return True
+
+
+@no_refcount
+def static_memo(cache, ci, cnt):
+    """The map's memo of static check ci = (ix * ny + iy) * P + p: 1 free, 2 blocked, 0 not known
+    (or no memo: ``cache`` of length 1); then ``static_free_cached``. Apart from it so that the hits,
+    most successors, hand over one array: a call passes the whole StaticArrays by value
+    (docs/results/fleet.md, "Stop 24")."""
     cnt[C_STATIC] += 1
-    cache = st.cache
-    if len(cache) > 1:
-        ci = (ix * ny + iy) * n_prims + p
-        c = cache[ci]
-        if c != 0:
-            cnt[C_CACHE_HIT] += 1
-            return c == 1
-        ok = static_free(p, ix, iy, st, cnt)
-        cache[ci] = 1 if ok else 2
-        return ok
-    return static_free(p, ix, iy, st, cnt)
+    if len(cache) > 1 and cache[ci] != 0:
+        cnt[C_CACHE_HIT] += 1
+        return cache[ci]
+    return 0
+
+
+@no_refcount
+def static_free_cached(p, ix, iy, ny, n_prims, st, cnt):
+    """static_free, written into the map's memo (when it has one)."""
+    ok = static_free(p, ix, iy, st, cnt)
+    if len(st.cache) > 1:
+        st.cache[(ix * ny + iy) * n_prims + p] = 1 if ok else 2
+    return ok
 
 
 # -- heuristic --------------------------------------------------------------------------

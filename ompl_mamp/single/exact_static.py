@@ -3,8 +3,8 @@
 Why: the covering discs, inflated by the collision margin, reach past a body (a car's: 0.5 m past
 its front and rear), so a vehicle parked flush with the border or a few decimetres from an
 obstacle (as CL-CBS places its cars) could neither leave nor reach its pose. The disc levels of
-``_kernels.static_free`` still accept most primitives with a lookup or two; a step they cannot
-accept comes here, and is rejected only if its rectangles can hit something.
+``_kernels.static_free`` still accept most primitives with a lookup or two; a body whose discs
+they cannot accept over a step comes here, and is rejected only if its rectangle can hit something.
 
 Between two fine samples s and s+1 every point of a body moves along a path no longer than
 ``l = chord * arc_factor`` (its corners' chords; a short rigid motion is close to a constant
@@ -52,6 +52,8 @@ class ExactMap(NamedTuple):
     bny: int
     bk_off: np.ndarray  # (bnx * bny + 1,) CSR into bk_ids
     bk_ids: np.ndarray  # obstacle ids: < Nc a circle, else piece id - Nc
+    ob_circle: np.ndarray  # (Nc + Np, 3) each obstacle's bounding circle: centre, radius
+    ob_box: np.ndarray  # (Nc + Np, 4) int64: the buckets it is registered in, x0, y0, x1, y1
 
 
 def exact_map(map_spec) -> ExactMap:
@@ -70,9 +72,11 @@ def exact_map(map_spec) -> ExactMap:
     lo = [(c[0] - c[2], c[1] - c[2]) for c in circles] + [tuple(p.min(axis=0)) for p in pieces]
     hi = [(c[0] + c[2], c[1] + c[2]) for c in circles] + [tuple(p.max(axis=0)) for p in pieces]
     cells: list[tuple[int, int]] = []
+    boxes = []
     for i, (a, b) in enumerate(zip(lo, hi)):
         x0, y0 = _bucket(a[0] - CAP, side, bnx), _bucket(a[1] - CAP, side, bny)
         x1, y1 = _bucket(b[0] + CAP, side, bnx), _bucket(b[1] + CAP, side, bny)
+        boxes.append((x0, y0, x1, y1))
         cells.extend((bx * bny + by, i) for bx in range(x0, x1 + 1) for by in range(y0, y1 + 1))
     cells.sort()
     keys = np.array([c for c, _ in cells], np.int64)
@@ -89,7 +93,15 @@ def exact_map(map_spec) -> ExactMap:
         bny,
         off,
         np.array([i for _, i in cells], np.int64),
+        np.array(circles + [_bounding_circle(p) for p in pieces], float).reshape(-1, 3),
+        np.array(boxes, np.int64).reshape(-1, 4),
     )
+
+
+def _bounding_circle(piece: np.ndarray) -> tuple[float, float, float]:
+    """A circle around a convex piece (centred on its box: a bound, not the smallest)."""
+    c = (piece.min(axis=0) + piece.max(axis=0)) / 2
+    return float(c[0]), float(c[1]), float(np.hypot(*(piece - c).T).max())
 
 
 def _bucket(v: float, side: float, n: int) -> int:
@@ -146,47 +158,65 @@ def _separated(cs, v, a, b):
 
 
 @njit(cache=True)
-def rect_obstacle_distance(cx, cy, c, s, hl, hw, cs, em):
-    """min(CAP, signed distance of the rectangle to the nearest obstacle); negative when they overlap."""
-    r = math.hypot(hl, hw)
+def near_obstacles(x0, y0, x1, y1, em, near):
+    """The obstacles closer than CAP to the box [x0, x1] x [y0, y1] (by their bounding circles),
+    written into ``near``; returns how many. An obstacle registered in several of the buckets met
+    is taken once, in the first of them."""
     side = em.bucket
-    x0 = min(max(int(math.floor((cx - r) / side)), 0), em.bnx - 1)
-    x1 = min(max(int(math.floor((cx + r) / side)), 0), em.bnx - 1)
-    y0 = min(max(int(math.floor((cy - r) / side)), 0), em.bny - 1)
-    y1 = min(max(int(math.floor((cy + r) / side)), 0), em.bny - 1)
-    nc = em.circles.shape[0]
-    best = CAP
-    for bx in range(x0, x1 + 1):
-        for by in range(y0, y1 + 1):
+    bx0 = min(max(int(math.floor(x0 / side)), 0), em.bnx - 1)
+    bx1 = min(max(int(math.floor(x1 / side)), 0), em.bnx - 1)
+    by0 = min(max(int(math.floor(y0 / side)), 0), em.bny - 1)
+    by1 = min(max(int(math.floor(y1 / side)), 0), em.bny - 1)
+    m = 0
+    for bx in range(bx0, bx1 + 1):
+        for by in range(by0, by1 + 1):
             cell = bx * em.bny + by
             for q in range(em.bk_off[cell], em.bk_off[cell + 1]):
                 i = em.bk_ids[q]
-                if i < nc:
-                    d = _rect_point(cx, cy, c, s, hl, hw, em.circles[i, 0], em.circles[i, 1]) - em.circles[i, 2]
-                else:
-                    a, b = em.poly_off[i - nc], em.poly_off[i - nc + 1]
-                    if not _separated(cs, em.poly_v, a, b):
-                        return -1.0
-                    d = np.inf
-                    for k in range(a, b):
-                        d = min(d, _rect_point(cx, cy, c, s, hl, hw, em.poly_v[k, 0], em.poly_v[k, 1]))
-                        k2 = a + (k - a + 1) % (b - a)
-                        for m in range(4):
-                            d = min(
-                                d,
-                                _seg_point(
-                                    em.poly_v[k, 0],
-                                    em.poly_v[k, 1],
-                                    em.poly_v[k2, 0],
-                                    em.poly_v[k2, 1],
-                                    cs[m, 0],
-                                    cs[m, 1],
-                                ),
-                            )
-                if d < best:
-                    best = d
-                    if best < -TOL:
-                        return best
+                if bx != max(bx0, em.ob_box[i, 0]) or by != max(by0, em.ob_box[i, 1]):
+                    continue  # taken in the first bucket both cover
+                ox, oy = em.ob_circle[i, 0], em.ob_circle[i, 1]
+                dx, dy = max(x0 - ox, 0.0, ox - x1), max(y0 - oy, 0.0, oy - y1)
+                if math.hypot(dx, dy) - em.ob_circle[i, 2] < CAP:
+                    near[m] = i
+                    m += 1
+    return m
+
+
+@njit(cache=True)
+def rect_obstacle_distance(cx, cy, c, s, hl, hw, cs, em, near, m):
+    """min(CAP, signed distance of the rectangle to the nearest obstacle); negative when they overlap.
+    Only the obstacles ``near[:m]`` are looked at (the others are at least CAP away); one whose
+    bounding circle is disjoint from the rectangle's and no nearer than the best so far is skipped."""
+    r = math.hypot(hl, hw)
+    nc = em.circles.shape[0]
+    best = CAP
+    for q in range(m):
+        i = near[q]
+        gap = math.hypot(cx - em.ob_circle[i, 0], cy - em.ob_circle[i, 1]) - em.ob_circle[i, 2] - r
+        if gap > 0.0 and gap >= best:
+            continue
+        if i < nc:
+            d = _rect_point(cx, cy, c, s, hl, hw, em.circles[i, 0], em.circles[i, 1]) - em.circles[i, 2]
+        else:
+            a, b = em.poly_off[i - nc], em.poly_off[i - nc + 1]
+            if not _separated(cs, em.poly_v, a, b):
+                return -1.0
+            d = np.inf
+            for k in range(a, b):
+                d = min(d, _rect_point(cx, cy, c, s, hl, hw, em.poly_v[k, 0], em.poly_v[k, 1]))
+                k2 = a + (k - a + 1) % (b - a)
+                for n in range(4):
+                    d = min(
+                        d,
+                        _seg_point(
+                            em.poly_v[k, 0], em.poly_v[k, 1], em.poly_v[k2, 0], em.poly_v[k2, 1], cs[n, 0], cs[n, 1]
+                        ),
+                    )
+        if d < best:
+            best = d
+            if best < -TOL:
+                return best
     return best
 
 
@@ -227,38 +257,51 @@ def arc_factor(c0, s0, c1, s1):
 
 
 @njit(cache=True)
-def step_free_exact(p, j, ix, iy, res, k, frames, half0, em, corners):
-    """Step j of primitive p from lattice point (ix, iy): every body's rectangle free at the fine
-    samples j k .. (j + 1) k and between them (module docstring). ``corners``: (2, 4, 2) scratch,
-    given because the lattice kernels that call this allocate nothing (``_kernels.no_refcount``)."""
-    ox, oy = ix * res, iy * res
-    c0, c1 = corners[0], corners[1]
+def body_free_exact(p, j, b, ix, iy, st):
+    """Body b's rectangle over step j of primitive p from lattice point (ix, iy), on ``st`` (a
+    kernel_args.StaticArrays): free at the fine samples j k .. (j + 1) k and between them (module
+    docstring).
+
+    The obstacles near the body over the step are found once, for its k + 1 rectangles. Why: each
+    rectangle looked them up in the 16-25 buckets its circle met, which took most of the time of a
+    fleet call on new ground near obstacles (docs/results/fleet.md, "Stop 24"). ``st.corners`` and
+    ``st.near`` are scratch: the lattice kernels that call this allocate nothing
+    (``_kernels.no_refcount``)."""
+    em, frames, k = st.exact, st.frames, st.k
+    ox, oy = ix * st.res, iy * st.res
+    c0, c1 = st.corners[0], st.corners[1]
     last = frames.shape[1] - 1
-    for b in range(frames.shape[2]):
-        hl, hw = half0[b, 0], half0[b, 1]
-        d_prev = 0.0
-        for s in range(j * k, (j + 1) * k + 1):
-            f = frames[p, min(s, last), b]
-            cx, cy, c, sn = ox + f[0], oy + f[1], f[2], f[3]
-            _corners(cx, cy, c, sn, hl, hw, c1)
-            d = rect_obstacle_distance(cx, cy, c, sn, hl, hw, c1, em)
-            if d < -TOL:
+    hl, hw = st.half0[b, 0], st.half0[b, 1]
+    reach = math.hypot(hl, hw)
+    x0, y0, x1, y1 = np.inf, np.inf, -np.inf, -np.inf
+    for s in range(j * k, (j + 1) * k + 1):
+        f = frames[p, min(s, last), b]
+        x0, x1 = min(x0, ox + f[0]), max(x1, ox + f[0])
+        y0, y1 = min(y0, oy + f[1]), max(y1, oy + f[1])
+    m = near_obstacles(x0 - reach, y0 - reach, x1 + reach, y1 + reach, em, st.near)
+    d_prev = 0.0
+    for s in range(j * k, (j + 1) * k + 1):
+        f = frames[p, min(s, last), b]
+        cx, cy, c, sn = ox + f[0], oy + f[1], f[2], f[3]
+        _corners(cx, cy, c, sn, hl, hw, c1)
+        d = rect_obstacle_distance(cx, cy, c, sn, hl, hw, c1, em, st.near, m)
+        if d < -TOL:
+            return False
+        if s == j * k:
+            for q in range(4):
+                if min(c1[q, 0], em.width - c1[q, 0], c1[q, 1], em.height - c1[q, 1]) < -TOL:
+                    return False
+        else:
+            g = frames[p, min(s - 1, last), b]
+            fac = arc_factor(g[2], g[3], c, sn)
+            if not _border_ok(c0, c1, fac, em.width, em.height):
                 return False
-            if s == j * k:
-                for q in range(4):
-                    if min(c1[q, 0], em.width - c1[q, 0], c1[q, 1], em.height - c1[q, 1]) < -TOL:
-                        return False
-            else:
-                g = frames[p, min(s - 1, last), b]
-                fac = arc_factor(g[2], g[3], c, sn)
-                if not _border_ok(c0, c1, fac, em.width, em.height):
-                    return False
-                longest = 0.0
-                for q in range(4):
-                    longest = max(longest, math.hypot(c1[q, 0] - c0[q, 0], c1[q, 1] - c0[q, 1]) * fac)
-                if d_prev + d < longest - 2 * TOL:
-                    return False
-            d_prev = d
-            for q in range(4):  # (a slice copy needs numba's allocator)
-                c0[q, 0], c0[q, 1] = c1[q, 0], c1[q, 1]
+            longest = 0.0
+            for q in range(4):
+                longest = max(longest, math.hypot(c1[q, 0] - c0[q, 0], c1[q, 1] - c0[q, 1]) * fac)
+            if d_prev + d < longest - 2 * TOL:
+                return False
+        d_prev = d
+        for q in range(4):  # (a slice copy needs numba's allocator)
+            c0[q, 0], c0[q, 1] = c1[q, 0], c1[q, 1]
     return True

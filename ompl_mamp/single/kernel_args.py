@@ -102,6 +102,13 @@ class StaticArrays(NamedTuple):
     half0: np.ndarray  # (B, 2) half length and width of the body rectangles (not grown)
     exact: ExactMap
     corners: np.ndarray  # (2, 4, 2) exact_static's scratch: a borrowing kernel allocates nothing (_kernels)
+    near: np.ndarray  # (obstacles,) int64, exact_static's scratch too
+    # each body's discs, for the exact check's disc test of one body
+    step_body_c: np.ndarray  # (P, max_steps, B, 2) bounding circle of a body's discs over a step
+    step_body_r: np.ndarray  # (P, max_steps, B)
+    body_off: np.ndarray  # (B + 1,) discs of body b: body_off[b]:body_off[b+1]
+    disc_centers: np.ndarray  # (P, max_fine, D, 2)
+    disc_r: np.ndarray  # (D,)
 
 
 class DynamicArrays(NamedTuple):

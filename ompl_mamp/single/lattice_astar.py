@@ -98,7 +98,7 @@ def _h(heur, goal, ix, iy, ih, iv, t):
     return goal.h_weight * (h if h > wait else wait)
 
 
-@K.no_refcount
+@K.inlined
 def _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
     """Is arrival a's primitive free of the other agents (departing at its step minus the
     primitive's length from its parent's lattice point)?"""
@@ -108,7 +108,7 @@ def _arrival_free(arr, a, nodes, pr, dims, near, memo_keys, memo_vals, memo_used
     return _move_free(p, ix, iy, arr.step[a] - pr.n_steps[p], dims, near, memo_keys, memo_vals, memo_used, nargs, dargs)
 
 
-@K.no_refcount
+@K.inlined
 def _move_free(p, ix, iy, t, dims, near, memo_keys, memo_vals, memo_used, nargs, dargs):
     """Is primitive p from lattice point (ix, iy), departing at step t, free of the other agents?"""
     ox, oy = ix * dims.res, iy * dims.res
@@ -216,7 +216,8 @@ def _loop(
             if v != K.EMPTY and nodes.closed[v] and nodes.g[v] <= g2 + 1e-12:
                 continue
             cnt[K.C_SUCC] += 1
-            if not K.static_free_cached(p, ix, iy, dims.ny, P, stat, cnt):
+            known = K.static_memo(stat.cache, (ix * dims.ny + iy) * P + p, cnt)
+            if known == 2 or (known == 0 and not K.static_free_cached(p, ix, iy, dims.ny, P, stat, cnt)):
                 continue
             if v == K.EMPTY:
                 v = st[S_NODES]

@@ -268,7 +268,8 @@ def _loop(
             if (not rest or c >= t_cap) and _dominated(nodes, op, sk2, d_lo + n, d_hi + n, base2, w, t_cap, n_states):
                 continue
             cnt[K.C_SUCC] += 1
-            if not K.static_free_cached(p, ix, iy, dims.ny, n_prims, stat, cnt):
+            known = K.static_memo(stat.cache, (ix * dims.ny + iy) * n_prims + p, cnt)
+            if known == 2 or (known == 0 and not K.static_free_cached(p, ix, iy, dims.ny, n_prims, stat, cnt)):
                 continue
             if quiet:
                 out_lo[0] = d_lo

@@ -126,6 +126,12 @@ class MapTables:
             body_half_extents(self.pset.params),
             self.exact,
             np.empty((2, 4, 2)),
+            np.empty(max(1, len(self.exact.ob_circle)), np.int64),
+            f.step_body_c,
+            f.step_body_r,
+            f.body_off,
+            self.disc_centers,
+            self.disc_radius,
         )
 
     @property
