@@ -5,14 +5,18 @@ other code, to measure a low-level technique on and off (same expansions = same 
     python scripts/low_level_calls.py replay SCENARIO CALLS.pkl [--slowest N] [--no-track-cache]
     python scripts/low_level_calls.py spread SCENARIO... [--time-limit S] [--no-track-cache] [--single S]
         [--multi M] [--options improved|paper] [--set FIELD=VALUE ...] (the option sets of CBS and PBS,
-        and single options changed, e.g. --set suboptimality=1.0)
+        and single options changed, e.g. --set suboptimality=1.0) [--save SPREAD.pkl]
+    python scripts/low_level_calls.py compare OLD.pkl NEW.pkl
 
 ``capture`` prints the slowest calls with the kernel's counters (successors, dynamic checks, ...);
 ``replay`` runs the N slowest captured requests again and prints then/now times, expansions and costs
 (or all of them in call order, and the totals);
 ``spread`` runs LNS (``--multi``: another coordinator) on each scenario and prints the distribution of
 its constrained calls' times
-(``--no-track-cache``: the other agents' tracks rebuilt for every call, as before the cache).
+(``--no-track-cache``: the other agents' tracks rebuilt for every call, as before the cache;
+``--save``: each call's scenario, time and expansions);
+``compare`` puts two saved spreads (two versions of the code) side by side on the scenarios whose
+calls made the same expansions in the same order: the same searches, timed twice.
 """
 
 from __future__ import annotations
@@ -150,11 +154,14 @@ def spread(
     multi: str = "lns",
     options: str | None = None,
     memo: bool = True,
+    save: str | None = None,
 ) -> None:
     calls = []  # (s, expansions, the request's suboptimality w, answered by the search memo)
+    saved = []  # (scenario, s, expansions)
     for sc in scenarios:
         res, log = logged_run(sc, limit, track_cache, single, multi, options, memo)
         calls += [(x[0], x[1], x[3].suboptimality, x[5]) for x in log]
+        saved += [(sc, x[0], int(x[1])) for x in log]
         delayed = res.stats.get("delayed_plans", 0)
         print(
             f"{sc}: {res.status} in {res.time_s:.2f} s, {len(log)} calls ({sum(x[5] for x in log)} answered by the "
@@ -171,7 +178,31 @@ def spread(
         print(f"{name}: {len(t)} constrained calls; percentile: time [ms], expansions")
         for q in (10, 25, 50, 75, 90, 99):
             print(f"  p{q}: {1000 * np.percentile(t, q):.1f} ms, {np.percentile(e, q):.0f}")
-        print(f"  expansions per second over these calls: {e.sum() / max(t.sum(), 1e-9):.0f}")
+        print(f"  max {1000 * t.max():.0f} ms; {t.sum():.1f} s in all, {e.sum() / max(t.sum(), 1e-9):.0f} expansions/s")
+    if save:
+        with open(save, "wb") as f:
+            pickle.dump(saved, f)
+
+
+def compare(old: str, new: str) -> None:
+    runs = []
+    for path in (old, new):
+        with open(path, "rb") as f:
+            by_scenario: dict[str, list] = {}
+            for sc, s, e in pickle.load(f):
+                by_scenario.setdefault(sc, []).append((s, e))
+        runs.append(by_scenario)
+    same = [sc for sc in runs[0] if sc in runs[1] and [e for _, e in runs[0][sc]] == [e for _, e in runs[1][sc]]]
+    print(f"{len(same)} scenarios with the same calls; differing or missing: {sorted(set(runs[0]) ^ set(same))}")
+    for path, by_scenario in zip((old, new), runs):
+        t = 1000 * np.array([s for sc in same for s, _ in by_scenario[sc]])
+        if len(t) == 0:
+            return
+        print(
+            f"{path}: {len(t)} calls, p50 {np.percentile(t, 50):.1f} ms, p90 {np.percentile(t, 90):.1f}, "
+            f"p99 {np.percentile(t, 99):.1f}, max {t.max():.0f} ms, {t.sum() / 1000:.1f} s in all, "
+            f"{(t > 1000).sum()} over 1 s"
+        )
 
 
 def main() -> None:
@@ -199,13 +230,19 @@ def main() -> None:
     d.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE", help="one option changed (e.g. suboptimality=1.0)"
     )
+    d.add_argument("--save", help="each call's scenario, time and expansions, for compare")
+    m = sub.add_parser("compare")
+    m.add_argument("old")
+    m.add_argument("new")
     a = ap.parse_args()
     if a.cmd == "spread":
         options = a.options
         if a.set:
             fields = {k: ast.literal_eval(v) for k, v in (x.split("=", 1) for x in a.set)}
             options = dataclasses.replace(make_options(a.multi, options), **fields)
-        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi, options, not a.no_memo)
+        spread(a.scenarios, a.time_limit, not a.no_track_cache, a.single, a.multi, options, not a.no_memo, a.save)
+    elif a.cmd == "compare":
+        compare(a.old, a.new)
     elif a.cmd == "capture":
         capture(a.scenario, a.calls, a.time_limit)
     else:
