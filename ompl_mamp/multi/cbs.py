@@ -361,7 +361,7 @@ def _forward_first(
         return rec
     fwd = ctx.plan(agent, cons, (), opt.avoid_expansions, forward_only=True, suboptimality=opt.suboptimality)
     if fwd is not None and fwd.cost <= opt.focal_w * lb + _EPS:
-        ctx.stats["forward_used"] = ctx.stats.get("forward_used", 0) + 1
+        ctx.count("forward_used")
         return fwd
     return rec
 
@@ -382,9 +382,9 @@ def _avoiding(
     times its lower bound."""
     failed = run.failed
     if failed is not None and failed.hopeless(agent, rivals, cons):
-        ctx.stats["avoid_skipped"] = ctx.stats.get("avoid_skipped", 0) + 1
+        ctx.count("avoid_skipped")
         return rec
-    ctx.stats["avoid_calls"] = ctx.stats.get("avoid_calls", 0) + 1
+    ctx.count("avoid_calls")
     obstacles = [ctx.obstacle(o) for o in rivals.values()]
     # weighted at the root too: it is no solo plan
     alt = ctx.plan_forward_first(agent, agent in run.forward, cons, obstacles, opt.avoid_expansions, opt.suboptimality)
@@ -393,7 +393,7 @@ def _avoiding(
     fixed = sum(o.cost for o in rivals.values())
     bound = opt.focal_w * (lb + sum(other_lbs[n] for n in rivals))
     if alt is not None and fixed + alt.cost <= bound + _EPS:
-        ctx.stats["avoid_used"] = ctx.stats.get("avoid_used", 0) + 1
+        ctx.count("avoid_used")
         return alt
     return rec
 

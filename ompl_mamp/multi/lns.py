@@ -112,7 +112,7 @@ class _Fleet:
         without searching may not."""
         for rec in (self.solo[agent], self.plans.get(agent)):
             if rec is not None and not any(self.ctx.conflict(rec, o) for o in others):
-                self.ctx.stats["reused_plans"] = self.ctx.stats.get("reused_plans", 0) + 1
+                self.ctx.count("reused_plans")
                 return rec
         # hard trucks (long solo searches) get a budget in proportion
         limit = max(self.opt.call_expansions, 4 * int(self.solo[agent].result.expansions)) << escalate
@@ -120,19 +120,19 @@ class _Fleet:
         if key in self._cache:
             rec, bound, budget_then = self._cache[key]
             if rec is not None or (max_cost <= bound and limit <= budget_then):  # the failure holds here too
-                self.ctx.stats["cached_calls"] = self.ctx.stats.get("cached_calls", 0) + 1
+                self.ctx.count("cached_calls")
                 return rec
         if self.opt.delay_first:
             wait_cap = max_cost if self.opt.delay_to_bound else math.inf
             rec = delayed_clear(self.ctx, self.solo[agent], others, w, wait_cap)
             if rec is not None:
-                self.ctx.stats["delayed_plans"] = self.ctx.stats.get("delayed_plans", 0) + 1
+                self.ctx.count("delayed_plans")
                 self._cache[key] = (rec, max_cost, limit)
                 return rec
 
         def clear(rec: PlanRecord) -> bool:  # the low level's collision model agrees with the conflict check
             if any(self.ctx.conflict(rec, o) for o in others):
-                self.ctx.stats["inconsistent_replans"] = self.ctx.stats.get("inconsistent_replans", 0) + 1
+                self.ctx.count("inconsistent_replans")
                 return False
             return True
 
@@ -317,7 +317,7 @@ def _improve(fleet: _Fleet) -> None:
             rec, key = None, (agent, removed)
             if bound >= floors[i]:  # else not even its solo plan would do
                 if opt.skip_hopeless and bound <= hopeless.get(key, -1.0):
-                    ctx.stats["skipped_replans"] = ctx.stats.get("skipped_replans", 0) + 1
+                    ctx.count("skipped_replans")
                 else:
                     rec = fleet.plan_around(agent, list(trial.values()), opt.improve_suboptimality, bound)
                     if rec is None:

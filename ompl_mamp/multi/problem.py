@@ -169,6 +169,10 @@ class SearchContext:
             "conflict_checks": 0,
         }
 
+    def count(self, name: str) -> None:
+        """One more of the event ``name`` in the run's stats (absent until it first happens)."""
+        self.stats[name] = self.stats.get(name, 0) + 1
+
     # -- time ---------------------------------------------------------------
     def elapsed(self) -> float:
         return time.monotonic() - self.t0
@@ -202,7 +206,7 @@ class SearchContext:
             rec = self.plan(agent, constraints, obstacles, max_expansions, forward_only, suboptimality, max_cost)
             if rec is not None and (accept is None or accept(rec)):
                 if forward_first and not forward_only:
-                    self.stats["reversing_needed"] = self.stats.get("reversing_needed", 0) + 1
+                    self.count("reversing_needed")
                 return rec
         return None
 
@@ -241,14 +245,14 @@ class SearchContext:
         dt = time.monotonic() - t
         self.stats["low_level_calls"] += 1
         if memo is not None and memo.hits > hits:
-            self.stats["search_memo_hits"] = self.stats.get("search_memo_hits", 0) + 1
+            self.count("search_memo_hits")
         self.stats["low_level_expansions"] += int(res.expansions)
         self.stats["low_level_time_s"] += dt
         if (constraints or obstacles) and len(self.call_log) < self.CALL_LOG:
             self.call_log.append((dt, int(res.expansions), res.status))
         if res.status == "timeout":
             if max_expansions is not None and time.monotonic() < self.deadline:
-                self.stats["low_level_budget_out"] = self.stats.get("low_level_budget_out", 0) + 1
+                self.count("low_level_budget_out")
                 return None
             raise Timeout("deadline")
         if res.status != "solved":
