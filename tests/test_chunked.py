@@ -265,6 +265,53 @@ def test_a_stall_watch_stops_a_loop_early_by_its_waits_and_not_for_a_restart(clo
     assert chunked.STALLS.margin(clock.now) == pytest.approx(0.010)
 
 
+def test_a_lap_in_which_numba_compiled_is_no_wait(clock):
+    """Loading OMPL's propagator kernels from numba's cache on a loaded machine waited 2 s off the
+    CPU within one lap of RRT's termination check: a margin that, halving every second, cut the
+    0.05 s calls after it by 41-45 %. A lap during which numba took its compiler lock does not
+    move the time to stop at; the next one does again."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    deadline = clock.now + 20.0
+    watch = chunked.StallWatch(deadline)
+    with global_compiler_lock:
+        clock.now += 2.0
+        clock.work(0.3)
+    assert watch.stop_at() == pytest.approx(deadline)
+    assert chunked.STALLS.margin(clock.now) == 0.0
+    clock.now += 0.010
+    clock.work(0.001)
+    assert watch.stop_at() == pytest.approx(deadline - 0.010)
+
+
+def test_the_heap_is_set_aside_until_the_outermost_block_ends():
+    """Inside ``heap_set_aside`` the objects alive before it are out of the cyclic GC's reach (a full
+    collection of them took 195 ms within a 50 ms RRT call); an inner block's end keeps them there,
+    the outer one's gives them back; a heap the program froze itself stays frozen."""
+    import gc
+
+    old = [[] for _ in range(1000)]
+    assert gc.get_freeze_count() == 0
+    with chunked.heap_set_aside():
+        assert gc.get_freeze_count() >= len(old)
+        with chunked.heap_set_aside():
+            pass
+        assert gc.get_freeze_count() >= len(old)
+        new = [[] for _ in range(10)]
+        assert not any(x is old for x in gc.get_objects())  # what a collection traverses: the new only
+        assert any(x is new for x in gc.get_objects())
+    assert gc.get_freeze_count() == 0
+    assert any(x is old for x in gc.get_objects())
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        with chunked.heap_set_aside():
+            pass
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
+
+
 def test_the_expansion_cap_is_exact_and_found_ends_the_loop(clock):
     kernel = CostlyKernel(clock, lambda i: 1e-6)
     assert _drive(kernel, Request(None, max_expansions=1234), chunked.ChunkPolicy()) == "timeout"

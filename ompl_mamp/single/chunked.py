@@ -23,10 +23,12 @@ quiet machine the stall is ~0, the share 1, and nothing changes.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import time
 from dataclasses import dataclass
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -160,28 +162,42 @@ except (ImportError, AttributeError):  # another numba: every chunk is learned f
     pass
 
 
+@dataclass(frozen=True)
+class Lap:
+    """The wall and CPU seconds since the last lap (their difference the wait off the CPU), and
+    whether numba compiled or loaded a kernel meanwhile (then the lap timed that, not the loop)."""
+
+    wall: float
+    busy: float
+    compiled: bool
+
+
 class StallWatch:
     """Where the wait off the CPU is measured (into ``STALLS``), for ``drive``'s chunks and for a loop
-    that is not chunked here (OMPL's termination checks). ``lap()``: the wall and CPU seconds since
-    the last lap (or ``restart()``), their difference the wait; ``stop_at()``, called once an
-    iteration, laps and returns the time to stop at, the deadline less the margin. ``restart()``
-    after work between iterations that is not this thread's alone (a maneuver solve), so that it is
-    not taken for a wait."""
+    that is not chunked here (OMPL's termination checks). ``lap()``: the time since the last lap (or
+    ``restart()``); ``stop_at()``, called once an iteration, laps and returns the time to stop at,
+    the deadline less the margin. ``restart()`` after work between iterations that is not this
+    thread's alone (a maneuver solve), so that it is not taken for a wait.
+
+    A lap in which numba took its compiler lock records no wait, in either loop: loading OMPL's
+    propagator kernels from numba's cache at ``--busy 2`` waited 1.7-2.5 s off the CPU within one
+    lap of the first RRT call, a margin that, halving every second, still cut the 0.05 s calls
+    after it by 41-45 %."""
 
     def __init__(self, deadline: float, policy: ChunkPolicy = ChunkPolicy()):
         self.restart()
         self.deadline, self.cap = deadline, policy.stall_cap(self.wall, deadline)
 
     def restart(self) -> None:
-        self.wall, self.cpu = time.monotonic(), time.thread_time()
+        self.wall, self.cpu, self.compiles = time.monotonic(), time.thread_time(), _Compiles.count
 
-    def lap(self, record: bool = True) -> tuple[float, float]:
-        now, cpu = time.monotonic(), time.thread_time()
-        wall, busy = now - self.wall, cpu - self.cpu
-        if record:
-            STALLS.lap(wall, busy, now)
-        self.wall, self.cpu = now, cpu
-        return wall, busy
+    def lap(self) -> Lap:
+        now, cpu, compiles = time.monotonic(), time.thread_time(), _Compiles.count
+        lap = Lap(now - self.wall, cpu - self.cpu, compiles != self.compiles)
+        if not lap.compiled:
+            STALLS.lap(lap.wall, lap.busy, now)
+        self.wall, self.cpu, self.compiles = now, cpu, compiles
+        return lap
 
     def end(self, now: float) -> float:
         """The time to stop at, seen at ``now``: the deadline less the recent stalls (at most ``cap``)."""
@@ -190,6 +206,31 @@ class StallWatch:
     def stop_at(self) -> float:
         self.lap()
         return self.end(self.wall)
+
+
+_frozen_depth = 0
+
+
+@contextlib.contextmanager
+def heap_set_aside() -> Iterator[None]:
+    """The cyclic GC's full collections traverse only what the block makes: the objects alive before
+    it (modules, compiled kernels, the problem: about 170k in a planner's process) are set aside
+    (``gc.freeze``) and given back when it ends. For a search whose loop runs Python on every
+    iteration (OMPL's propagator): a full collection of them took 195 ms within a 50 ms RRT call at
+    ``--busy 2``. Nested blocks leave it to the outermost; a heap the program froze itself is left as it is."""
+    global _frozen_depth
+    if _frozen_depth == 0 and gc.get_freeze_count() > 0:
+        yield
+        return
+    if _frozen_depth == 0:
+        gc.freeze()
+    _frozen_depth += 1
+    try:
+        yield
+    finally:
+        _frozen_depth -= 1
+        if _frozen_depth == 0:
+            gc.unfreeze()
 
 
 def drive(
@@ -227,13 +268,11 @@ def drive(
         if left < policy.near_seconds:  # and near it, a near chunk at most
             fits = min(fits, policy.near)
         chunk = max(1, int(min(fits, chunk)))
-        compiles = _Compiles.count
         watch.restart()  # the chunk alone: its wall time less its CPU time is the wait off the CPU
         code = kernel(chunk)
         # a chunk in which numba compiled or loaded a kernel timed that (and its cache's reads), not the
-        # search: its wait off the CPU, 25 ms loading from the cache at --busy 2, is no stall either
-        compiled = _Compiles.count != compiles
-        dt, cpu = watch.lap(record=not compiled)
+        # search: neither its rate nor its wait off the CPU (25 ms loading from the cache at --busy 2) is learned
+        lap = watch.lap()
         if code == FOUND:
             return "solved"
         if code == EMPTY_OPEN:
@@ -242,9 +281,9 @@ def drive(
             run_budget.reserve(nbytes(), "the search's node arrays (doubling)")
             grow()
             continue
-        if not compiled:
-            slowest.saw(chunk, cpu)
-        budget = next_budget(budget, dt, policy)
+        if not lap.compiled:
+            slowest.saw(chunk, lap.busy)
+        budget = next_budget(budget, lap.wall, policy)
 
 
 def next_budget(budget: int, dt: float, policy: ChunkPolicy) -> int:

@@ -214,7 +214,7 @@ class OMPLControlPlanner:
         from ompl import base as ob
 
         from ompl_mamp.single import ompl_timed as otm
-        from ompl_mamp.single.chunked import StallWatch  # not at the top: it loads numba (kernel_args)
+        from ompl_mamp.single.chunked import StallWatch, heap_set_aside  # not at the top: it loads numba
         from statespaces import ompl_space as osp
 
         if request.constraints:
@@ -255,30 +255,33 @@ class OMPLControlPlanner:
 
         ptc = ob.PlannerTerminationCondition(out_of_budget)
         pdef = self.ss.getProblemDefinition()
-        try:
-            while not out_of_budget():
-                self.ss.solve(ptc)
-                if not self.ss.haveExactSolutionPath():
-                    break
-                x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s, self.params)
-                traj = self.connect(start_x, controls, goal_x, free_from * w.fine_dt, request.forward_only, deadline)
-                watch.restart()
-                if traj is not None:
-                    return PlanResult(
-                        "solved",
-                        [],
-                        traj,
-                        traj.cost,
-                        end_step(traj, self.t_s),
-                        self.propagator.calls - calls0,
-                        time.monotonic() - t0,
-                    )
-                pdef.clearSolutionPaths()
-            return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
-        finally:
-            # free this call's tree now, in proportion to the time that grew it (EST's, after 172k
-            # propagations: 0.12 s); else the next call frees it before its first poll of the deadline
-            self.ss.clear()
+        # the propagator runs Python every iteration: no full collection of the process's objects in the call
+        with heap_set_aside():
+            try:
+                while not out_of_budget():
+                    self.ss.solve(ptc)
+                    if not self.ss.haveExactSolutionPath():
+                        break
+                    x0, controls = osp.path_controls(self.ss.getSolutionPath(), self.t_s, self.params)
+                    free_at = free_from * w.fine_dt
+                    traj = self.connect(start_x, controls, goal_x, free_at, request.forward_only, deadline)
+                    watch.restart()
+                    if traj is not None:
+                        return PlanResult(
+                            "solved",
+                            [],
+                            traj,
+                            traj.cost,
+                            end_step(traj, self.t_s),
+                            self.propagator.calls - calls0,
+                            time.monotonic() - t0,
+                        )
+                    pdef.clearSolutionPaths()
+                return PlanResult("timeout", expansions=self.propagator.calls - calls0, time_s=time.monotonic() - t0)
+            finally:
+                # free this call's tree now, in proportion to the time that grew it (EST's, after 172k
+                # propagations: 0.12 s); else the next call frees it before its first poll of the deadline
+                self.ss.clear()
 
     # -- pieces -----------------------------------------------------------------------
     def obstacle_samples(self, obstacles: Sequence[DynamicObstacle]) -> tuple[list[np.ndarray], list[np.ndarray]]:
