@@ -17,6 +17,7 @@ nav:
       - CL-CBS instances: results/clcbs-sample/README.md
       - CL-CBS against our car: results/clcbs-compare/README.md
       - OMPL planners in the coordinator: results/ompl-coordinators.md
+      - Reliability (issue 13): results/reliability.md
 theme:
   name: mkdocs
 markdown_extensions:
