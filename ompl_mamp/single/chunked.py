@@ -29,11 +29,12 @@ import math
 import time
 from dataclasses import dataclass
 from collections.abc import Callable, Iterator
+from typing import Protocol
 
 import numpy as np
 
 from ompl_mamp import budget as run_budget
-from ompl_mamp.single.kernel_args import EMPTY_OPEN, FOUND, FULL
+from ompl_mamp.single.kernel_args import EMPTY_OPEN, FOUND, FULL, S_EXPANDED
 
 
 @dataclass(frozen=True)
@@ -284,6 +285,33 @@ def drive(
         if not lap.compiled:
             slowest.saw(chunk, lap.busy)
         budget = next_budget(budget, lap.wall, policy)
+
+
+class Search(Protocol):
+    """A planner's search arrays as ``drive_search`` uses them: the kernel's state slots (``st``), and
+    growing them (to room for at least ``need`` more records) with their size in bytes."""
+
+    st: np.ndarray
+
+    def grow(self, need: int) -> None: ...
+
+    def nbytes(self) -> int: ...
+
+
+def drive_search(
+    request, kernel: Callable[[int], int], search: Search, grow_by: int, policy: ChunkPolicy, slowest: SlowestRate
+) -> str:
+    """``drive`` over a planner's search: its expansions are ``st[S_EXPANDED]``, and a FULL grows it
+    by ``grow_by`` records."""
+    return drive(
+        request,
+        kernel,
+        lambda: int(search.st[S_EXPANDED]),
+        lambda: search.grow(grow_by),
+        search.nbytes,
+        policy,
+        slowest,
+    )
 
 
 def next_budget(budget: int, dt: float, policy: ChunkPolicy) -> int:

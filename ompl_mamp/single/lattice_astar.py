@@ -34,7 +34,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import search_arrays as SA
 from ompl_mamp.single._intervals import dynamic_args, move_free, near_args, near_steps
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
-from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, drive
+from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, drive_search
 from ompl_mamp.single.distance2d import goal_distances
 from ompl_mamp.single.heap_reuse import reuse_freed_memory
 from ompl_mamp.single.obstacle_tracks import TrackCache
@@ -335,15 +335,7 @@ class LatticeAStar:
                 flagged,
             )
 
-        status = drive(
-            request,
-            kernel,
-            lambda: int(search.st[S_EXPANDED]),
-            lambda: search.grow(self.max_succ * 64),
-            search.nbytes,
-            self.policy,
-            self.slowest,
-        )
+        status = drive_search(request, kernel, search, self.max_succ * 64, self.policy, self.slowest)
         moves = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else None
         end_step = sum(self.pset.primitives[m.primitive].n_steps for m in moves) if moves else 0
         result = finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)

@@ -40,7 +40,7 @@ from ompl_mamp.single import _kernels as K
 from ompl_mamp.single import search_arrays as SA
 from ompl_mamp.single._intervals import dynamic_args, free_departures, near_args, near_steps, rest_until
 from ompl_mamp.single.base import Move, PlanRequest, PlanResult
-from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, drive
+from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, drive_search
 from ompl_mamp.single.distance2d import goal_distances
 from ompl_mamp.single.heap_reuse import reuse_freed_memory
 from ompl_mamp.single.obstacle_tracks import TrackCache
@@ -506,15 +506,7 @@ class LatticeSIPP:
                 self.counters,
             )
 
-        status = drive(
-            request,
-            kernel,
-            lambda: int(search.st[S_EXPANDED]),
-            lambda: search.grow(max_new * 64),
-            search.nbytes,
-            self.policy,
-            self.slowest,
-        )
+        status = drive_search(request, kernel, search, max_new * 64, self.policy, self.slowest)
         moves, end_step = self._moves(search, int(search.st[S_RESULT]), start) if status == "solved" else (None, 0)
         return finished(status, moves, self.pset, start, end_step, int(search.st[S_EXPANDED]), t0)
 

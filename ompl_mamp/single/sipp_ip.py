@@ -46,7 +46,7 @@ from ompl_mamp.single.kernel_args import (
 )
 from primitives.hlut import HLUTArrays
 from ompl_mamp.single.tables import MapTables, build_constraints
-from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, arrays_nbytes, drive
+from ompl_mamp.single.chunked import ChunkPolicy, SlowestRate, arrays_nbytes, drive_search
 from ompl_mamp.single.search_arrays import grown
 from ompl_mamp.single.trajectory import finished
 from ompl_mamp.collision.cells import CellGrid, build_unsafe
@@ -648,15 +648,7 @@ class SippIP:
                 max_new,
             )
 
-        status = drive(
-            request,
-            kernel,
-            lambda: int(A.st[S_EXPANDED]),
-            lambda: A.grow(max_new * 16),
-            A.nbytes,
-            self.policy,
-            self.slowest,
-        )
+        status = drive_search(request, kernel, A, max_new * 16, self.policy, self.slowest)
         moves = self._moves(A, int(A.st[S_RESULT]), start) if status == "solved" else None
         end_step = int(A.nd_tl[int(A.st[S_RESULT])]) if status == "solved" else 0
         return finished(status, moves, self.pset, start, end_step, int(A.st[S_EXPANDED]), t0)
