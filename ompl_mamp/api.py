@@ -79,7 +79,7 @@ def plan(
     why = vehicle_problem(single, scenario.vehicles) if single in OMPL_KINDS else None
     if why:
         raise UserError(Problem(scenario.source, "agents", why, "use --single lattice or lattice-sipp"))
-    conn = None
+    conn, lattices, margin = None, {}, 0.0
     step = _compile_kernels(single, time_limit, t0)
     if step is None and not strict_lattice:
         from primitives.store import load_default
@@ -91,27 +91,29 @@ def plan(
             for v in scenario.vehicles
         }
         lattices = {v: s.lattice for v, s in sets.items()}
+        margin = max(s.collision_margin for s in sets.values())
         if not connect.on_lattice(scenario, lattices):
-            conn = connect.connect(
-                scenario,
-                lattices,
-                params,
-                max(s.collision_margin for s in sets.values()),
-                max(1.0, 0.5 * (t0 + time_limit - time.monotonic())),
-            )
+            conn = connect.connect(scenario, lattices, params, margin, _connect_time(t0, time_limit))
+
+    def step1(sc) -> StepResult:
+        left = max(0.0, t0 + time_limit - time.monotonic())
+        return _step1(sc, multi, single, left, options, params, pset, hlut, time.monotonic(), collision)
+
     if step is None:
-        step = _step1(
-            conn.lattice if conn else scenario,
-            multi,
-            single,
-            max(0.0, t0 + time_limit - time.monotonic()),
-            options,
-            params,
-            pset,
-            hlut,
-            time.monotonic(),
-            collision,
-        )
+        step = step1(conn.lattice if conn else scenario)
+    stuck: set[str] = set()
+    while lattices and step.status == "infeasible" and step.stats.get("no_solo_plan") not in stuck | {None}:
+        # an agent the lattice's motions cannot take from its start or to its goal: maneuvers for its
+        # poses (free headings), then step 1 again; never for the paper's protocol (strict_lattice)
+        stuck.add(step.stats["no_solo_plan"])
+        try:
+            retry = connect.connect(scenario, lattices, params, margin, _connect_time(t0, time_limit), stuck)
+        except UserError:  # a maneuver found before failed now (its solve's time limit): keep the answer
+            break
+        if retry.lattice.agents == (conn.lattice if conn else scenario).agents:
+            break  # no maneuver for its poses either
+        conn, step = retry, step1(retry.lattice)
+        step.stats["maneuvers_for"] = sorted(stuck)
     if conn is not None:
         step = connect.stitch(conn, step, params)
         step.time_s = time.monotonic() - t0
@@ -140,6 +142,11 @@ def plan(
         sol = improve_solution(sol, scenario, scenario.agents[0].model_for(params), limit)
         sol.config = {**sol.config, **config}
     return sol
+
+
+def _connect_time(t0: float, time_limit: float) -> float:
+    """Seconds the maneuvers to and from the lattice may take: half of step 1's time left, 1 s at least."""
+    return max(1.0, 0.5 * (t0 + time_limit - time.monotonic()))
 
 
 def start_kernels(single: str) -> bool:

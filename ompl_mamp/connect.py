@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -117,11 +118,21 @@ class _Fleet:
 
 
 def connect(
-    scenario: Scenario, lattices: dict, params: VehicleModel, margin: float = 0.0, time_limit: float = 60.0
+    scenario: Scenario,
+    lattices: dict,
+    params: VehicleModel,
+    margin: float = 0.0,
+    time_limit: float = 60.0,
+    stuck: Collection[str] = (),
 ) -> Connections:
     """Maneuvers for every agent off the lattice of its vehicle (``lattices``: vehicle name ->
     lattice), each with its own model (``params`` for the agents of its kind, the registered
-    models for the others); UserError with one line per unreachable pose."""
+    models for the others); UserError with one line per unreachable pose.
+
+    ``stuck``: agents whose lattice poses the lattice's motions cannot leave or reach (step 1 found
+    no plan for one alone): their starts and goals get maneuvers too, where one is found (a car
+    parked 3 m from the border, facing it, turns out of its pose only in a maneuver of free
+    headings); a pose with none stays as it is."""
     from ompl_mamp.improve.maneuver import maneuver
     from ompl_mamp.improve.shapes import ObstacleModel
 
@@ -137,9 +148,8 @@ def connect(
         for i, a in enumerate(scenario.agents):
             m, lattice = fleet.models[a.name], lattices[a.vehicle]
             exact = _exact(a, key, m)
-            if key == "start" and not a.moving and lattice.is_lattice_pose(*a.start):
-                continue
-            if key == "goal" and lattice.is_lattice_pose(*a.goal):
+            on = lattice.is_lattice_pose(*getattr(a, key)) and not (key == "start" and a.moving)
+            if on and a.name not in stuck:
                 continue
             others = [x for j, x in enumerate(fixed[key]) if j != i] + list(chosen[key].values())
             found = None
@@ -153,6 +163,8 @@ def connect(
                 if tr is not None and _valid(scenario.map, a, x0, x1, tr, m):
                     found = (pose, tr)
                     break
+            if found is None and on:
+                continue  # a stuck agent's lattice pose with no maneuver: kept
             if found is None:
                 problems.append(
                     Problem(

@@ -219,3 +219,37 @@ def test_a_boxed_in_car_exits_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1, err
     assert "agents[0].start" in err[0] and "no feasible maneuver" in err[0] and "within 12 m" in err[0]
+
+
+#: CL-CBS's map50by50/agents10/obstacle ex3 cut down: car a's goal faces the bottom border 3 m away,
+#: with an obstacle 3.1 m behind it and two beside it, so no lattice motion (16 headings) arrives there
+TUCKED_IN_GOAL = {
+    "name": "tucked-in-goal",
+    "map": {
+        "size": [50, 20],
+        "obstacles": [{"circle": {"center": c, "radius": 0.8}} for c in ([46.54, 3.75], [43.38, 6.12], [37.49, 4.43])],
+    },
+    "agents": [
+        {"name": "a", "vehicle": "car", "start": [31, 5, 0], "goal": [43, 3, -math.pi / 2]},
+        {"name": "b", "vehicle": "car", "start": [5, 15, 0], "goal": [20, 15, 0]},
+    ],
+}
+
+
+def test_a_lattice_goal_the_lattice_cannot_reach_gets_a_maneuver():
+    """Step 1 proves that car a has no plan even alone on the lattice (the paper's protocol,
+    ``strict_lattice``, says so); by default its poses then get maneuvers of free headings and
+    step 1 runs again: the plan ends exactly on the goal and passes the validator."""
+    sc = Scenario.from_dict(TUCKED_IN_GOAL)
+    strict = plan(sc, improve=False, time_limit=30.0, strict_lattice=True).initial
+    assert strict.status == "infeasible" and strict.stats["no_solo_plan"] == "a", strict.message
+    step = plan(sc, improve=False, time_limit=30.0).initial
+    assert step.status == "solved", step.message
+    assert step.stats["maneuvers_for"] == ["a"] and "a" in step.stats["connections"]["tail"]
+    rep = validate(sc, step)
+    assert rep.ok, [str(v) for v in rep.violations]
+    tr, a = step.agents["a"], sc.agents[0]
+    assert np.abs(tr.x[0] - a.start_state).max() < 1e-6
+    end = tr.x[-1] - a.goal_state
+    end[2] = (end[2] + math.pi) % (2 * math.pi) - math.pi
+    assert np.abs(end).max() < 1e-6

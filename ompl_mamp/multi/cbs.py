@@ -259,7 +259,7 @@ def cbs(problem: MultiProblem, time_limit: float = 100.0, options: CBSOptions | 
         for n in order:
             rec, lb = _plan(ctx, n, [], plans, lbs, opt, run)
             if rec is None:
-                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+                return ctx.no_solo_plan(n)
             plans[n], lbs[n] = rec, lb
         root = _Node(plans, {n: None for n in order}, _sum(plans, order), ctx.conflicts(plans), 0, lbs)
         st["root_cost"] = root.cost

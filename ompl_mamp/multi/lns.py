@@ -165,7 +165,7 @@ def lns(problem: MultiProblem, time_limit: float = 100.0, options: LNSOptions | 
         for n in ctx.order:
             rec = ctx.plan(n)
             if rec is None:
-                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+                return ctx.no_solo_plan(n)
             solo[n] = rec
         st["root_cost"] = float(sum(r.cost for r in solo.values()))
         fleet = _Fleet(ctx, opt, solo, {n: reverses(problem, r) for n, r in solo.items()}, random.Random(opt.seed))

@@ -145,7 +145,7 @@ def pbs(problem: MultiProblem, time_limit: float = 100.0, options: PBSOptions | 
         for n in order:
             rec = ctx.plan(n)
             if rec is None:
-                return ctx.finish("infeasible", None, f"agent {n!r} has no plan even alone")
+                return ctx.no_solo_plan(n)
             plans[n] = rec
         root = _Node(plans, None, _sum(plans, order), ctx.conflicts(plans), 0)
         st["root_cost"] = root.cost

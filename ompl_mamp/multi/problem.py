@@ -394,6 +394,12 @@ class SearchContext:
         bp = {n: best[n].result for n in self.order} if best and status != "solved" else {}
         return MultiResult(status, out, cost, self.elapsed(), dict(self.stats), message, bp)
 
+    def no_solo_plan(self, agent: str) -> MultiResult:
+        """The run ends ``infeasible``: ``agent`` has no plan even alone. Its name is in the stats
+        (``no_solo_plan``), so that a caller may give that agent's poses maneuvers (api.plan)."""
+        self.stats["no_solo_plan"] = agent
+        return self.finish("infeasible", None, f"agent {agent!r} has no plan even alone")
+
     def result_of(self, rec: PlanRecord) -> PlanResult:
         res = rec.result
         if self.problem.trajectory is not None and res.trajectory is None:
