@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ompl_mamp import budget
+from ompl_mamp import budget, escape
 from ompl_mamp.errors import Problem, UserError
 from ompl_mamp.scenario import AgentSpec, Scenario
 from ompl_mamp.solution import AgentTrajectory, StepResult
@@ -114,7 +114,14 @@ class _Fleet:
             geometry.disc_clashes([mine, self.covers[mo.name].centers(o, mo)], radii)
             or world.vehicle_overlap(x, o, other=self.worlds[mo.name]) is not None
             for o, mo in others
+            if math.dist(x[:2], o[:2]) <= self._reach(m) + self._reach(mo)
         )
+
+    def _reach(self, m: VehicleModel) -> float:
+        """Radius about the reference axle of a circle holding the bodies and the inflated discs of
+        model m: vehicles farther apart than the sum of theirs cannot clash (a disc's centre lies on
+        its body)."""
+        return m.reach + float(np.max(self.covers[m.name].radius)) + self.margin
 
 
 def connect(
@@ -133,7 +140,6 @@ def connect(
     no plan for one alone): their starts and goals get maneuvers too, where one is found (a car
     parked 3 m from the border, facing it, turns out of its pose only in a maneuver of free
     headings); a pose with none stays as it is."""
-    from ompl_mamp.improve.maneuver import maneuver
     from ompl_mamp.improve.shapes import ObstacleModel
 
     t_end = time.perf_counter() + time_limit
@@ -152,16 +158,15 @@ def connect(
             if on and a.name not in stuck:
                 continue
             others = [x for j, x in enumerate(fixed[key]) if j != i] + list(chosen[key].values())
+            free = lambda x, m=m, others=others: fleet.free(x, m, others)  # noqa: E731
+            if on and escape.is_open(getattr(a, key), m, free, corridor(m, lattice)):
+                continue  # a stuck agent's pose the lattice can drive straight out of: not the one at fault
+            # a stuck agent's lattice pose: turns of one direction are what the lattice failed at,
+            # so backing and filling comes first there
             found = None
-            for pose in candidates(exact, lattice, m, ahead=key == "start"):
-                x = m.rest_state(*pose)
-                if time.perf_counter() > t_end or not fleet.free(x, m, others):
-                    continue
-                x0, x1 = (exact, x) if key == "start" else (x, exact)
-                W, H = scenario.map.width, scenario.map.height
-                tr = maneuver(x0, x1, obstacles, W, H, m, min(t_end, time.perf_counter() + MANEUVER_TIME))
-                if tr is not None and _valid(scenario.map, a, x0, x1, tr, m):
-                    found = (pose, tr)
+            for attempt in (_multi_point_turn, _one_direction) if on else (_one_direction, _multi_point_turn):
+                found = attempt(scenario.map, a, key, exact, lattice, m, free, obstacles, t_end)
+                if found is not None:
                     break
             if found is None and on:
                 continue  # a stuck agent's lattice pose with no maneuver: kept
@@ -171,8 +176,9 @@ def connect(
                         scenario.source,
                         f"agents[{i}].{key}",
                         f"agent {a.name!r}: no feasible maneuver between the {key} {_fmt(exact)} and a lattice pose "
-                        f"within {distances(m, lattice)[-1]:g} m ahead of or behind it (obstacles, the border or "
-                        f"other vehicles in the way)",
+                        f"within {distances(m, lattice)[-1]:g} m ahead of or behind it"
+                        + (", nor by backing and filling" if escape.searchable(m) else "")
+                        + " (obstacles, the border or other vehicles in the way)",
                         "move the pose into the open, or give a lattice pose",
                     )
                 )
@@ -196,6 +202,50 @@ def connect(
     return conn
 
 
+def _one_direction(
+    map_spec, a: AgentSpec, key: str, exact: np.ndarray, lattice, m: VehicleModel, free, obstacles, t_end: float
+) -> tuple[tuple[float, float, float], AgentTrajectory] | None:
+    """A maneuver of one direction between agent a's exact pose and a lattice pose ahead of or
+    behind it (``candidates``; ``free(state)``: clear of the map and the other vehicles):
+    (lattice pose, maneuver) or None."""
+    from ompl_mamp.improve.maneuver import maneuver
+
+    for pose in candidates(exact, lattice, m, ahead=key == "start"):
+        x = m.rest_state(*pose)
+        if time.perf_counter() > t_end or not free(x):
+            continue
+        x0, x1 = (exact, x) if key == "start" else (x, exact)
+        tr = maneuver(
+            x0, x1, obstacles, map_spec.width, map_spec.height, m, min(t_end, time.perf_counter() + MANEUVER_TIME)
+        )
+        if tr is not None and _valid(map_spec, a, x0, x1, tr, m):
+            return pose, tr
+    return None
+
+
+def _multi_point_turn(
+    map_spec, a: AgentSpec, key: str, exact: np.ndarray, lattice, m: VehicleModel, free, obstacles, t_end: float
+) -> tuple[tuple[float, float, float], AgentTrajectory] | None:
+    """A maneuver between agent a's exact pose at rest and a lattice pose by backing and filling
+    (``escape``; ``free(state)``: clear of the map and the other vehicles), when no maneuver of one
+    search (``escape``): (lattice pose, maneuver) or None."""
+    from ompl_mamp.improve.maneuver import MANEUVER_CONFIG, maneuver
+
+    if not escape.searchable(m) or np.any(exact[3:]):
+        return None  # a moving start, or trailers that do not follow the arcs
+    deadline = min(t_end, time.perf_counter() + MANEUVER_TIME)
+    for way in escape.ways_out(exact, lattice, m, free, corridor(m, lattice), deadline):
+        way = way if key == "start" else way.reversed()
+        x_lat = m.rest_state(*way.pose)
+        x0, x1 = (exact, x_lat) if key == "start" else (x_lat, exact)
+        guess = escape.warm_start(way, x0, x1, m, MANEUVER_CONFIG.dt_target)
+        W, H = map_spec.width, map_spec.height
+        tr = maneuver(x0, x1, obstacles, W, H, m, min(t_end, time.perf_counter() + MANEUVER_TIME), guess=guess)
+        if tr is not None and _valid(map_spec, a, x0, x1, tr, m):
+            return way.pose, tr
+    return None
+
+
 def _exact(a: AgentSpec, key: str, m: VehicleModel) -> np.ndarray:
     """The agent's exact start (possibly moving) or goal state in model m (its own or the caller's
     parameters of its kind)."""
@@ -217,6 +267,12 @@ def distances(model: VehicleModel, lattice) -> tuple[float, ...]:
     size is the larger of the overall length and the turning diameter. Rounded to the grid (the
     2-trailer's stay exactly 10, 16, 24, 32, 44 m), at least one cell."""
     return model.lengths_on_grid(DISTANCE_SHARES, float(lattice.resolution))
+
+
+def corridor(model: VehicleModel, lattice) -> float:
+    """Length (m) of the straight drive that makes a lattice pose open (``escape.is_open``): the
+    vehicle's size as ``distances`` takes it (6 m for the car, 22 m for the 2-trailer)."""
+    return model.lengths_on_grid((1.0,), float(lattice.resolution))[0]
 
 
 def candidates(x: np.ndarray, lattice, model: VehicleModel, ahead: bool) -> list[tuple[float, float, float]]:

@@ -45,8 +45,9 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "collision": ("ompl_mamp.collision",),
     "single": ("ompl_mamp.single",),
     "multi": ("ompl_mamp.multi", "ompl_mamp.ompl_planner"),
-    # connect: exact user poses, composed of the lattice, step-2 maneuvers and the validator
-    "api": ("ompl_mamp.api", "ompl_mamp.connect", "ompl_mamp.precompile"),
+    # connect: exact user poses, composed of the lattice, step-2 maneuvers and the validator;
+    # escape: the multi-point turns connect warm-starts those maneuvers with
+    "api": ("ompl_mamp.api", "ompl_mamp.connect", "ompl_mamp.escape", "ompl_mamp.precompile"),
     # user-facing libraries (pictures, exchange formats, benchmarks, the HTML viewer)
     "libraries": ("ompl_mamp.viz", "ompl_mamp.formats", "ompl_mamp.bench", "ompl_mamp.viewer"),
     "commands": ("ompl_mamp.commands", "ompl_mamp.cli"),

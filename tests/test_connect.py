@@ -200,8 +200,9 @@ def test_every_model_starts_and_ends_exactly_on_the_given_states(doc):
 
 
 def test_a_boxed_in_car_exits_2_with_one_line(tmp_path, capsys):
-    """A car off the lattice between two thick walls (0.75 m ahead of its front, 0.55 m behind its
-    rear): no lattice pose within its 12 m ahead or behind is clear of them."""
+    """A car off the lattice in a pocket of walls (0.75 m ahead of its front, 0.55 m behind its
+    rear, 0.6 m beside it): no lattice pose within its 12 m ahead or behind is clear of them, and no
+    multi-point turn reaches one."""
     boxed = {
         "name": "boxed-car",
         "map": {
@@ -209,6 +210,8 @@ def test_a_boxed_in_car_exits_2_with_one_line(tmp_path, capsys):
             "obstacles": [
                 {"rectangle": {"center": [9.0, 15.0], "size": [18.0, 30.0]}},
                 {"rectangle": {"center": [31.2, 15.0], "size": [17.6, 30.0]}},
+                {"rectangle": {"center": [20.2, 6.85], "size": [4.4, 13.7]}},
+                {"rectangle": {"center": [20.2, 23.45], "size": [4.4, 13.1]}},
             ],
         },
         "agents": [{"name": "c", "vehicle": "car", "start": [19.6, 15.3, 0.05], "goal": [10.0, 40.0, 0.0]}],
@@ -219,6 +222,7 @@ def test_a_boxed_in_car_exits_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1, err
     assert "agents[0].start" in err[0] and "no feasible maneuver" in err[0] and "within 12 m" in err[0]
+    assert "backing and filling" in err[0]
 
 
 #: CL-CBS's map50by50/agents10/obstacle ex3 cut down: car a's goal faces the bottom border 3 m away,

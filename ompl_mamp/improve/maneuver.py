@@ -37,11 +37,14 @@ def maneuver(
     deadline: float,
     reverse: bool | None = None,
     cfg: OcpConfig = MANEUVER_CONFIG,
+    guess: AgentTrajectory | None = None,
 ) -> AgentTrajectory | None:
     """The maneuver of model ``p`` (any registered vehicle: its dynamics, bounds and bodies) from x0
     to x1 (None when IPOPT finds none before ``deadline``); ``reverse`` chooses the direction of the
-    warm start (default: the way x1 lies, or x0 moves)."""
-    guess = warm_start(x0, x1, p, cfg.dt_target, reverse)
+    warm start (default: the way x1 lies, or x0 moves); ``guess`` replaces it (from x0 to x1, e.g. a
+    multi-point turn of ``ompl_mamp.escape``)."""
+    if guess is None:
+        guess = warm_start(x0, x1, p, cfg.dt_target, reverse)
     goal = guess.x[-1].copy()  # x1 with theta3 wound the way the curve turns
     prob = Problem(
         ("m",), {"m": guess}, {"m": np.asarray(x0, float)}, {"m": goal}, model, float(W), float(H), p, math.inf
