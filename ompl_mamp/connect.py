@@ -13,7 +13,9 @@ joins the pieces so that the coordinator's assumptions hold without it knowing a
 - all start maneuvers run in [0, T_pre]; a truck done earlier (or with none) waits at its
   lattice start; the lattice plans follow shifted by T_pre, so they all start together;
 - the goal maneuvers start once every truck has reached its lattice goal (until then they
-  stand parked there, as the coordinator assumed).
+  stand parked there, as the coordinator assumed); a truck with none ends where its lattice plan
+  does, parked at its goal from then on (as the validator takes a plan's end), so its arrival
+  time is its own.
 
 The start maneuvers are checked together (and so are the goal maneuvers) before step 1, the
 stitched plan exactly afterwards; step 2 then removes the waiting. A pose with no feasible
@@ -366,8 +368,8 @@ def stitch(conn: Connections, step: StepResult, params: VehicleModel) -> StepRes
             pieces.append(conn.prefix[a.name])
         pieces.append(_held(lat.x[0], t_pre - (pieces[0].t[-1] if pieces else 0.0), m))
         pieces.append(lat)
-        pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
-        if a.name in conn.tail:
+        if a.name in conn.tail:  # waits for the others at its lattice goal; the rest stay parked at theirs
+            pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
             pieces.append(conn.tail[a.name])
         agents[a.name] = _join(pieces, m.nu)
     stats = {
