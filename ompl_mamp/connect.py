@@ -8,22 +8,24 @@ every goal that is not a lattice pose, one takes it from a lattice state behind 
 goal. Each agent's maneuvers use its own model (``AgentSpec.model_for``: dynamics, bounds, body)
 and its own primitive set's lattice, at distances scaled to the vehicle (``distances``), so a
 mixed fleet is joined agent by agent. Step 1 plans between the lattice states, and ``stitch``
-joins the pieces so that the coordinator's assumptions hold without it knowing about them:
+joins the pieces:
 
-- all start maneuvers run in [0, T_pre]; a truck done earlier (or with none) waits at its
-  lattice start; the lattice plans follow shifted by T_pre, so they all start together;
-- the goal maneuvers start once every truck has reached its lattice goal (until then they
-  stand parked there, as the coordinator assumed); a truck with none ends where its lattice plan
-  does, parked at its goal from then on (as the validator takes a plan's end), so its arrival
-  time is its own.
+- each truck on its own clock: its lattice plan right after its start maneuver, its goal
+  maneuver right after its lattice plan, kept when the validator passes the whole plan;
+- otherwise together: all start maneuvers run in [0, T_pre]; a truck done earlier (or with
+  none) waits at its lattice start; the lattice plans follow shifted by T_pre, so they all start
+  together; the goal maneuvers start once every truck has reached its lattice goal (until then
+  they stand parked there, as the coordinator assumed);
+- a truck with no goal maneuver ends where its lattice plan does, parked at its goal from then
+  on (as the validator takes a plan's end), so its arrival time is its own.
 
 The start maneuvers are checked together (and so are the goal maneuvers) before step 1, the
 stitched plan exactly afterwards; step 2 then removes the waiting. A pose with no feasible
 maneuver to any nearby lattice state is one line of a UserError (exit status 2).
 
-What this does not do (it needs the step-1 planners' help): start a truck's lattice search at
-the end of its own maneuver instead of at T_pre, or release its goal maneuver as soon as it
-arrives (checked against the trucks still moving).
+What this does not do (it needs the step-1 planners' help): plan a truck's lattice search from
+the end of its own maneuver, or its goal maneuver against the trucks still moving. The own clocks
+are only checked, and where they fail, every truck waits.
 """
 
 from __future__ import annotations
@@ -353,11 +355,27 @@ def _check_together(conn: Connections, params: VehicleModel) -> None:
 
 
 def stitch(conn: Connections, step: StepResult, params: VehicleModel) -> StepResult:
-    """The whole plan from the exact starts to the exact goals (see the module docstring); each
-    agent waits with its own model's running cost (``params`` for the agents of its kind)."""
+    """The whole plan from the exact starts to the exact goals; each agent waits with its own
+    model's running cost (``params`` for the agents of its kind).
+
+    First each vehicle on its own clock: its lattice plan right after its own start maneuver, its
+    goal maneuver right after its lattice plan. Kept when the validator passes it; otherwise the
+    clocks of the coordinator's assumptions (the module docstring): one car's 13 s multi-point
+    turn would make the nine others of CL-CBS's 10-car obstacle ex4 wait 13 s at their starts."""
+    from ompl_mamp.validate import validate
+
     if step.status != "solved":
         return step
-    t_pre = max((tr.t[-1] for tr in conn.prefix.values()), default=0.0)
+    own = _stitched(conn, step, params, together=False)
+    if validate(conn.exact, own, params).ok:
+        return own
+    return _stitched(conn, step, params, together=True)
+
+
+def _stitched(conn: Connections, step: StepResult, params: VehicleModel, together: bool) -> StepResult:
+    """The pieces joined: ``together``, all lattice plans start once every start maneuver is done
+    and all goal maneuvers once every lattice plan is; else each agent's pieces follow one another."""
+    t_pre = max((tr.t[-1] for tr in conn.prefix.values()), default=0.0) if together else 0.0
     t_all = t_pre + max(tr.t[-1] for tr in step.agents.values())
     agents = {}
     for a in conn.exact.agents:
@@ -369,7 +387,8 @@ def stitch(conn: Connections, step: StepResult, params: VehicleModel) -> StepRes
         pieces.append(_held(lat.x[0], t_pre - (pieces[0].t[-1] if pieces else 0.0), m))
         pieces.append(lat)
         if a.name in conn.tail:  # waits for the others at its lattice goal; the rest stay parked at theirs
-            pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
+            if together:
+                pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
             pieces.append(conn.tail[a.name])
         agents[a.name] = _join(pieces, m.nu)
     stats = {
@@ -377,8 +396,9 @@ def stitch(conn: Connections, step: StepResult, params: VehicleModel) -> StepRes
         "connections": {
             "prefix": sorted(conn.prefix),
             "tail": sorted(conn.tail),
+            "together": together,
             "t_pre": round(t_pre, 3),
-            "t_tails": round(t_all, 3),
+            "t_tails": round(t_all, 3) if together else None,
         },
     }
     return StepResult("solved", step.time_s, agents=agents, message=step.message, stats=stats)

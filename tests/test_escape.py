@@ -65,7 +65,7 @@ def test_a_car_boxed_in_at_its_start_backs_and_fills_out_and_the_plan_is_valid()
     start gets a multi-point turn to a lattice pose it can drive out of, step 1 plans from there,
     and the whole plan (checked by the validator) starts exactly on the given pose. The maneuver
     changes direction: no maneuver of one direction exists there. Car b, with no maneuver, keeps
-    its own arrival time."""
+    its own clock."""
     sc = Scenario.from_dict(BOXED_START)
     strict = plan(sc, improve=False, time_limit=30.0, strict_lattice=True).initial
     assert strict.status == "infeasible" and strict.stats["no_solo_plan"] == "a", strict.message
@@ -77,8 +77,12 @@ def test_a_car_boxed_in_at_its_start_backs_and_fills_out_and_the_plan_is_valid()
     assert rep.ok, [str(v) for v in rep.violations]
     tr, a = step.agents["a"], sc.agents[0]
     assert np.abs(tr.x[0] - a.start_state).max() < 1e-6
-    # b needs no maneuver: it arrives when its lattice plan does, not when a's turn and trip end
-    assert step.agents["b"].arrival_time < tr.arrival_time - 5.0
+    # b needs no maneuver: it sets off at once, not when a's turn ends, and arrives when its
+    # lattice plan does, not when a's turn and trip end
+    b, iv = step.agents["b"], load_default("car").params.ix["v1"]
+    assert step.stats["connections"]["together"] is False
+    assert b.t[np.argmax(np.abs(b.x[:, iv]) > 1e-3)] < 2.0
+    assert b.arrival_time < tr.arrival_time - 5.0
     v = tr.x[:, load_default("car").params.ix["v1"]]
     moving = v[np.abs(v) > 1e-3]
     assert (np.diff(np.sign(moving)) != 0).sum() >= 1, "a multi-point turn changes direction"
