@@ -231,8 +231,8 @@ def _multi_point_turn(
     map_spec, a: AgentSpec, key: str, exact: np.ndarray, lattice, m: VehicleModel, free, obstacles, t_end: float
 ) -> tuple[tuple[float, float, float], AgentTrajectory] | None:
     """A maneuver between agent a's exact pose at rest and a lattice pose by backing and filling
-    (``escape``; ``free(state)``: clear of the map and the other vehicles), when no maneuver of one
-    search (``escape``): (lattice pose, maneuver) or None."""
+    (the search of ``escape``; ``free(state)``: clear of the map and the other vehicles): (lattice
+    pose, maneuver) or None."""
     from ompl_mamp.improve.maneuver import MANEUVER_CONFIG, maneuver
 
     if not escape.searchable(m) or np.any(exact[3:]):
@@ -386,7 +386,7 @@ def _stitched(conn: Connections, step: StepResult, params: VehicleModel, togethe
             pieces.append(conn.prefix[a.name])
         pieces.append(_held(lat.x[0], t_pre - (pieces[0].t[-1] if pieces else 0.0), m))
         pieces.append(lat)
-        if a.name in conn.tail:  # waits for the others at its lattice goal; the rest stay parked at theirs
+        if a.name in conn.tail:  # together: it waits for the others at its lattice goal (one with no tail stays parked)
             if together:
                 pieces.append(_held(lat.x[-1], t_all - t_pre - lat.t[-1], m))
             pieces.append(conn.tail[a.name])
