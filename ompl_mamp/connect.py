@@ -91,6 +91,9 @@ class _Fleet:
     worlds: dict[str, object]
     covers: dict[str, geometry.DiscCover]
     margin: float
+    #: per model: radius about the reference axle of a circle holding its bodies and inflated
+    #: discs; vehicles farther apart than the sum of theirs cannot clash (a disc's centre lies on its body)
+    reach: dict[str, float]
 
     @classmethod
     def of(cls, scenario: Scenario, params: VehicleModel, margin: float) -> _Fleet:
@@ -104,7 +107,8 @@ class _Fleet:
             if len(kinds) > 1
             else {n: geometry.disc_cover(m) for n, m in kinds.items()}
         )
-        return cls(models, worlds, covers, margin)
+        reach = {n: m.reach + float(np.max(covers[n].radius)) + margin for n, m in kinds.items()}
+        return cls(models, worlds, covers, margin, reach)
 
     def free(self, x: np.ndarray, m: VehicleModel, others: list[tuple[np.ndarray, VehicleModel]]) -> bool:
         """The state x of model m is inside the map, clear of obstacles and of the other vehicles'
@@ -118,14 +122,8 @@ class _Fleet:
             geometry.disc_clashes([mine, self.covers[mo.name].centers(o, mo)], radii)
             or world.vehicle_overlap(x, o, other=self.worlds[mo.name]) is not None
             for o, mo in others
-            if math.dist(x[:2], o[:2]) <= self._reach(m) + self._reach(mo)
+            if math.dist(x[:2], o[:2]) <= self.reach[m.name] + self.reach[mo.name]
         )
-
-    def _reach(self, m: VehicleModel) -> float:
-        """Radius about the reference axle of a circle holding the bodies and the inflated discs of
-        model m: vehicles farther apart than the sum of theirs cannot clash (a disc's centre lies on
-        its body)."""
-        return m.reach + float(np.max(self.covers[m.name].radius)) + self.margin
 
 
 def connect(
@@ -212,17 +210,12 @@ def _one_direction(
     """A maneuver of one direction between agent a's exact pose and a lattice pose ahead of or
     behind it (``candidates``; ``free(state)``: clear of the map and the other vehicles):
     (lattice pose, maneuver) or None."""
-    from ompl_mamp.improve.maneuver import maneuver
-
     for pose in candidates(exact, lattice, m, ahead=key == "start"):
         x = m.rest_state(*pose)
         if time.perf_counter() > t_end or not free(x):
             continue
-        x0, x1 = (exact, x) if key == "start" else (x, exact)
-        tr = maneuver(
-            x0, x1, obstacles, map_spec.width, map_spec.height, m, min(t_end, time.perf_counter() + MANEUVER_TIME)
-        )
-        if tr is not None and _valid(map_spec, a, x0, x1, tr, m):
+        tr = _checked_maneuver(map_spec, a, *_ends(key, exact, x), m, obstacles, t_end)
+        if tr is not None:
             return pose, tr
     return None
 
@@ -233,21 +226,36 @@ def _multi_point_turn(
     """A maneuver between agent a's exact pose at rest and a lattice pose by backing and filling
     (the search of ``escape``; ``free(state)``: clear of the map and the other vehicles): (lattice
     pose, maneuver) or None."""
-    from ompl_mamp.improve.maneuver import MANEUVER_CONFIG, maneuver
+    from ompl_mamp.improve.maneuver import MANEUVER_CONFIG
 
     if not escape.searchable(m) or np.any(exact[3:]):
         return None  # a moving start, or trailers that do not follow the arcs
     deadline = min(t_end, time.perf_counter() + MANEUVER_TIME)
     for way in escape.ways_out(exact, lattice, m, free, corridor(m, lattice), deadline):
         way = way if key == "start" else way.reversed()
-        x_lat = m.rest_state(*way.pose)
-        x0, x1 = (exact, x_lat) if key == "start" else (x_lat, exact)
+        x0, x1 = _ends(key, exact, m.rest_state(*way.pose))
         guess = escape.warm_start(way, x0, x1, m, MANEUVER_CONFIG.dt_target)
-        W, H = map_spec.width, map_spec.height
-        tr = maneuver(x0, x1, obstacles, W, H, m, min(t_end, time.perf_counter() + MANEUVER_TIME), guess=guess)
-        if tr is not None and _valid(map_spec, a, x0, x1, tr, m):
+        tr = _checked_maneuver(map_spec, a, x0, x1, m, obstacles, t_end, guess)
+        if tr is not None:
             return way.pose, tr
     return None
+
+
+def _ends(key: str, exact: np.ndarray, x_lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(from, to) of a maneuver: from the exact start to the lattice, from the lattice to the exact goal."""
+    return (exact, x_lat) if key == "start" else (x_lat, exact)
+
+
+def _checked_maneuver(
+    map_spec, a: AgentSpec, x0: np.ndarray, x1: np.ndarray, m: VehicleModel, obstacles, t_end: float, guess=None
+) -> AgentTrajectory | None:
+    """The maneuver of agent a from x0 to x1 (``MANEUVER_TIME`` at most, not past ``t_end``), when the
+    validator passes it."""
+    from ompl_mamp.improve.maneuver import maneuver
+
+    deadline = min(t_end, time.perf_counter() + MANEUVER_TIME)
+    tr = maneuver(x0, x1, obstacles, map_spec.width, map_spec.height, m, deadline, guess=guess)
+    return tr if tr is not None and _valid(map_spec, a, x0, x1, tr, m) else None
 
 
 def _exact(a: AgentSpec, key: str, m: VehicleModel) -> np.ndarray:

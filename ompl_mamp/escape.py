@@ -97,11 +97,11 @@ def ways_out(
         for direction in (1.0, -1.0):
             for turn in (-1.0, 0.0, 1.0):
                 nxt = _arc(pose, direction * step, turn / radius)
-                mid = _arc(pose, direction * step / 2, turn / radius)
                 cost = g + step + (SWITCH_COST if sign and sign != direction else 0.0)
                 nkey = _cell(nxt)
                 if nkey in parents or cost >= best.get(nkey, math.inf):
                     continue
+                mid = _arc(pose, direction * step / 2, turn / radius)
                 if not (free(m.rest_state(*mid)) and free(m.rest_state(*nxt))):
                     continue
                 best[nkey] = cost

@@ -83,6 +83,6 @@ def test_a_car_boxed_in_at_its_start_backs_and_fills_out_and_the_plan_is_valid()
     assert step.stats["connections"]["together"] is False
     assert b.t[np.argmax(np.abs(b.x[:, iv]) > 1e-3)] < 2.0
     assert b.arrival_time < tr.arrival_time - 5.0
-    v = tr.x[:, load_default("car").params.ix["v1"]]
+    v = tr.x[:, iv]
     moving = v[np.abs(v) > 1e-3]
     assert (np.diff(np.sign(moving)) != 0).sum() >= 1, "a multi-point turn changes direction"
